@@ -1,0 +1,32 @@
+#pragma once
+// Shared conventions of the `galimo` subcommands: exit codes, error printing, JSON output.
+// Every subcommand lives in a `*_command.cpp` with one `Add<Name>Command(CLI::App&, int& exit_code)`
+// function; coordinator/cli/main.cpp registers them all on one executable.
+
+#include <string_view>
+
+#include <nlohmann/json_fwd.hpp>
+
+namespace CLI {
+class App;
+}
+
+namespace galimo::cli {
+
+enum ExitCode : int {
+  kExitOk = 0,       // the command did what was asked
+  kExitFailure = 1,  // it could not (bad data, unreachable service, failed evaluation)
+  kExitUsage = 2,    // the command line itself is wrong
+};
+
+// Prints "galimo <command>: error: <message>" to stderr and returns `code`.
+int Fail(std::string_view command, std::string_view message, int code = kExitFailure);
+
+// Prints a JSON document on stdout (two-space indentation, trailing newline).
+void PrintJson(const nlohmann::json& document);
+
+// The subcommands defined in common/.
+void AddParamsCommand(CLI::App& app, int& exit_code);
+void AddMetricCommand(CLI::App& app, int& exit_code);
+
+}  // namespace galimo::cli

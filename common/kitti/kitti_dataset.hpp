@@ -1,0 +1,108 @@
+#pragma once
+// Reading and writing KITTI odometry datasets (glue: files in, plain values out).
+//
+// Layout of a dataset root:
+//   sequences/NN/calib.txt       P0..P3 (3x4, row-major) and Tr (T_cam0_velo, 3x4)
+//   sequences/NN/times.txt       one timestamp [s] per frame
+//   sequences/NN/image_0/%06d.png  8-bit grey left camera
+//   sequences/NN/velodyne/%06d.bin float32 x, y, z, reflectance (Velodyne frame)
+//   sequences/NN/labels_0/%06d.png optional 8-bit Cityscapes label ids per pixel of image_0
+//   sequences/NN/depth_0/%06d.png  optional ground-truth depth (uint16, metres x 256, 0 = none)
+//   poses/NN.txt                  optional ground truth, 12 numbers per line (T_cam0_cami)
+// Every error message names the file (and the line or frame) at fault.
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <opencv2/core/mat.hpp>
+
+#include "common/geometry.hpp"
+#include "common/status.hpp"
+
+namespace galimo {
+
+struct CameraIntrinsics {
+  double fx = 0.0;  // focal length [px]
+  double fy = 0.0;
+  double cx = 0.0;  // principal point [px]
+  double cy = 0.0;
+};
+
+struct KittiCalibration {
+  std::array<Eigen::Matrix<double, 3, 4>, 4> P;  // projection matrices of cameras 0..3
+  Eigen::Isometry3d T_cam0_velo = Eigen::Isometry3d::Identity();  // "Tr": Velodyne -> camera 0
+
+  CameraIntrinsics intrinsics() const {  // of camera 0
+    return {P[0](0, 0), P[0](1, 1), P[0](0, 2), P[0](1, 2)};
+  }
+};
+
+struct LidarPoint {
+  float x, y, z;      // Velodyne frame [m]
+  float reflectance;  // [0, 1]
+};
+using LidarScan = std::vector<LidarPoint>;
+
+StatusOr<KittiCalibration> ReadCalibration(const std::filesystem::path& file);
+Status WriteCalibration(const std::filesystem::path& file, const KittiCalibration& calibration);
+
+StatusOr<std::vector<double>> ReadTimes(const std::filesystem::path& file);
+Status WriteTimes(const std::filesystem::path& file, const std::vector<double>& times_s);
+
+// Poses: one line per frame, 12 numbers (row-major 3x4 [R|t]). Written with full precision
+// (max_digits10), so a write/read round trip is exact.
+StatusOr<Trajectory> ReadPoses(const std::filesystem::path& file);
+Status WritePoses(const std::filesystem::path& file, const Trajectory& poses);
+
+// A .bin scan: size a multiple of 16 bytes, every number finite.
+StatusOr<LidarScan> ReadScan(const std::filesystem::path& file);
+Status WriteScan(const std::filesystem::path& file, const LidarScan& scan);
+
+// One sequence of a dataset root, indexed and checked on Open (file counts agree; calib, times and
+// poses parse). Images and scans are loaded on demand.
+class KittiSequence {
+ public:
+  static StatusOr<KittiSequence> Open(const std::filesystem::path& root, const std::string& name);
+
+  const std::string& name() const { return name_; }
+  const std::filesystem::path& root() const { return root_; }
+  std::filesystem::path directory() const { return root_ / "sequences" / name_; }
+  int num_frames() const { return static_cast<int>(times_.size()); }
+  const KittiCalibration& calibration() const { return calibration_; }
+  const std::vector<double>& times() const { return times_; }
+  bool has_labels() const { return has_labels_; }
+  bool has_ground_truth() const { return !ground_truth_.empty(); }
+  const Trajectory& ground_truth() const { return ground_truth_; }
+
+  std::filesystem::path image_path(int frame) const;
+  std::filesystem::path scan_path(int frame) const;
+  std::filesystem::path label_path(int frame) const;
+
+  // 8-bit grey image; error if it does not decode or differs in size from frame 0's image.
+  StatusOr<cv::Mat> LoadImage(int frame) const;
+  // 8-bit label image of the image's size. Precondition: has_labels().
+  StatusOr<cv::Mat> LoadLabels(int frame) const;
+  StatusOr<LidarScan> LoadScan(int frame) const;
+
+  // Cheap identity of the data: hex digest of the file names and sizes, calib, times and poses.
+  // Two machines holding the same sequence compute the same string.
+  const std::string& fingerprint() const { return fingerprint_; }
+
+ private:
+  std::filesystem::path root_;
+  std::string name_;
+  KittiCalibration calibration_;
+  std::vector<double> times_;
+  Trajectory ground_truth_;
+  bool has_labels_ = false;
+  std::string fingerprint_;
+  mutable int image_rows_ = -1;  // size of frame 0's image, for the size check
+  mutable int image_cols_ = -1;
+};
+
+}  // namespace galimo

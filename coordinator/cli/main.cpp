@@ -1,0 +1,31 @@
+// The `galimo` executable: one binary, one subcommand per task. Each subcommand is defined next to
+// the code it drives (common/cli, coordinator/cli, worker/cli) and registered here.
+
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "common/cli/cli.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "galimo: tune LIDAR-monocular visual odometry (LIMO) with a genetic algorithm, across a "
+      "cluster of workers.\nExit codes: 0 ok, 1 failure, 2 usage error."};
+  app.require_subcommand(1);
+  app.set_help_all_flag("--help-all", "Print help for every subcommand");
+  int exit_code = galimo::cli::kExitOk;
+
+  galimo::cli::AddParamsCommand(app, exit_code);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return galimo::cli::kExitUsage;
+  }
+  return exit_code;
+}

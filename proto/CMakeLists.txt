@@ -1,0 +1,1 @@
+# proto/: the wire schema of the coordinator, the workers and the CLI.

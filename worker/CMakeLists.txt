@@ -1,0 +1,1 @@
+# worker/: the LIMO pipeline (frontend, backend), the evaluators and the worker service.
