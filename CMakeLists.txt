@@ -47,6 +47,13 @@ function(galimo_add_library name)
   galimo_target_defaults(${name})
 endfunction()
 
+# galimo_add_cli_library(NAME SOURCES ... DEPS ...): a library of `galimo` subcommands; the
+# executable (defined below, after every folder) links all of them.
+function(galimo_add_cli_library name)
+  galimo_add_library(${name} ${ARGN})
+  set_property(GLOBAL APPEND PROPERTY GALIMO_CLI_LIBRARIES ${name})
+endfunction()
+
 # galimo_add_test(NAME SOURCES a_test.cpp ... DEPS lib ...): one GoogleTest binary, discovered by CTest.
 function(galimo_add_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;LABELS" ${ARGN})
@@ -64,6 +71,13 @@ add_subdirectory(proto)
 add_subdirectory(common)
 add_subdirectory(coordinator)
 add_subdirectory(worker)
+
+# The one executable: coordinator/cli/main.cpp registers the subcommands of every folder.
+get_property(galimo_cli_libraries GLOBAL PROPERTY GALIMO_CLI_LIBRARIES)
+add_executable(galimo coordinator/cli/main.cpp)
+target_link_libraries(galimo PRIVATE ${galimo_cli_libraries} CLI11::CLI11)
+galimo_target_defaults(galimo)
+
 if(GALIMO_BUILD_TESTS)
   add_subdirectory(tests)
 endif()

@@ -11,6 +11,12 @@ galimo_add_library(galimo_kitti
   SOURCES kitti/kitti_dataset.cpp
   DEPS Eigen3::Eigen opencv_core opencv_imgcodecs)
 
-galimo_add_library(galimo_cli_common
+galimo_add_cli_library(galimo_cli_common
   SOURCES cli/cli.cpp cli/params_command.cpp
   DEPS galimo_params galimo_metrics galimo_kitti CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+foreach(part synth)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
+    add_subdirectory(${part})
+  endif()
+endforeach()

@@ -1,8 +1,10 @@
-# coordinator/: the GA (pure), the coordinator service (glue: ZeroMQ, SQLite) and the `galimo`
-# executable, which registers every subcommand.
+# coordinator/: the GA (pure), the coordinator service (glue: ZeroMQ, SQLite) and cli/main.cpp of
+# the `galimo` executable (the target itself is defined in the top-level CMakeLists.txt).
 
 galimo_add_library(galimo_ga SOURCES ga/ga_engine.cpp DEPS galimo_params)
 
-add_executable(galimo cli/main.cpp)
-target_link_libraries(galimo PRIVATE galimo_cli_common CLI11::CLI11)
-galimo_target_defaults(galimo)
+foreach(part service)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
+    add_subdirectory(${part})
+  endif()
+endforeach()

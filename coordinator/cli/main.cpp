@@ -15,6 +15,11 @@ int main(int argc, char** argv) {
   app.set_help_all_flag("--help-all", "Print help for every subcommand");
   int exit_code = galimo::cli::kExitOk;
 
+  CLI::App* bench = app.add_subcommand(
+      "bench", "Benchmarks that measure the speed and memory figures galimo promises");
+  bench->require_subcommand(1);
+
+  // Subcommands, one line each (keep this marker: new commands go below it).
   galimo::cli::AddParamsCommand(app, exit_code);
 
   try {
