@@ -12,7 +12,7 @@ galimo_add_library(galimo_kitti
   DEPS Eigen3::Eigen opencv_core opencv_imgcodecs)
 
 galimo_add_cli_library(galimo_cli_common
-  SOURCES cli/cli.cpp cli/params_command.cpp
+  SOURCES cli/cli.cpp cli/params_command.cpp cli/metric_command.cpp cli/metric_bench.cpp
   DEPS galimo_params galimo_metrics galimo_kitti CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 foreach(part synth)

@@ -29,4 +29,7 @@ void PrintJson(const nlohmann::json& document);
 void AddParamsCommand(CLI::App& app, int& exit_code);
 void AddMetricCommand(CLI::App& app, int& exit_code);
 
+// Benchmarks defined in common/ (sub-subcommands of `galimo bench`).
+void AddMetricBench(CLI::App& bench, int& exit_code);
+
 }  // namespace galimo::cli

@@ -10,6 +10,8 @@
 //   sequences/NN/depth_0/%06d.png  optional ground-truth depth (uint16, metres x 256, 0 = none)
 //   poses/NN.txt                  optional ground truth, 12 numbers per line (T_cam0_cami)
 // Every error message names the file (and the line or frame) at fault.
+// Writers create missing parent directories and write atomically (temporary file + rename), so a
+// reader never sees a half-written file.
 
 #include <array>
 #include <cstdint>
@@ -48,23 +50,32 @@ struct LidarPoint {
 };
 using LidarScan = std::vector<LidarPoint>;
 
+// calib.txt: lines "P0: 12 numbers" .. "P3:", "Tr: 12 numbers"; an optional "R0_rect: 9 numbers"
+// line is accepted and ignored. Any other key, a missing key or a wrong count is an error.
 StatusOr<KittiCalibration> ReadCalibration(const std::filesystem::path& file);
 Status WriteCalibration(const std::filesystem::path& file, const KittiCalibration& calibration);
 
+// times.txt: one finite, non-decreasing number [s] per line.
 StatusOr<std::vector<double>> ReadTimes(const std::filesystem::path& file);
 Status WriteTimes(const std::filesystem::path& file, const std::vector<double>& times_s);
 
 // Poses: one line per frame, 12 numbers (row-major 3x4 [R|t]). Written with full precision
-// (max_digits10), so a write/read round trip is exact.
+// (max_digits10), so a write/read round trip is exact. Reading accepts a missing final newline and
+// trailing blank lines; any other line without exactly 12 finite numbers is an error (never skipped).
 StatusOr<Trajectory> ReadPoses(const std::filesystem::path& file);
 Status WritePoses(const std::filesystem::path& file, const Trajectory& poses);
 
-// A .bin scan: size a multiple of 16 bytes, every number finite.
+// A .bin scan: size a multiple of 16 bytes, every number finite (little-endian float32 host).
 StatusOr<LidarScan> ReadScan(const std::filesystem::path& file);
 Status WriteScan(const std::filesystem::path& file, const LidarScan& scan);
 
+// "%06d" of a frame index: the file stem of image, scan, label and depth files.
+std::string FrameFileStem(int frame);
+
 // One sequence of a dataset root, indexed and checked on Open (file counts agree; calib, times and
-// poses parse). Images and scans are loaded on demand.
+// poses parse; image_0/*.png and velodyne/*.bin, and labels_0/depth_0 when those folders exist,
+// are named %06d consecutively from 0). Images and scans are loaded on demand; Open reads only
+// the header of image 0 (its size) and the sizes of the other files.
 class KittiSequence {
  public:
   static StatusOr<KittiSequence> Open(const std::filesystem::path& root, const std::string& name);
@@ -76,21 +87,31 @@ class KittiSequence {
   const KittiCalibration& calibration() const { return calibration_; }
   const std::vector<double>& times() const { return times_; }
   bool has_labels() const { return has_labels_; }
+  bool has_depth() const { return has_depth_; }
   bool has_ground_truth() const { return !ground_truth_.empty(); }
   const Trajectory& ground_truth() const { return ground_truth_; }
 
   std::filesystem::path image_path(int frame) const;
   std::filesystem::path scan_path(int frame) const;
   std::filesystem::path label_path(int frame) const;
+  std::filesystem::path depth_path(int frame) const;
+  int image_rows() const { return image_rows_; }  // size of every image (frame 0's) [px]
+  int image_cols() const { return image_cols_; }
 
   // 8-bit grey image; error if it does not decode or differs in size from frame 0's image.
   StatusOr<cv::Mat> LoadImage(int frame) const;
   // 8-bit label image of the image's size. Precondition: has_labels().
   StatusOr<cv::Mat> LoadLabels(int frame) const;
+  // 16-bit ground-truth depth of image_0 (metres x 256, 0 = none), of the image's size.
+  // Precondition: has_depth().
+  StatusOr<cv::Mat> LoadDepth(int frame) const;
   StatusOr<LidarScan> LoadScan(int frame) const;
 
   // Cheap identity of the data: hex digest of the file names and sizes, calib, times and poses.
-  // Two machines holding the same sequence compute the same string.
+  // Two machines holding the same sequence compute the same string. 16 hex digits (FNV-1a 64 of
+  // the sequence name, every frame file's relative path and size, and the bytes of calib.txt,
+  // times.txt and poses/NN.txt). Image and scan contents are not read (that keeps it cheap), so a
+  // same-size edit inside one of them is not detected.
   const std::string& fingerprint() const { return fingerprint_; }
 
  private:
@@ -100,9 +121,10 @@ class KittiSequence {
   std::vector<double> times_;
   Trajectory ground_truth_;
   bool has_labels_ = false;
+  bool has_depth_ = false;
   std::string fingerprint_;
-  mutable int image_rows_ = -1;  // size of frame 0's image, for the size check
-  mutable int image_cols_ = -1;
+  int image_rows_ = -1;  // size of frame 0's image (from its PNG header), for the size check
+  int image_cols_ = -1;
 };
 
 }  // namespace galimo

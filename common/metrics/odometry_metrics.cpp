@@ -1,0 +1,200 @@
+#include "common/metrics/odometry_metrics.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include <Eigen/SVD>
+
+namespace galimo {
+namespace {
+
+constexpr int kNumLengths = static_cast<int>(kKittiSegmentLengthsM.size());
+constexpr double kRadToDeg = 180.0 / M_PI;
+
+// Sums over the segments of each length, pooled over sequences (the devkit's final mean is
+// unweighted over all segments, ga-and-metrics.md B.1).
+struct SegmentSums {
+  std::array<int, kNumLengths> count{};
+  std::array<double, kNumLengths> t_err_per_m{};    // sum of t_err / length
+  std::array<double, kNumLengths> r_err_rad_per_m{};  // sum of r_err / length
+};
+
+Status CheckFinite(const Trajectory& poses, const std::string& what) {
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    if (!poses[i].matrix().allFinite()) {
+      return Status::Error(what + " pose " + std::to_string(i) + " is not finite");
+    }
+  }
+  return Status::Ok();
+}
+
+Status CheckPair(const Trajectory& ground_truth, const Trajectory& estimate,
+                 const std::string& where) {
+  if (ground_truth.size() != estimate.size()) {
+    return Status::Error(where + "ground truth has " + std::to_string(ground_truth.size()) +
+                         " poses, estimate has " + std::to_string(estimate.size()));
+  }
+  if (Status s = CheckFinite(ground_truth, where + "ground truth"); !s.ok()) return s;
+  return CheckFinite(estimate, where + "estimate");
+}
+
+// dist[i]: GT path length up to frame i, accumulated in float exactly as the devkit's
+// trajectoryDistances() (float dx, dy, dz; float sqrt; float sum), so segments match bit for bit.
+std::vector<float> PathDistances(const Trajectory& ground_truth) {
+  std::vector<float> dist(ground_truth.size(), 0.0f);
+  for (std::size_t i = 1; i < ground_truth.size(); ++i) {
+    const Eigen::Vector3d d = ground_truth[i - 1].translation() - ground_truth[i].translation();
+    const float dx = static_cast<float>(d.x());
+    const float dy = static_cast<float>(d.y());
+    const float dz = static_cast<float>(d.z());
+    dist[i] = dist[i - 1] + std::sqrt(dx * dx + dy * dy + dz * dz);
+  }
+  return dist;
+}
+
+// The devkit's rotationError(): angle of E's rotation from its trace, clamped for acos.
+double RotationAngle(const Eigen::Matrix4d& E) {
+  const double d = 0.5 * (E(0, 0) + E(1, 1) + E(2, 2) - 1.0);
+  return std::acos(std::clamp(d, -1.0, 1.0));
+}
+
+// All segments of one sequence (calcSequenceErrors() of the devkit). With E = inv(dEST) dGT,
+// dEST = inv(est_f) est_l and dGT = inv(gt_f) gt_l, E = inv(est_l) est_f inv(gt_f) gt_l: the
+// inverses of est_l are precomputed once, est_f inv(gt_f) once per start frame.
+void AccumulateSequence(const Trajectory& gt, const Trajectory& est, SegmentSums* sums) {
+  const int n = static_cast<int>(gt.size());
+  const std::vector<float> dist = PathDistances(gt);
+  std::vector<Eigen::Matrix4d> est_inverse(gt.size());
+  for (int i = 0; i < n; ++i) est_inverse[i] = est[i].matrix().inverse();
+  for (int first = 0; first < n; first += kKittiStepFrames) {
+    const Eigen::Matrix4d est_f_gt_f_inv = est[first].matrix() * gt[first].matrix().inverse();
+    int last = first;  // lengths ascend, so each search resumes where the shorter one stopped
+    for (int k = 0; k < kNumLengths; ++k) {
+      const float length = static_cast<float>(kKittiSegmentLengthsM[k]);
+      const float threshold = dist[first] + length;
+      while (last < n && !(dist[last] > threshold)) ++last;
+      if (last == n) break;  // no frame that far: this and every longer length are skipped
+      const Eigen::Matrix4d E = est_inverse[last] * est_f_gt_f_inv * gt[last].matrix();
+      sums->count[k] += 1;
+      sums->t_err_per_m[k] += E.block<3, 1>(0, 3).norm() / length;
+      sums->r_err_rad_per_m[k] += RotationAngle(E) / length;
+    }
+  }
+}
+
+KittiErrors Summarise(const SegmentSums& sums, int frames) {
+  KittiErrors errors;
+  errors.frames = frames;
+  double t_sum = 0.0;
+  double r_sum = 0.0;
+  for (int k = 0; k < kNumLengths; ++k) {
+    if (sums.count[k] == 0) continue;
+    LengthErrors length;
+    length.length_m = kKittiSegmentLengthsM[k];
+    length.segments = sums.count[k];
+    length.t_err_pct = 100.0 * sums.t_err_per_m[k] / sums.count[k];
+    length.r_err_deg_per_m = kRadToDeg * sums.r_err_rad_per_m[k] / sums.count[k];
+    errors.per_length.push_back(length);
+    errors.segments += sums.count[k];
+    t_sum += sums.t_err_per_m[k];
+    r_sum += sums.r_err_rad_per_m[k];
+  }
+  if (errors.segments > 0) {  // otherwise both stay empty: no 0/0 NaN (B.1 edge cases)
+    errors.t_err_pct = 100.0 * t_sum / errors.segments;
+    errors.r_err_deg_per_m = kRadToDeg * r_sum / errors.segments;
+  }
+  return errors;
+}
+
+// Umeyama (1991) as evo does it (ga-and-metrics.md B.3): cross-covariance of the centred positions,
+// SVD U D V^T, S = diag(1, 1, -1) when det(U) det(V) < 0, R = U S V^T, c = trace(D S) / var(x),
+// t = mean(y) - c R mean(x). x = estimate, y = ground truth.
+StatusOr<PositionAlignment> Umeyama(const Eigen::Matrix3Xd& x, const Eigen::Matrix3Xd& y,
+                                    bool with_scale) {
+  const double n = static_cast<double>(x.cols());
+  const Eigen::Vector3d mean_x = x.rowwise().mean();
+  const Eigen::Vector3d mean_y = y.rowwise().mean();
+  const Eigen::Matrix3Xd x_centred = x.colwise() - mean_x;
+  const Eigen::Matrix3Xd y_centred = y.colwise() - mean_y;
+  const Eigen::Matrix3d sigma = y_centred * x_centred.transpose() / n;
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(sigma, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Vector3d s = Eigen::Vector3d::Ones();
+  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0.0) s(2) = -1.0;
+  PositionAlignment alignment;
+  alignment.R_gt_est = svd.matrixU() * s.asDiagonal() * svd.matrixV().transpose();
+  if (with_scale) {
+    const double variance_x = x_centred.squaredNorm() / n;
+    if (!(variance_x > 0.0)) {
+      return Status::Error("Sim(3) alignment: the estimate's positions are all equal");
+    }
+    alignment.scale = svd.singularValues().dot(s) / variance_x;
+  }
+  alignment.t_gt_est = mean_y - alignment.scale * alignment.R_gt_est * mean_x;
+  return alignment;
+}
+
+Eigen::Matrix3Xd Positions(const Trajectory& poses) {
+  Eigen::Matrix3Xd positions(3, static_cast<Eigen::Index>(poses.size()));
+  for (std::size_t i = 0; i < poses.size(); ++i) positions.col(i) = poses[i].translation();
+  return positions;
+}
+
+}  // namespace
+
+StatusOr<KittiErrors> ComputeKittiErrors(std::span<const TrajectoryPair> sequences) {
+  SegmentSums sums;
+  int frames = 0;
+  for (std::size_t i = 0; i < sequences.size(); ++i) {
+    const TrajectoryPair& pair = sequences[i];
+    const std::string where = "sequence " + std::to_string(i) + ": ";
+    if (Status s = CheckPair(pair.ground_truth, pair.estimate, where); !s.ok()) return s;
+    AccumulateSequence(pair.ground_truth, pair.estimate, &sums);
+    frames += static_cast<int>(pair.ground_truth.size());
+  }
+  return Summarise(sums, frames);
+}
+
+StatusOr<KittiErrors> ComputeKittiErrors(const Trajectory& ground_truth, const Trajectory& estimate) {
+  const TrajectoryPair pair{ground_truth, estimate};
+  return ComputeKittiErrors(std::span<const TrajectoryPair>(&pair, 1));
+}
+
+std::string_view ToString(Alignment alignment) {
+  switch (alignment) {
+    case Alignment::kSe3: return "se3";
+    case Alignment::kSim3: return "sim3";
+    case Alignment::kNone: return "none";
+  }
+  return "?";
+}
+
+StatusOr<Alignment> ParseAlignment(std::string_view text) {
+  for (Alignment a : {Alignment::kSe3, Alignment::kSim3, Alignment::kNone}) {
+    if (text == ToString(a)) return a;
+  }
+  return Status::Error("unknown alignment '" + std::string(text) + "' (se3, sim3 or none)");
+}
+
+StatusOr<PositionAlignment> AlignPositions(const Trajectory& ground_truth,
+                                           const Trajectory& estimate, Alignment alignment) {
+  if (Status s = CheckPair(ground_truth, estimate, ""); !s.ok()) return s;
+  if (ground_truth.empty()) return Status::Error("no poses to align");
+  if (alignment == Alignment::kNone) return PositionAlignment{};
+  return Umeyama(Positions(estimate), Positions(ground_truth), alignment == Alignment::kSim3);
+}
+
+StatusOr<double> ComputeApeRmse(const Trajectory& ground_truth, const Trajectory& estimate,
+                                Alignment alignment) {
+  StatusOr<PositionAlignment> aligned = AlignPositions(ground_truth, estimate, alignment);
+  if (!aligned.ok()) return aligned.status();
+  double squared_sum = 0.0;
+  for (std::size_t i = 0; i < ground_truth.size(); ++i) {
+    const Eigen::Vector3d p_gt_est =
+        aligned->scale * aligned->R_gt_est * estimate[i].translation() + aligned->t_gt_est;
+    squared_sum += (ground_truth[i].translation() - p_gt_est).squaredNorm();
+  }
+  return std::sqrt(squared_sum / static_cast<double>(ground_truth.size()));
+}
+
+}  // namespace galimo

@@ -4,14 +4,21 @@
 // Both take trajectories of KITTI poses (T_cam0_cami, see common/geometry.hpp), ground truth and
 // estimate with one pose per frame.
 
+#include <array>
 #include <optional>
 #include <span>
+#include <string_view>
 #include <vector>
 
 #include "common/geometry.hpp"
 #include "common/status.hpp"
 
 namespace galimo {
+
+// The devkit's fixed parameters (ga-and-metrics.md B.1): segment lengths [m] and start step [frames].
+inline constexpr std::array<double, 8> kKittiSegmentLengthsM = {100, 200, 300, 400,
+                                                                500, 600, 700, 800};
+inline constexpr int kKittiStepFrames = 10;
 
 // Errors of the segments of one length (devkit lengths 100, 200, ..., 800 m).
 struct LengthErrors {
@@ -35,7 +42,12 @@ struct TrajectoryPair {
   const Trajectory& estimate;
 };
 
-// The KITTI devkit metric, exactly (ga-and-metrics.md B.1). Error if a pair has unequal counts.
+// The KITTI devkit metric, exactly (ga-and-metrics.md B.1). Error if a pair has unequal counts
+// (the message names the sequence index and both counts) or a non-finite pose.
+// Segment selection reproduces the devkit bit for bit: GT-only path distances accumulated in
+// float, a start every 10 frames, last frame = first frame whose distance exceeds start + length
+// strictly. The per-segment errors and their means are computed in double (the devkit rounds them
+// to float, which differs in about the 6th significant digit).
 StatusOr<KittiErrors> ComputeKittiErrors(std::span<const TrajectoryPair> sequences);
 StatusOr<KittiErrors> ComputeKittiErrors(const Trajectory& ground_truth, const Trajectory& estimate);
 
@@ -45,7 +57,23 @@ enum class Alignment {
   kNone,
 };
 
-// RMSE of the position errors after aligning the estimate onto the ground truth [m].
+std::string_view ToString(Alignment alignment);           // "se3", "sim3", "none"
+StatusOr<Alignment> ParseAlignment(std::string_view text);  // the inverse; error names the text
+
+// p_gt ~ scale * R_gt_est * p_est + t_gt_est: the Umeyama alignment of the estimate's positions onto
+// the ground truth's (scale 1 for kSe3; identity for kNone). Same errors as ComputeApeRmse.
+struct PositionAlignment {
+  Eigen::Matrix3d R_gt_est = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t_gt_est = Eigen::Vector3d::Zero();  // [m]
+  double scale = 1.0;
+};
+StatusOr<PositionAlignment> AlignPositions(const Trajectory& ground_truth,
+                                           const Trajectory& estimate, Alignment alignment);
+
+// RMSE of the position errors after aligning the estimate onto the ground truth [m], as evo_ape
+// with -r trans_part (ga-and-metrics.md B.3): Umeyama est -> gt on positions, reflection-corrected.
+// Error on unequal or zero counts, non-finite poses, or (Sim(3)) an estimate whose positions are all
+// equal.
 StatusOr<double> ComputeApeRmse(const Trajectory& ground_truth, const Trajectory& estimate,
                                 Alignment alignment = Alignment::kSe3);
 

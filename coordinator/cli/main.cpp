@@ -21,6 +21,8 @@ int main(int argc, char** argv) {
 
   // Subcommands, one line each (keep this marker: new commands go below it).
   galimo::cli::AddParamsCommand(app, exit_code);
+  galimo::cli::AddMetricCommand(app, exit_code);
+  galimo::cli::AddMetricBench(*bench, exit_code);
 
   try {
     app.parse(argc, argv);
