@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 
 #include "common/cli/cli.hpp"
+#include "worker/frontend/frontend_command.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{
@@ -23,6 +24,8 @@ int main(int argc, char** argv) {
   galimo::cli::AddParamsCommand(app, exit_code);
   galimo::cli::AddMetricCommand(app, exit_code);
   galimo::cli::AddMetricBench(*bench, exit_code);
+  galimo::cli::AddFrontendCommand(app, exit_code);
+  galimo::cli::AddFrontendBench(*bench, exit_code);
 
   try {
     app.parse(argc, argv);

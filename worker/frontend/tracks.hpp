@@ -48,6 +48,10 @@ struct FrontendSequence {
   int image_width = 0;
   int image_height = 0;
   bool has_labels = false;
+  // The original caps the observation history of a track at this many newest observations while
+  // the track (and its id) lives on (limo-original.md 1.2, max_track_length). A consumer that
+  // rebuilds histories from the frames keeps only the newest max_track_length of them.
+  int max_track_length = 100;
   std::vector<FrameTracks> frames;  // one per input frame
 };
 

@@ -1,0 +1,61 @@
+#include "worker/frontend/frontend_pipeline.hpp"
+
+#include <utility>
+
+namespace galimo {
+
+// One frame's depth estimator and dilated label image (empty without labels), kept for one more
+// frame for the newborn tracks' first observations.
+struct FrontendPipeline::FrameContext {
+  LidarDepthEstimator depth;
+  cv::Mat labels;
+};
+
+FrontendPipeline::FrontendPipeline(const FrontendOptions& options,
+                                   const CameraIntrinsics& intrinsics,
+                                   const Eigen::Isometry3d& T_cam0_velo)
+    : options_(options), intrinsics_(intrinsics), T_cam0_velo_(T_cam0_velo),
+      tracker_(options.tracker) {
+  result_.intrinsics = intrinsics;
+  result_.T_cam0_velo = T_cam0_velo;
+  result_.max_track_length = options.tracker.max_track_length;
+}
+
+FrontendPipeline::~FrontendPipeline() = default;
+
+void FrontendPipeline::AddFrame(const cv::Mat& image, const LidarScan& scan, const cv::Mat& labels,
+                                double time_s) {
+  auto current = std::make_unique<FrameContext>(FrameContext{
+      LidarDepthEstimator(options_.depth, scan, T_cam0_velo_, intrinsics_, image.cols, image.rows),
+      labels.empty() ? cv::Mat() : DilateLabels(labels, options_.labels)});
+  const TrackerStep step = tracker_.Track(image);
+  if (previous_) Append(step.newborn_previous, *previous_, &result_.frames.back());
+  result_.frames.push_back(FrameTracks{time_s, {}});
+  Append(step.current, *current, &result_.frames.back());
+  result_.image_width = image.cols;
+  result_.image_height = image.rows;
+  result_.has_labels = !labels.empty();
+  previous_ = std::move(current);
+}
+
+void FrontendPipeline::Append(const std::vector<TrackedPoint>& points, const FrameContext& context,
+                              FrameTracks* frame) const {
+  frame->observations.reserve(frame->observations.size() + points.size());
+  for (const TrackedPoint& p : points) {
+    TrackObservation o;
+    o.track_id = p.track_id;
+    o.u = p.u;
+    o.v = p.v;
+    const DepthEstimate depth = context.depth.Estimate(p.u, p.v);
+    o.depth_m = depth.depth_m;
+    o.depth_kind = depth.kind;
+    if (!context.labels.empty()) {
+      o.label = VoteLabel(context.labels, p.u, p.v, options_.labels.vote_window_px);
+    }
+    frame->observations.push_back(o);
+  }
+}
+
+FrontendSequence FrontendPipeline::TakeResult() { return std::move(result_); }
+
+}  // namespace galimo

@@ -1,0 +1,354 @@
+#include "worker/frontend/lidar_depth.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <utility>
+
+#include <Eigen/Eigenvalues>
+
+#include "common/random.hpp"
+
+namespace galimo {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+bool Fail(std::string* why, const char* message) {
+  if (why != nullptr) *why = message;
+  return false;
+}
+
+// Least-squares plane (weighted centroid, normal = smallest eigenvector of the weighted scatter).
+// `flatness` receives sqrt(middle / largest eigenvalue): near 0 when the points lie on a line.
+Plane FitPlane(const std::vector<Eigen::Vector3d>& points, const std::vector<double>& weights,
+               double* flatness) {
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  double weight_sum = 0.0;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    centroid += weights[i] * points[i];
+    weight_sum += weights[i];
+  }
+  centroid /= weight_sum;
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3d d = points[i] - centroid;
+    scatter += weights[i] * d * d.transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(scatter);  // ascending eigenvalues
+  if (flatness != nullptr) {
+    const double largest = std::max(solver.eigenvalues()(2), 1e-300);
+    *flatness = std::sqrt(std::max(solver.eigenvalues()(1), 0.0) / largest);
+  }
+  Plane plane;
+  plane.normal = solver.eigenvectors().col(0).normalized();
+  plane.offset = -plane.normal.dot(centroid);
+  return plane;
+}
+
+// Plane through three points, empty when they are (nearly) collinear.
+std::optional<Plane> PlaneThrough(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                  const Eigen::Vector3d& c) {
+  const Eigen::Vector3d n = (b - a).cross(c - a);
+  const double norm = n.norm();
+  if (!(norm > 1e-12)) return std::nullopt;
+  Plane plane;
+  plane.normal = n / norm;
+  plane.offset = -plane.normal.dot(a);
+  return plane;
+}
+
+int CountInliers(const std::vector<Eigen::Vector3d>& points, const Plane& plane, double threshold) {
+  int count = 0;
+  for (const Eigen::Vector3d& p : points) count += std::abs(plane.Distance(p)) <= threshold;
+  return count;
+}
+
+// Iterations for probability `p` of drawing one all-inlier triple at inlier ratio w.
+int RequiredIterations(double w, double p, int cap) {
+  const double all_inlier = w * w * w;
+  if (all_inlier >= 1.0) return 1;
+  if (all_inlier <= 0.0) return cap;
+  const double n = std::ceil(std::log(1.0 - p) / std::log(1.0 - all_inlier));
+  return static_cast<int>(std::min<double>(cap, std::max(1.0, n)));
+}
+
+}  // namespace
+
+bool DepthOptions::IsValid(std::string* why) const {
+  if (!(roi_width_px > 0 && roi_width_px <= 100)) return Fail(why, "roi_width_px must be in (0, 100]");
+  if (!(roi_height_px > 0 && roi_height_px <= 100)) return Fail(why, "roi_height_px must be in (0, 100]");
+  if (min_points < 3) return Fail(why, "min_points must be >= 3");
+  if (!(histogram_bin_m > 0)) return Fail(why, "histogram_bin_m must be > 0");
+  if (histogram_min_count < 1) return Fail(why, "histogram_min_count must be >= 1");
+  if (!(min_triangle_cross_norm >= 0 && min_triangle_cross_norm < 1)) {
+    return Fail(why, "min_triangle_cross_norm must be in [0, 1)");
+  }
+  if (!(min_ray_plane_cos >= 0 && min_ray_plane_cos < 1)) return Fail(why, "min_ray_plane_cos must be in [0, 1)");
+  if (!(local_band_fraction >= 0)) return Fail(why, "local_band_fraction must be >= 0");
+  if (!(min_depth_m >= 0)) return Fail(why, "min_depth_m must be >= 0");
+  if (!(max_depth_m > min_depth_m)) return Fail(why, "max_depth_m must be > min_depth_m");
+  if (!(ground_max_z_m > ground_min_z_m)) return Fail(why, "ground_max_z_m must be > ground_min_z_m");
+  if (!(ground_ransac_threshold_m > 0)) return Fail(why, "ground_ransac_threshold_m must be > 0");
+  if (ground_ransac_max_iterations < 1) return Fail(why, "ground_ransac_max_iterations must be >= 1");
+  if (!(ground_ransac_probability > 0 && ground_ransac_probability < 1)) {
+    return Fail(why, "ground_ransac_probability must be in (0, 1)");
+  }
+  if (!(ground_max_tilt_deg > 0 && ground_max_tilt_deg < 90)) {
+    return Fail(why, "ground_max_tilt_deg must be in (0, 90)");
+  }
+  if (!(ground_roi_width_scale >= 1)) return Fail(why, "ground_roi_width_scale must be >= 1");
+  if (!(ground_roi_height_scale >= 1)) return Fail(why, "ground_roi_height_scale must be >= 1");
+  if (!(ground_neighbour_distance_m > 0)) return Fail(why, "ground_neighbour_distance_m must be > 0");
+  return true;
+}
+
+std::optional<Plane> EstimateGroundPlane(const std::vector<Eigen::Vector3d>& points_velo,
+                                         const DepthOptions& options, std::uint64_t seed) {
+  std::vector<Eigen::Vector3d> band;
+  for (const Eigen::Vector3d& p : points_velo) {
+    if (p.z() >= options.ground_min_z_m && p.z() <= options.ground_max_z_m) band.push_back(p);
+  }
+  if (band.size() < 3) return std::nullopt;
+  const double min_normal_z = std::cos(options.ground_max_tilt_deg * kPi / 180.0);
+  Rng rng(seed);
+  std::optional<Plane> best;
+  int best_count = 0;
+  int needed = options.ground_ransac_max_iterations;
+  for (int iteration = 0; iteration < needed; ++iteration) {
+    const std::uint64_t i = rng.UniformIndex(band.size());
+    const std::uint64_t j = rng.UniformIndex(band.size());
+    const std::uint64_t k = rng.UniformIndex(band.size());
+    if (i == j || j == k || i == k) continue;
+    const std::optional<Plane> plane = PlaneThrough(band[i], band[j], band[k]);
+    if (!plane || std::abs(plane->normal.z()) < min_normal_z) continue;
+    const int count = CountInliers(band, *plane, options.ground_ransac_threshold_m);
+    if (count <= best_count) continue;
+    best = plane;
+    best_count = count;
+    needed = RequiredIterations(double(count) / band.size(), options.ground_ransac_probability,
+                                options.ground_ransac_max_iterations);
+  }
+  if (!best) return std::nullopt;
+  // Least-squares refinement on the inliers (the original's ransac_plane_use_refinement).
+  std::vector<Eigen::Vector3d> inliers;
+  for (const Eigen::Vector3d& p : band) {
+    if (std::abs(best->Distance(p)) <= options.ground_ransac_threshold_m) inliers.push_back(p);
+  }
+  Plane refined = FitPlane(inliers, std::vector<double>(inliers.size(), 1.0), nullptr);
+  if (refined.normal.z() < 0) refined = {-refined.normal, -refined.offset};
+  if (refined.normal.z() < min_normal_z) return best;
+  return refined;
+}
+
+LidarDepthEstimator::LidarDepthEstimator(const DepthOptions& options, const LidarScan& scan,
+                                         const Eigen::Isometry3d& T_cam0_velo,
+                                         const CameraIntrinsics& intrinsics, int width, int height)
+    : options_(options), intrinsics_(intrinsics), width_(width), height_(height),
+      pixel_point_(static_cast<std::size_t>(width) * height, -1) {
+  Project(scan, T_cam0_velo);
+  if (options_.use_ground_fallback) {
+    std::vector<Eigen::Vector3d> all_velo;
+    all_velo.reserve(scan.size());
+    for (const LidarPoint& p : scan) all_velo.emplace_back(p.x, p.y, p.z);
+    ground_plane_velo_ = EstimateGroundPlane(all_velo, options_, options_.ground_ransac_seed);
+  }
+  if (ground_plane_velo_) {
+    // n_velo . R^T (p_cam - t) + d = (R n_velo) . p_cam - (R n_velo) . t + d.
+    ground_plane_cam_.normal = T_cam0_velo.linear() * ground_plane_velo_->normal;
+    ground_plane_cam_.offset =
+        ground_plane_velo_->offset - ground_plane_cam_.normal.dot(T_cam0_velo.translation());
+  }
+}
+
+// The per-pixel table keeps the first point (cloud order) that lands in each pixel.
+void LidarDepthEstimator::Project(const LidarScan& scan, const Eigen::Isometry3d& T_cam0_velo) {
+  for (const LidarPoint& p : scan) {
+    const Eigen::Vector3d p_velo(p.x, p.y, p.z);
+    const Eigen::Vector3d p_cam = T_cam0_velo * p_velo;
+    if (!(p_cam.z() > 0.0)) continue;
+    const double u = intrinsics_.fx * p_cam.x() / p_cam.z() + intrinsics_.cx;
+    const double v = intrinsics_.fy * p_cam.y() / p_cam.z() + intrinsics_.cy;
+    const long col = std::lround(u);
+    const long row = std::lround(v);
+    if (col < 0 || row < 0 || col >= width_ || row >= height_) continue;
+    std::int32_t& slot = pixel_point_[static_cast<std::size_t>(row) * width_ + col];
+    if (slot >= 0) continue;
+    slot = static_cast<std::int32_t>(points_cam_.size());
+    points_cam_.push_back(p_cam);
+    points_velo_.push_back(p_velo);
+  }
+}
+
+DepthEstimate LidarDepthEstimator::Estimate(float u, float v) const {
+  if (const std::optional<double> depth = ObjectDepth(u, v)) {
+    return {static_cast<float>(*depth), DepthKind::kObjectPlane};
+  }
+  if (ground_plane_velo_) {
+    if (const std::optional<double> depth = GroundDepth(u, v)) {
+      return {static_cast<float>(*depth), DepthKind::kGround};
+    }
+  }
+  return {};
+}
+
+Eigen::Vector3d LidarDepthEstimator::Ray(float u, float v) const {
+  return {(u - intrinsics_.cx) / intrinsics_.fx, (v - intrinsics_.cy) / intrinsics_.fy, 1.0};
+}
+
+std::vector<int> LidarDepthEstimator::PointsInBox(float u, float v, double width_px,
+                                                  double height_px) const {
+  const int col_lo = std::max(0, static_cast<int>(std::ceil(u - width_px / 2)));
+  const int col_hi = std::min(width_ - 1, static_cast<int>(std::floor(u + width_px / 2)));
+  const int row_lo = std::max(0, static_cast<int>(std::ceil(v - height_px / 2)));
+  const int row_hi = std::min(height_ - 1, static_cast<int>(std::floor(v + height_px / 2)));
+  std::vector<int> points;
+  for (int row = row_lo; row <= row_hi; ++row) {
+    const std::int32_t* line = pixel_point_.data() + static_cast<std::size_t>(row) * width_;
+    for (int col = col_lo; col <= col_hi; ++col) {
+      if (line[col] >= 0) points.push_back(line[col]);
+    }
+  }
+  return points;
+}
+
+namespace {
+
+// Foreground of a box: the points in the first local maximum of the camera-z histogram
+// (HistogramPointDepth::FilterPointsMinDistBlob). Scanning bins from near to far, the peak moves
+// on while the count rises strictly and the scan stops at the first bin below the running maximum
+// (an empty bin always stops it).
+std::vector<int> ForegroundPoints(const std::vector<Eigen::Vector3d>& points_cam,
+                                  const std::vector<int>& box, double bin_m, int min_count) {
+  std::vector<std::pair<long, int>> bins;  // (bin, point), sorted by bin
+  bins.reserve(box.size());
+  for (const int i : box) bins.emplace_back(static_cast<long>(std::floor(points_cam[i].z() / bin_m)), i);
+  std::sort(bins.begin(), bins.end());
+  long peak_bin = bins.front().first;
+  int peak_count = 0;
+  std::size_t at = 0;
+  long bin = bins.front().first;
+  while (at < bins.size() && bins[at].first == bin) {
+    std::size_t end = at;
+    while (end < bins.size() && bins[end].first == bin) ++end;
+    const int count = static_cast<int>(end - at);
+    if (count < peak_count) break;
+    if (count > peak_count) {
+      peak_bin = bin;
+      peak_count = count;
+    }
+    at = end;
+    ++bin;
+  }
+  std::vector<int> foreground;
+  if (peak_count < min_count) return foreground;
+  for (const auto& [b, i] : bins) {
+    if (b == peak_bin) foreground.push_back(i);
+  }
+  return foreground;
+}
+
+// Max-spanning triangle: the two points farthest apart, then the point maximising the sum of
+// squared distances to both (PlaneEstimationCalcMaxSpanningTriangle; we do not skip the last point).
+std::array<int, 3> MaxSpanningTriangle(const std::vector<Eigen::Vector3d>& points_cam,
+                                       const std::vector<int>& set) {
+  std::array<int, 3> corner = {set[0], set[1], set[2]};
+  double best = -1.0;
+  for (std::size_t a = 0; a < set.size(); ++a) {
+    for (std::size_t b = a + 1; b < set.size(); ++b) {
+      const double d = (points_cam[set[a]] - points_cam[set[b]]).squaredNorm();
+      if (d > best) {
+        best = d;
+        corner[0] = set[a];
+        corner[1] = set[b];
+      }
+    }
+  }
+  best = -1.0;
+  for (const int c : set) {
+    if (c == corner[0] || c == corner[1]) continue;
+    const double d = (points_cam[c] - points_cam[corner[0]]).squaredNorm() +
+                     (points_cam[c] - points_cam[corner[1]]).squaredNorm();
+    if (d > best) {
+      best = d;
+      corner[2] = c;
+    }
+  }
+  return corner;
+}
+
+// PlaneEstimationCheckPlanar: every pair of normalised edges must have a cross norm >= threshold.
+bool IsWellShaped(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c,
+                  double threshold) {
+  const Eigen::Vector3d e1 = (b - a).normalized();
+  const Eigen::Vector3d e2 = (c - b).normalized();
+  const Eigen::Vector3d e3 = (a - c).normalized();
+  return e1.cross(e2).norm() >= threshold && e2.cross(e3).norm() >= threshold &&
+         e3.cross(e1).norm() >= threshold;
+}
+
+}  // namespace
+
+std::optional<double> LidarDepthEstimator::ObjectDepth(float u, float v) const {
+  const std::vector<int> box = PointsInBox(u, v, options_.roi_width_px, options_.roi_height_px);
+  if (static_cast<int>(box.size()) < options_.min_points) return std::nullopt;
+  const std::vector<int> foreground =
+      ForegroundPoints(points_cam_, box, options_.histogram_bin_m, options_.histogram_min_count);
+  if (foreground.size() < 3) return std::nullopt;
+  const std::array<int, 3> corner = MaxSpanningTriangle(points_cam_, foreground);
+  const Eigen::Vector3d& a = points_cam_[corner[0]];
+  const Eigen::Vector3d& b = points_cam_[corner[1]];
+  const Eigen::Vector3d& c = points_cam_[corner[2]];
+  if (!IsWellShaped(a, b, c, options_.min_triangle_cross_norm)) return std::nullopt;
+  const std::optional<Plane> plane = PlaneThrough(a, b, c);
+  if (!plane) return std::nullopt;
+  const Eigen::Vector3d ray = Ray(u, v);
+  const double n_dot_ray = plane->normal.dot(ray);
+  if (std::abs(n_dot_ray) < options_.min_ray_plane_cos * ray.norm()) return std::nullopt;
+  // Point on the ray: t * ray with ray.z = 1, so t is the camera z (the depth).
+  const double depth_m = -plane->offset / n_dot_ray;
+  if (!PassesDepthChecks(depth_m, foreground)) return std::nullopt;
+  return depth_m;
+}
+
+std::optional<double> LidarDepthEstimator::GroundDepth(float u, float v) const {
+  const std::vector<int> box =
+      PointsInBox(u, v, options_.roi_width_px * options_.ground_roi_width_scale,
+                  options_.roi_height_px * options_.ground_roi_height_scale);
+  if (static_cast<int>(box.size()) < options_.min_points) return std::nullopt;
+  std::vector<Eigen::Vector3d> points;
+  std::vector<double> weights;
+  for (const int i : box) {
+    const double distance = std::abs(ground_plane_velo_->Distance(points_velo_[i]));
+    if (distance > options_.ground_neighbour_distance_m) return std::nullopt;
+    points.push_back(points_cam_[i]);
+    weights.push_back(1.0 / std::max(distance, 1e-3));
+  }
+  // The M-estimator plane of the original; when the box holds (nearly) one scan line the fit is
+  // undetermined, and the RANSAC plane itself is used.
+  double flatness = 0.0;
+  Plane plane = FitPlane(points, weights, &flatness);
+  if (flatness < 0.1) plane = ground_plane_cam_;
+  const Eigen::Vector3d ray = Ray(u, v);
+  const double n_dot_ray = plane.normal.dot(ray);
+  if (std::abs(n_dot_ray) < 1e-9) return std::nullopt;
+  const double depth_m = -plane.offset / n_dot_ray;
+  if (!PassesDepthChecks(depth_m, box)) return std::nullopt;
+  return depth_m;
+}
+
+bool LidarDepthEstimator::PassesDepthChecks(double depth_m, const std::vector<int>& points) const {
+  if (!std::isfinite(depth_m) || depth_m < options_.min_depth_m || depth_m > options_.max_depth_m) {
+    return false;
+  }
+  double z_min = points_cam_[points.front()].z();
+  double z_max = z_min;
+  for (const int i : points) {
+    z_min = std::min(z_min, points_cam_[i].z());
+    z_max = std::max(z_max, points_cam_[i].z());
+  }
+  const double margin = options_.local_band_fraction * (z_max - z_min);
+  return depth_m >= z_min - margin && depth_m <= z_max + margin;
+}
+
+}  // namespace galimo

@@ -1,0 +1,110 @@
+#pragma once
+// LIDAR depth of an image feature (pure: a scan and calibration in, depths out).
+// Follows the original's monolidar_fusion DepthEstimator as configured for KITTI
+// (limo-original.md 1.3 and 2.2) with the changes fixed in limo-decisions.md (Frontend):
+//   1. scan -> camera 0 (T_cam0_velo), pinhole projection, keep z > 0 inside the image; a per-pixel
+//      table keeps the first point (cloud order) of each pixel;
+//   2. object branch: points in a 6 x 9 px box around the feature (>= 3), foreground = the first
+//      local maximum of a 0.3 m histogram of camera z, plane through the max-spanning triangle of
+//      the foreground, rejected when any pair of normalised edges has a cross norm < 0.1, viewing
+//      ray / plane intersection rejected when |n . r| < 0.1 (grazing), depth kept when in
+//      [min_depth_m, max_depth_m] (paper: 30 m) and in the local band z_min - 0.5 (z_max - z_min)
+//      .. z_max + 0.5 (z_max - z_min) of the foreground;
+//   3. ground fallback: a RANSAC ground plane per scan over every point in the LIDAR z band
+//      [-3.5, -1.0] m (seeded; the original subsampled 6000 points unseeded), 0.2 m threshold,
+//      normal within 10 deg of LIDAR z, least-squares refinement on its inliers; a 12 x 13.5 px box
+//      (>= 3 points), every point within 0.2 m of the plane, a weighted plane fit (weights
+//      1 / distance to the RANSAC plane, both in the LIDAR frame: the original mixed frames here),
+//      ray intersection, the same depth checks.
+// Depth is the camera-0 z of the intersection point [m]. Pixel centres at integers.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "common/kitti/kitti_dataset.hpp"
+#include "worker/frontend/tracks.hpp"
+
+namespace galimo {
+
+struct DepthOptions {
+  double roi_width_px = 6.0;                // object box width [px] (half to each side), (0, 100]
+  double roi_height_px = 9.0;               // object box height [px], (0, 100]
+  int min_points = 3;                       // points a box needs, >= 3
+  double histogram_bin_m = 0.3;             // foreground histogram bin width [m], > 0
+  int histogram_min_count = 1;              // points the foreground bin needs, >= 1
+  double min_triangle_cross_norm = 0.1;     // planarity check on the triangle, [0, 1)
+  double min_ray_plane_cos = 0.1;           // grazing check |n . r| >= this, [0, 1)
+  double local_band_fraction = 0.5;         // local band half-extension (x z range), >= 0
+  double min_depth_m = 0.0;                 // global depth range [m], >= 0
+  double max_depth_m = 30.0;                // (paper: 30 m; the released code used 100 m), > min
+  bool use_ground_fallback = true;          // try the ground plane when the object branch fails
+  double ground_min_z_m = -3.5;             // LIDAR z band of the RANSAC ground points [m]
+  double ground_max_z_m = -1.0;             // (> ground_min_z_m)
+  double ground_ransac_threshold_m = 0.2;   // RANSAC inlier distance [m], > 0
+  int ground_ransac_max_iterations = 600;   // RANSAC iteration cap, >= 1
+  double ground_ransac_probability = 0.99;  // adaptive stop: P(one all-inlier sample), (0, 1)
+  double ground_max_tilt_deg = 10.0;        // ground normal within this of LIDAR z [deg], (0, 90)
+  std::uint64_t ground_ransac_seed = 20180927;  // seed of the galimo::Rng of every scan's RANSAC
+  double ground_roi_width_scale = 2.0;      // ground box = object box x these, >= 1
+  double ground_roi_height_scale = 1.5;     //
+  double ground_neighbour_distance_m = 0.2; // every ground-box point within this of the plane [m]
+
+  bool IsValid(std::string* why) const;
+};
+
+// A plane n . p + d = 0 with |n| = 1.
+struct Plane {
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
+  double offset = 0.0;
+  double Distance(const Eigen::Vector3d& p) const { return normal.dot(p) + offset; }
+};
+
+// RANSAC ground plane in the LIDAR frame over every point in the z band, seeded by `seed`.
+// Empty when fewer than 3 band points or no sample meets the tilt limit.
+std::optional<Plane> EstimateGroundPlane(const std::vector<Eigen::Vector3d>& points_velo,
+                                         const DepthOptions& options, std::uint64_t seed);
+
+struct DepthEstimate {
+  float depth_m = 0.0f;
+  DepthKind kind = DepthKind::kNone;
+};
+
+// Depths for the features of one image from the scan of the same frame. Construction projects the
+// scan and fits the ground plane once; Estimate is then cheap, const and thread-safe.
+class LidarDepthEstimator {
+ public:
+  // Preconditions: options.IsValid(), width, height > 0.
+  LidarDepthEstimator(const DepthOptions& options, const LidarScan& scan,
+                      const Eigen::Isometry3d& T_cam0_velo, const CameraIntrinsics& intrinsics,
+                      int width, int height);
+
+  DepthEstimate Estimate(float u, float v) const;
+
+  const std::optional<Plane>& ground_plane_velo() const { return ground_plane_velo_; }
+  int num_projected_points() const { return static_cast<int>(points_cam_.size()); }
+
+ private:
+  void Project(const LidarScan& scan, const Eigen::Isometry3d& T_cam0_velo);
+  std::vector<int> PointsInBox(float u, float v, double width_px, double height_px) const;
+  std::optional<double> ObjectDepth(float u, float v) const;
+  std::optional<double> GroundDepth(float u, float v) const;
+  bool PassesDepthChecks(double depth_m, const std::vector<int>& points) const;
+  Eigen::Vector3d Ray(float u, float v) const;  // (x/z, y/z, 1) of the pixel
+
+  DepthOptions options_;
+  CameraIntrinsics intrinsics_;
+  int width_ = 0;
+  int height_ = 0;
+  std::vector<Eigen::Vector3d> points_cam_;   // projected points, camera-0 frame
+  std::vector<Eigen::Vector3d> points_velo_;  // the same points, LIDAR frame
+  std::vector<std::int32_t> pixel_point_;     // per pixel (row-major): first point index or -1
+  std::optional<Plane> ground_plane_velo_;
+  Plane ground_plane_cam_;  // the same plane in the camera-0 frame (valid with ground_plane_velo_)
+};
+
+}  // namespace galimo

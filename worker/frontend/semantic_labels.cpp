@@ -1,0 +1,59 @@
+#include "worker/frontend/semantic_labels.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace galimo {
+
+bool LabelOptions::IsValid(std::string* why) const {
+  auto fail = [why](const char* message) {
+    if (why != nullptr) *why = message;
+    return false;
+  };
+  if (dilation_half_kernel_px < 0 || dilation_half_kernel_px > 50) {
+    return fail("dilation_half_kernel_px must be in [0, 50]");
+  }
+  if (vote_window_px < 1 || vote_window_px > 15 || vote_window_px % 2 == 0) {
+    return fail("vote_window_px must be odd in [1, 15]");
+  }
+  for (const std::uint8_t label : dilated_labels) {
+    if (label == 255) return fail("dilated_labels: ids must be in [0, 254]");
+  }
+  return true;
+}
+
+cv::Mat DilateLabels(const cv::Mat& labels, const LabelOptions& options) {
+  cv::Mat lut(1, 256, CV_8U, cv::Scalar(0));
+  for (const std::uint8_t label : options.dilated_labels) lut.at<std::uint8_t>(label) = label + 1;
+  cv::Mat shifted;
+  cv::LUT(labels, lut, shifted);
+  const int side = 2 * options.dilation_half_kernel_px + 1;
+  cv::Mat grown;
+  cv::dilate(shifted, grown, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(side, side)));
+  cv::Mat out = labels.clone();
+  const cv::Mat mask = grown > 0;
+  cv::subtract(grown, cv::Scalar(1), grown);
+  grown.copyTo(out, mask);
+  return out;
+}
+
+std::uint8_t VoteLabel(const cv::Mat& labels, float u, float v, int window_px) {
+  const int half = window_px / 2;
+  const int col = static_cast<int>(std::lround(u));
+  const int row = static_cast<int>(std::lround(v));
+  std::array<int, 256> counts{};
+  for (int r = std::max(0, row - half); r <= std::min(labels.rows - 1, row + half); ++r) {
+    const std::uint8_t* line = labels.ptr<std::uint8_t>(r);
+    for (int c = std::max(0, col - half); c <= std::min(labels.cols - 1, col + half); ++c) {
+      ++counts[line[c]];
+    }
+  }
+  // max_element returns the first maximum: the smallest id among ties.
+  return static_cast<std::uint8_t>(std::max_element(counts.begin(), counts.end()) - counts.begin());
+}
+
+}  // namespace galimo
