@@ -1,0 +1,10 @@
+# Backend tests: a simulated scene with known truth (simulated_scene.cpp), the pure backend, and
+# (label e2e) the limo evaluator on a generated sequence.
+
+galimo_add_library(galimo_backend_testing
+  SOURCES simulated_scene.cpp
+  DEPS Eigen3::Eigen opencv_core)
+
+galimo_add_test(backend_test
+  SOURCES backend_test.cpp landmark_selection_test.cpp motion_prior_test.cpp
+  DEPS galimo_backend galimo_backend_testing)

@@ -1,0 +1,88 @@
+// The motion prior: PnP + epipolar on exact and noisy data, and both fallbacks.
+
+#include <gtest/gtest.h>
+
+#include "common/random.hpp"
+#include "worker/backend/motion_prior.hpp"
+
+namespace galimo::backend {
+namespace {
+
+const CameraIntrinsics kCamera{718.856, 718.856, 607.1928, 185.2157};
+
+Eigen::Isometry3d TrueMotion() {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(0.02, Eigen::Vector3d(0.1, 1, 0.05).normalized()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(0.05, -0.01, -0.9);  // points come closer: driving forward
+  return T;
+}
+
+Eigen::Vector2d Project(const Eigen::Vector3d& p) {
+  return {kCamera.fx * p.x() / p.z() + kCamera.cx, kCamera.fy * p.y() / p.z() + kCamera.cy};
+}
+
+// n random points, a share with depth, pixel noise sigma; `outliers` correspondences moved.
+std::vector<PriorCorrespondence> Correspondences(int n, double depth_share, double sigma_px,
+                                                 int outliers, std::uint64_t seed = 3) {
+  Rng rng(seed);
+  std::vector<PriorCorrespondence> out;
+  while (static_cast<int>(out.size()) < n) {
+    const Eigen::Vector3d p(rng.Uniform(-15, 15), rng.Uniform(-3, 1.6), rng.Uniform(4, 40));
+    const Eigen::Vector2d a = Project(p), b = Project(TrueMotion() * p);
+    if (a.x() < 0 || a.x() > 1241 || b.x() < 0 || b.x() > 1241 || b.y() < 0 || b.y() > 376) continue;
+    PriorCorrespondence c;
+    c.uv_prev = a + sigma_px * Eigen::Vector2d(rng.Normal(), rng.Normal());
+    c.uv_cur = b + sigma_px * Eigen::Vector2d(rng.Normal(), rng.Normal());
+    c.depth_prev_m = rng.Bernoulli(depth_share) ? p.z() : 0.0;
+    if (static_cast<int>(out.size()) < outliers) c.uv_cur += Eigen::Vector2d(rng.Uniform(20, 60), 5);
+    out.push_back(c);
+  }
+  return out;
+}
+
+double TranslationError(const Eigen::Isometry3d& T) {
+  return (T.translation() - TrueMotion().translation()).norm();
+}
+
+TEST(MotionPriorTest, PnpWithEpipolarRecoversTheMotionDespiteOutliers) {
+  const auto c = Correspondences(400, 0.5, 0.5, 40);
+  const MotionPriorResult r = EstimateMotionPrior(c, kCamera, {}, {});
+  ASSERT_EQ(r.kind, PriorKind::kPnpEpipolar);
+  EXPECT_LT(TranslationError(r.T_cur_prev), 0.02);
+  EXPECT_LT(Eigen::AngleAxisd(r.T_cur_prev.linear() * TrueMotion().linear().transpose()).angle(), 1e-3);
+  EXPECT_GT(r.pnp_inliers, 150);
+}
+
+TEST(MotionPriorTest, ExactDataGiveTheExactMotion) {
+  const MotionPriorResult r = EstimateMotionPrior(Correspondences(200, 0.5, 0.0, 0), kCamera, {}, {});
+  ASSERT_EQ(r.kind, PriorKind::kPnpEpipolar);
+  EXPECT_LT(TranslationError(r.T_cur_prev), 1e-6);
+}
+
+TEST(MotionPriorTest, WithoutDepthTheEssentialFallbackUsesTheKeyframeSpeed) {
+  MotionPriorContext context;
+  context.keyframe_speed_mps = 9.0;
+  context.dt_s = 0.1;
+  const MotionPriorResult r = EstimateMotionPrior(Correspondences(300, 0.0, 0.3, 0), kCamera, {}, context);
+  ASSERT_EQ(r.kind, PriorKind::kEssential);
+  EXPECT_NEAR(r.T_cur_prev.translation().norm(), 0.9, 1e-9);
+  EXPECT_GT(r.T_cur_prev.translation().normalized().dot(TrueMotion().translation().normalized()), 0.99);
+}
+
+TEST(MotionPriorTest, TooFewCorrespondencesFallBackToConstantVelocity) {
+  MotionPriorContext context;
+  context.last_motion = TrueMotion();
+  const MotionPriorResult r = EstimateMotionPrior(Correspondences(5, 0.5, 0.3, 0), kCamera, {}, context);
+  EXPECT_EQ(r.kind, PriorKind::kConstantVelocity);
+  EXPECT_TRUE(r.T_cur_prev.isApprox(TrueMotion()));
+}
+
+TEST(MotionPriorTest, RepeatedCallsAreBitIdentical) {
+  const auto c = Correspondences(400, 0.5, 0.5, 40);
+  const MotionPriorResult a = EstimateMotionPrior(c, kCamera, {}, {});
+  const MotionPriorResult b = EstimateMotionPrior(c, kCamera, {}, {});
+  EXPECT_EQ(0, std::memcmp(a.T_cur_prev.matrix().data(), b.T_cur_prev.matrix().data(), 16 * sizeof(double)));
+}
+
+}  // namespace
+}  // namespace galimo::backend

@@ -1,0 +1,79 @@
+#include "worker/backend/backend_options.hpp"
+
+namespace galimo {
+namespace {
+
+// Sets *why to "<field> ..." and returns false when the condition does not hold.
+bool Check(bool condition, const char* message, std::string* why) {
+  if (!condition && why) *why = message;
+  return condition;
+}
+
+}  // namespace
+
+bool MotionPriorOptions::IsValid(std::string* why) const {
+  return Check(min_pnp_points >= 4, "prior.min_pnp_points must be >= 4", why) &&
+         Check(min_pnp_inliers >= 4, "prior.min_pnp_inliers must be >= 4", why) &&
+         Check(pnp_ransac_threshold_px > 0, "prior.pnp_ransac_threshold_px must be > 0", why) &&
+         Check(pnp_ransac_iterations >= 1, "prior.pnp_ransac_iterations must be >= 1", why) &&
+         Check(pnp_ransac_confidence > 0 && pnp_ransac_confidence < 1,
+               "prior.pnp_ransac_confidence must be in (0, 1)", why) &&
+         Check(reprojection_loss_px > 0, "prior.reprojection_loss_px must be > 0", why) &&
+         Check(epipolar_loss_px > 0, "prior.epipolar_loss_px must be > 0", why) &&
+         Check(epipolar_weight >= 0, "prior.epipolar_weight must be >= 0", why) &&
+         Check(max_epipolar_points >= 0, "prior.max_epipolar_points must be >= 0", why) &&
+         Check(max_iterations >= 1, "prior.max_iterations must be >= 1", why) &&
+         Check(min_essential_points >= 5, "prior.min_essential_points must be >= 5", why) &&
+         Check(essential_min_flow_px >= 0, "prior.essential_min_flow_px must be >= 0", why) &&
+         Check(essential_threshold_px > 0, "prior.essential_threshold_px must be > 0", why) &&
+         Check(essential_confidence > 0 && essential_confidence < 1,
+               "prior.essential_confidence must be in (0, 1)", why) &&
+         Check(prior_speed_mps >= 0, "prior.prior_speed_mps must be >= 0", why);
+}
+
+bool KeyframeOptions::IsValid(std::string* why) const {
+  return Check(min_mean_flow_px >= 0, "keyframes.min_mean_flow_px must be >= 0", why) &&
+         Check(critical_rotation_rad > 0, "keyframes.critical_rotation_rad must be > 0", why) &&
+         Check(time_between_keyframes_s > 0, "keyframes.time_between_keyframes_s must be > 0", why) &&
+         Check(max_window_size >= 3, "keyframes.max_window_size must be >= 3", why) &&
+         Check(min_window_size >= 2 && min_window_size <= max_window_size,
+               "keyframes.min_window_size must be in [2, max_window_size]", why) &&
+         Check(min_connecting_landmarks >= 0, "keyframes.min_connecting_landmarks must be >= 0", why);
+}
+
+bool LandmarkOptions::IsValid(std::string* why) const {
+  return Check(forced_ground_per_keyframe >= 0, "landmarks.forced_ground_per_keyframe must be >= 0", why) &&
+         Check(voxel_x_m > 0 && voxel_y_m > 0 && voxel_z_m > 0, "landmarks.voxel_*_m must be > 0", why) &&
+         Check(near_max_m > 0 && far_min_m >= near_max_m,
+               "landmarks.near_max_m must be > 0 and <= far_min_m", why) &&
+         Check(min_height_m < max_height_m, "landmarks.min_height_m must be < max_height_m", why) &&
+         Check(min_triangulation_rays >= 2, "landmarks.min_triangulation_rays must be >= 2", why) &&
+         Check(min_triangulation_angle_rad >= 0, "landmarks.min_triangulation_angle_rad must be >= 0", why) &&
+         Check(min_cheirality_z_m >= 0.01, "landmarks.min_cheirality_z_m must be >= 0.01", why);
+}
+
+bool BundleAdjustmentOptions::IsValid(std::string* why) const {
+  return Check(reprojection_loss_px > 0, "ba.reprojection_loss_px must be > 0", why) &&
+         Check(depth_loss_m > 0, "ba.depth_loss_m must be > 0", why) &&
+         Check(ground_huber_m > 0, "ba.ground_huber_m must be > 0", why) &&
+         Check(ground_weight >= 0, "ba.ground_weight must be >= 0", why) &&
+         Check(ground_range_m > 0, "ba.ground_range_m must be > 0", why) &&
+         Check(camera_height_m > 0, "ba.camera_height_m must be > 0", why) &&
+         Check(scale_weight >= 0, "ba.scale_weight must be >= 0", why) &&
+         Check(plane_regularization_weight >= 0, "ba.plane_regularization_weight must be >= 0", why) &&
+         Check(trimming_rounds >= 0 && trimming_rounds <= 10, "ba.trimming_rounds must be in [0, 10]", why) &&
+         Check(trimming_iterations >= 1 && trimming_retry_iterations >= 1,
+               "ba.trimming_iterations and ba.trimming_retry_iterations must be >= 1", why) &&
+         Check(min_groups_for_trimming >= 1, "ba.min_groups_for_trimming must be >= 1", why) &&
+         Check(max_iterations >= 1, "ba.max_iterations must be >= 1", why) &&
+         Check(function_tolerance > 0, "ba.function_tolerance must be > 0", why) &&
+         Check(num_threads >= 1, "ba.num_threads must be >= 1", why);
+}
+
+bool BackendOptions::IsValid(std::string* why) const {
+  return prior.IsValid(why) && keyframes.IsValid(why) && landmarks.IsValid(why) &&
+         ba.IsValid(why) && Check(max_speed_mps > 0, "max_speed_mps must be > 0", why) &&
+         Check(max_constant_velocity_frames >= 1, "max_constant_velocity_frames must be >= 1", why);
+}
+
+}  // namespace galimo

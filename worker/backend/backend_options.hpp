@@ -1,0 +1,114 @@
+#pragma once
+// Options of the LIMO backend stages (pure). Defaults are the original's 2018 launch values
+// (limo-original.md 2.1, launch 2018-2019-04 column) and its hard-coded constants; the five tuned
+// values are NOT here: they come only from galimo::LimoParams (common/params/limo_params.hpp).
+//
+// Frames: everything is expressed in camera-0 coordinates (x right, y down, z forward). The
+// original worked in a vehicle frame (x forward, z up) 0.31 m above the road; where a constant
+// of the original refers to an axis of that frame, the comment says which camera axis we use.
+
+#include <cstdint>
+#include <string>
+
+namespace galimo {
+
+// The paper's frame-to-frame motion estimator (limo-decisions.md "Motion prior").
+struct MotionPriorOptions {
+  int min_pnp_points = 12;             // features with depth needed to try PnP, [4, inf)
+  int min_pnp_inliers = 10;            // RANSAC PnP inliers needed to accept it, [4, inf)
+  double pnp_ransac_threshold_px = 2.0;  // RANSAC inlier threshold [px], (0, inf)
+  int pnp_ransac_iterations = 100;     // RANSAC iteration cap (no time limit), [1, inf)
+  double pnp_ransac_confidence = 0.999;  // RANSAC confidence, (0, 1)
+  double reprojection_loss_px = 1.6;   // Cauchy scale of reprojection errors [px] (paper eq. 1-2; the BA's value)
+  double epipolar_loss_px = 1.6;       // Cauchy scale of Sampson epipolar errors [px] (paper eq. 3)
+  double epipolar_weight = 1.0;        // loss weight of each epipolar residual, [0, inf)
+  int max_epipolar_points = 1000;      // cap on epipolar residuals per frame (evenly strided), [0, inf)
+  int max_iterations = 20;             // Ceres iterations of the refinement, [1, inf)
+  int min_essential_points = 8;        // correspondences needed for the 5-point fallback, [5, inf)
+  double essential_min_flow_px = 5.0;  // below this mean flow the 5-point fallback gives zero motion (original 1.5 step 2)
+  double essential_threshold_px = 2.0;   // RANSAC threshold of findEssentialMat [px] (original)
+  double essential_confidence = 0.999;   // RANSAC confidence of findEssentialMat (original)
+  double prior_speed_mps = 5.0;        // speed of the 5-point fallback before two keyframes exist [m/s] (launch 5)
+  std::uint64_t ransac_seed = 0x5eed;  // seed of OpenCV's RNG, reset before every RANSAC call
+
+  bool IsValid(std::string* why) const;
+};
+
+// Keyframe selection and the sliding window (original 1.6 steps 1 and 3a).
+struct KeyframeOptions {
+  double min_mean_flow_px = 5.0;             // "min_median_flow": mean flow vs the last KF must exceed this [px]
+  double critical_rotation_rad = 0.03;       // rotation vs the last KF that makes a KF [rad]
+  double time_between_keyframes_s = 0.3;     // time since the last KF that makes a KF [s]; BA period x 0.98
+  int max_window_size = 12;                  // "max_size_optimization_window": most active KFs, [3, inf)
+  int min_window_size = 3;                   // the newest (min - 1) KFs always stay active, [2, max]
+  int min_connecting_landmarks = 18;         // an active KF shares MORE than this many landmarks with the newest, [0, inf)
+
+  bool IsValid(std::string* why) const;
+};
+
+// Landmark creation and selection (original 1.6 steps 2 and 3c).
+struct LandmarkOptions {
+  int forced_ground_per_keyframe = 50;  // "AddDepth": nearest ground landmarks kept per active KF, [0, inf)
+  double voxel_x_m = 0.5;               // voxel edge along camera x [m] (vehicle y)
+  double voxel_y_m = 0.3;               // voxel edge along camera y [m] (vehicle z, vertical)
+  double voxel_z_m = 0.5;               // voxel edge along camera z [m] (vehicle x)
+  double near_max_m = 15.0;             // "roi_middle": near bin is <= this far from the KF path [m]
+  double far_min_m = 40.0;              // "roi_far": far bin is beyond this distance from the KF path [m]
+  double min_height_m = -20.0;          // candidates' height (-y in the newest KF) must be in [min, max] [m]
+  double max_height_m = 100.0;
+  int min_triangulation_rays = 2;       // rays (active KFs) needed to triangulate a landmark without depth, [2, inf)
+  double min_triangulation_angle_rad = 0.002;  // our guard: widest ray pair must exceed this (original: none)
+  double min_cheirality_z_m = 0.01;     // camera z a selected landmark needs in every active KF [m] (reprojection validity)
+  std::uint64_t middle_bin_seed = 0x11110;  // seed of the middle-bin draw; mixed with the KF index
+
+  bool IsValid(std::string* why) const;
+};
+
+// Residuals, regularisers and the solver of the window bundle adjustment (original 1.6 d-g, 1.7, 1.8).
+struct BundleAdjustmentOptions {
+  double reprojection_loss_px = 1.6;      // "robust_loss_reprojection_thres": Cauchy scale [px]
+  double depth_loss_m = 0.16;             // "robust_loss_depth_thres": Cauchy scale [m]
+  double ground_huber_m = 0.1;            // Huber scale of the ground-plane height residual [m]
+  double ground_weight = 10.0;            // ground residual weight at distance 0, falling linearly ...
+  double ground_range_m = 25.0;           // ... to 0 at this KF distance [m]
+  double camera_height_m = 1.65;          // initial plane distance of every KF (KITTI camera 0; original 0.31 for its vehicle frame)
+  double scale_weight = 1000.0;           // scale term: this / (n_depth + n_gp), or this when scale is unobserved
+  int scale_observed_count = 10;          // n_depth or n_gp above this means scale is observed
+  int ground_count_no_scale = 30;         // with at least this many gp residuals, no scale term
+  double plane_regularization_weight = 10.0;  // addGroundplaneRegularization weight (x3 normal, x1 distance, x2 motion, x1 up)
+  int min_depth_for_free_plane = 10;      // fewer depth residuals: plane distances held constant
+  int trimming_rounds = 1;                // "outlier_rejection_num_iterations", [0, 10]
+  int trimming_iterations = 2;            // Ceres iterations per trimming round (6 if the cost did not drop)
+  int trimming_retry_iterations = 6;
+  int min_landmarks_for_trimming = 100;   // trim only if MORE landmarks are selected
+  int min_groups_for_trimming = 30;       // trim a residual type only if it has at least this many landmarks
+  int max_iterations = 100;               // iterations of the final solve (no time limit)
+  double function_tolerance = 1e-4;       // Ceres function tolerance of every solve (our stop rule in place of the 0.4 s wall-clock limit; Ceres default 1e-6)
+  int num_threads = 1;                    // fixed Ceres thread count (determinism)
+
+  bool IsValid(std::string* why) const;
+};
+
+enum class PoseOutput {
+  kOnline,   // what the original wrote: each KF as optimised when newest, other frames their prior
+  kRefined,  // final optimised KF poses, in-between frames re-chained on their online motion
+};
+
+struct BackendOptions {
+  MotionPriorOptions prior;
+  KeyframeOptions keyframes;
+  LandmarkOptions landmarks;
+  BundleAdjustmentOptions ba;
+  // LIMO's own clamps of the tuned values (MonoLidar.rosif, ga-and-metrics.md A.2): bins to
+  // [10, 5000], quantile to [0.01, 1]. The original applied them to everything the GA sent, so a
+  // decoded 0 landmarks means 10 there; set false to run the raw values.
+  bool apply_rosif_clamps = true;
+  // A frame whose motion exceeds this speed is a divergence (the run stops estimating) [m/s].
+  double max_speed_mps = 80.0;
+  // This many consecutive constant-velocity priors mean tracking is lost for good, [1, inf).
+  int max_constant_velocity_frames = 30;
+
+  bool IsValid(std::string* why) const;
+};
+
+}  // namespace galimo

@@ -1,0 +1,112 @@
+#include "worker/backend/motion_prior.hpp"
+
+#include <cmath>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/core/eigen.hpp>
+
+namespace galimo::backend {
+namespace {
+
+cv::Matx33d CameraMatrix(const CameraIntrinsics& k) {
+  return {k.fx, 0.0, k.cx, 0.0, k.fy, k.cy, 0.0, 0.0, 1.0};
+}
+
+Eigen::Isometry3d ToIsometry(const cv::Mat& R, const cv::Mat& t) {
+  Eigen::Matrix3d R_e;
+  Eigen::Vector3d t_e;
+  cv::cv2eigen(R, R_e);
+  cv::cv2eigen(t, t_e);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = R_e;
+  T.translation() = t_e;
+  return T;
+}
+
+// RANSAC PnP on the features with depth in the previous frame; empty when it fails.
+std::optional<MotionPriorResult> PnpPrior(const std::vector<PriorCorrespondence>& correspondences,
+                                          const CameraIntrinsics& k,
+                                          const MotionPriorOptions& options) {
+  std::vector<cv::Point3d> points_prev;
+  std::vector<cv::Point2d> pixels_cur;
+  std::vector<int> index;
+  for (int i = 0; i < static_cast<int>(correspondences.size()); ++i) {
+    const PriorCorrespondence& c = correspondences[i];
+    if (c.depth_prev_m <= 0.0) continue;
+    const double d = c.depth_prev_m;
+    points_prev.emplace_back((c.uv_prev.x() - k.cx) / k.fx * d, (c.uv_prev.y() - k.cy) / k.fy * d, d);
+    pixels_cur.emplace_back(c.uv_cur.x(), c.uv_cur.y());
+    index.push_back(i);
+  }
+  if (static_cast<int>(points_prev.size()) < options.min_pnp_points) return std::nullopt;
+  cv::setRNGSeed(static_cast<int>(options.ransac_seed));
+  cv::Mat rvec, tvec;
+  std::vector<int> inliers;
+  const bool ok = cv::solvePnPRansac(points_prev, pixels_cur, CameraMatrix(k), cv::noArray(), rvec,
+                                     tvec, false, options.pnp_ransac_iterations,
+                                     static_cast<float>(options.pnp_ransac_threshold_px),
+                                     options.pnp_ransac_confidence, inliers, cv::SOLVEPNP_EPNP);
+  if (!ok || static_cast<int>(inliers.size()) < options.min_pnp_inliers) return std::nullopt;
+  cv::Mat R;
+  cv::Rodrigues(rvec, R);
+  const Eigen::Isometry3d T_init = ToIsometry(R, tvec);
+  if (!T_init.matrix().allFinite()) return std::nullopt;
+  std::vector<int> inlier_correspondences;
+  for (int i : inliers) inlier_correspondences.push_back(index[i]);
+  MotionPriorResult result;
+  result.kind = PriorKind::kPnpEpipolar;
+  result.pnp_inliers = static_cast<int>(inliers.size());
+  result.T_cur_prev = RefineMotion(correspondences, inlier_correspondences, k, options, T_init);
+  return result;
+}
+
+// 5-point essential matrix, translation scaled by the recent KF speed (original 1.5).
+std::optional<MotionPriorResult> EssentialPrior(
+    const std::vector<PriorCorrespondence>& correspondences, const CameraIntrinsics& k,
+    const MotionPriorOptions& options, const MotionPriorContext& context) {
+  if (static_cast<int>(correspondences.size()) < options.min_essential_points) return std::nullopt;
+  std::vector<cv::Point2d> prev, cur;
+  double flow_sum = 0.0;
+  for (const PriorCorrespondence& c : correspondences) {
+    prev.emplace_back(c.uv_prev.x(), c.uv_prev.y());
+    cur.emplace_back(c.uv_cur.x(), c.uv_cur.y());
+    flow_sum += (c.uv_cur - c.uv_prev).norm();
+  }
+  MotionPriorResult result;
+  result.kind = PriorKind::kEssential;
+  // Standstill (original step 2): no reliable epipolar geometry, so no motion.
+  if (flow_sum / correspondences.size() < options.essential_min_flow_px) return result;
+  cv::setRNGSeed(static_cast<int>(options.ransac_seed));
+  cv::Mat mask;
+  const cv::Mat E = cv::findEssentialMat(prev, cur, CameraMatrix(k), cv::RANSAC,
+                                         options.essential_confidence,
+                                         options.essential_threshold_px, mask);
+  if (E.rows < 3 || E.cols != 3) return std::nullopt;
+  cv::Mat R, t;
+  const int good = cv::recoverPose(E.rowRange(0, 3), prev, cur, CameraMatrix(k), R, t, mask);
+  if (good < options.min_essential_points) return std::nullopt;
+  const double speed = context.keyframe_speed_mps.value_or(options.prior_speed_mps);
+  result.T_cur_prev = ToIsometry(R, t);
+  result.T_cur_prev.translation() *= speed * context.dt_s;
+  if (!result.T_cur_prev.matrix().allFinite()) return std::nullopt;
+  return result;
+}
+
+}  // namespace
+
+MotionPriorResult EstimateMotionPrior(const std::vector<PriorCorrespondence>& correspondences,
+                                      const CameraIntrinsics& intrinsics,
+                                      const MotionPriorOptions& options,
+                                      const MotionPriorContext& context) {
+  if (auto pnp = PnpPrior(correspondences, intrinsics, options)) return *pnp;
+  if (auto essential = EssentialPrior(correspondences, intrinsics, options, context)) {
+    return *essential;
+  }
+  MotionPriorResult result;
+  result.kind = PriorKind::kConstantVelocity;
+  result.T_cur_prev = context.last_motion;
+  return result;
+}
+
+}  // namespace galimo::backend

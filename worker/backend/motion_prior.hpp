@@ -1,0 +1,37 @@
+#pragma once
+// The per-frame motion prior (pure, internal): the paper's PnP + epipolar estimator initialised by
+// RANSAC PnP, with the 5-point essential-matrix and constant-velocity fallbacks
+// (limo-decisions.md "Motion prior").
+
+#include <optional>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "common/kitti/kitti_dataset.hpp"
+#include "worker/backend/backend.hpp"
+#include "worker/backend/backend_options.hpp"
+#include "worker/backend/optimization.hpp"
+
+namespace galimo::backend {
+
+struct MotionPriorContext {
+  Eigen::Isometry3d last_motion = Eigen::Isometry3d::Identity();  // T_prev_prevprev (constant velocity)
+  double dt_s = 0.1;                        // time from the previous to the current frame [s]
+  std::optional<double> keyframe_speed_mps;  // speed between the two newest KFs, once they exist
+};
+
+struct MotionPriorResult {
+  PriorKind kind = PriorKind::kConstantVelocity;
+  Eigen::Isometry3d T_cur_prev = Eigen::Isometry3d::Identity();
+  int pnp_inliers = 0;
+};
+
+// Motion of the camera from the previous to the current frame. Deterministic: OpenCV's RNG is
+// reset to options.ransac_seed before every RANSAC call (it is thread-local).
+MotionPriorResult EstimateMotionPrior(const std::vector<PriorCorrespondence>& correspondences,
+                                      const CameraIntrinsics& intrinsics,
+                                      const MotionPriorOptions& options,
+                                      const MotionPriorContext& context);
+
+}  // namespace galimo::backend

@@ -1,0 +1,591 @@
+// Every Ceres cost functor of the backend (autodiff), the per-frame motion refinement and the
+// trimmed window bundle adjustment. Kept in one translation unit: autodiff instantiation is the
+// slowest part of the build.
+
+#include "worker/backend/optimization.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <set>
+#include <utility>
+
+#include <ceres/ceres.h>
+#include <ceres/product_manifold.h>
+#include <ceres/rotation.h>
+
+namespace galimo::backend {
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// Motion prior functors. Parameters: angle-axis aa[3] and t[3] of T_cur_prev.
+
+// Paper eq. 1-2: a point with LIDAR depth in the previous frame, reprojected into the current one.
+struct PriorReprojectionCost {
+  PriorReprojectionCost(const Eigen::Vector3d& p_prev, const Eigen::Vector2d& uv_cur,
+                        const CameraIntrinsics& k)
+      : p_prev_(p_prev), uv_cur_(uv_cur), k_(k) {}
+
+  template <class T>
+  bool operator()(const T* aa, const T* t, T* residual) const {
+    const T p_prev[3] = {T(p_prev_.x()), T(p_prev_.y()), T(p_prev_.z())};
+    T p_cur[3];
+    ceres::AngleAxisRotatePoint(aa, p_prev, p_cur);
+    for (int i = 0; i < 3; ++i) p_cur[i] += t[i];
+    // Clamp instead of failing: a failed evaluation at the initial point would abort the solve.
+    const T z = p_cur[2] < T(0.01) ? T(0.01) : p_cur[2];
+    residual[0] = T(k_.fx) * p_cur[0] / z + T(k_.cx) - T(uv_cur_.x());
+    residual[1] = T(k_.fy) * p_cur[1] / z + T(k_.cy) - T(uv_cur_.y());
+    return true;
+  }
+
+  Eigen::Vector3d p_prev_;
+  Eigen::Vector2d uv_cur_;
+  CameraIntrinsics k_;
+};
+
+// Paper eq. 3, as the Sampson distance of x_cur^T E x_prev = 0 with E = [t]x R, in pixels (scaled
+// by the mean focal length) so that the Cauchy scale reads in pixels. Sampson rather than the
+// algebraic error: it does not shrink with |t|, so it cannot pull the translation to zero.
+struct PriorEpipolarCost {
+  PriorEpipolarCost(const Eigen::Vector3d& x_prev, const Eigen::Vector3d& x_cur, double focal_px)
+      : x_prev_(x_prev), x_cur_(x_cur), focal_px_(focal_px) {}
+
+  template <class T>
+  bool operator()(const T* aa, const T* t, T* residual) const {
+    const T x1[3] = {T(x_prev_.x()), T(x_prev_.y()), T(1.0)};
+    const T x2[3] = {T(x_cur_.x()), T(x_cur_.y()), T(1.0)};
+    T r_x1[3];
+    ceres::AngleAxisRotatePoint(aa, x1, r_x1);
+    T e_x1[3];  // E x1 = t x (R x1)
+    ceres::CrossProduct(t, r_x1, e_x1);
+    T x2_cross_t[3];  // E^T x2 = R^T (x2 x t)
+    ceres::CrossProduct(x2, t, x2_cross_t);
+    const T minus_aa[3] = {-aa[0], -aa[1], -aa[2]};
+    T et_x2[3];
+    ceres::AngleAxisRotatePoint(minus_aa, x2_cross_t, et_x2);
+    const T numerator = ceres::DotProduct(x2, e_x1);
+    const T denominator = e_x1[0] * e_x1[0] + e_x1[1] * e_x1[1] + et_x2[0] * et_x2[0] +
+                          et_x2[1] * et_x2[1] + T(1e-12);
+    residual[0] = T(focal_px_) * numerator / sqrt(denominator);
+    return true;
+  }
+
+  Eigen::Vector3d x_prev_;
+  Eigen::Vector3d x_cur_;
+  double focal_px_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Window BA functors. A KF pose is one block pose[7] = (q_w, q_x, q_y, q_z, t_x, t_y, t_z) of
+// T_cam_world (Ceres quaternion order): one block per KF halves the Schur complement's blocks.
+
+template <class T>
+void WorldToCamera(const T* pose, const T* p_world, T* p_cam) {
+  ceres::UnitQuaternionRotatePoint(pose, p_world, p_cam);
+  for (int i = 0; i < 3; ++i) p_cam[i] += pose[4 + i];
+}
+
+// Camera centre in the world: -R^T t.
+template <class T>
+void CameraCenter(const T* pose, T* center) {
+  const T q_inverse[4] = {pose[0], -pose[1], -pose[2], -pose[3]};
+  ceres::UnitQuaternionRotatePoint(q_inverse, pose + 4, center);
+  for (int i = 0; i < 3; ++i) center[i] = -center[i];
+}
+
+// limo-original.md 1.6 d: pinhole reprojection; fails when |z| < 0.01 as in the original.
+struct ReprojectionCost {
+  ReprojectionCost(double u, double v, const CameraIntrinsics& k) : u_(u), v_(v), k_(k) {}
+
+  template <class T>
+  bool operator()(const T* pose, const T* p_world, T* residual) const {
+    T p[3];
+    WorldToCamera(pose, p_world, p);
+    if (ceres::abs(p[2]) < T(0.01)) return false;
+    residual[0] = T(k_.fx) * p[0] / p[2] + T(k_.cx) - T(u_);
+    residual[1] = T(k_.fy) * p[1] / p[2] + T(k_.cy) - T(v_);
+    return true;
+  }
+
+  double u_, v_;
+  CameraIntrinsics k_;
+};
+
+// Camera z of the landmark minus the measured depth.
+struct DepthCost {
+  explicit DepthCost(double depth_m) : depth_m_(depth_m) {}
+
+  template <class T>
+  bool operator()(const T* pose, const T* p_world, T* residual) const {
+    T p[3];
+    WorldToCamera(pose, p_world, p);
+    residual[0] = p[2] - T(depth_m_);
+    return true;
+  }
+
+  double depth_m_;
+};
+
+// Height of a ground landmark over the KF's local plane: n . p_cam + d.
+struct GroundPlaneCost {
+  template <class T>
+  bool operator()(const T* pose, const T* normal, const T* distance, const T* p_world,
+                  T* residual) const {
+    T p[3];
+    WorldToCamera(pose, p_world, p);
+    residual[0] = ceres::DotProduct(normal, p) + distance[0];
+    return true;
+  }
+};
+
+// Scale term (the paper's w0): the distance between the two oldest active KFs keeps its value.
+struct ScaleCost {
+  explicit ScaleCost(double distance_m) : distance_m_(distance_m) {}
+
+  template <class T>
+  bool operator()(const T* pose0, const T* pose1, T* residual) const {
+    T c0[3], c1[3];
+    CameraCenter(pose0, c0);
+    CameraCenter(pose1, c1);
+    T d[3];
+    for (int i = 0; i < 3; ++i) d[i] = c1[i] - c0[i];
+    residual[0] = sqrt(ceres::DotProduct(d, d) + T(1e-18)) - T(distance_m_);
+    return true;
+  }
+
+  double distance_m_;
+};
+
+// Plane regularisers (original addGroundplaneRegularization; the normals of consecutive KFs are
+// compared in their own frames, as the original does).
+struct NormalDifferenceCost {
+  template <class T>
+  bool operator()(const T* n0, const T* n1, T* residual) const {
+    for (int i = 0; i < 3; ++i) residual[i] = n0[i] - n1[i];
+    return true;
+  }
+};
+
+struct DistanceDifferenceCost {
+  template <class T>
+  bool operator()(const T* d0, const T* d1, T* residual) const {
+    residual[0] = d0[0] - d1[0];
+    return true;
+  }
+};
+
+// The motion from KF a to KF b, seen from a, lies in a's ground plane.
+struct MotionInPlaneCost {
+  template <class T>
+  bool operator()(const T* pose_a, const T* pose_b, const T* normal_a, T* residual) const {
+    T c_b[3], p[3];
+    CameraCenter(pose_b, c_b);
+    WorldToCamera(pose_a, c_b, p);
+    const T norm = sqrt(ceres::DotProduct(p, p) + T(1e-12));
+    residual[0] = ceres::DotProduct(normal_a, p) / norm;
+    return true;
+  }
+};
+
+struct NormalUpCost {
+  template <class T>
+  bool operator()(const T* n, T* residual) const {
+    residual[0] = n[0];
+    residual[1] = n[1] + T(1.0);  // up is -y in the camera frame
+    residual[2] = n[2];
+    return true;
+  }
+};
+
+ceres::LossFunction* Weighted(ceres::LossFunction* loss, double weight) {
+  return new ceres::ScaledLoss(loss, weight, ceres::TAKE_OWNERSHIP);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Motion refinement.
+
+Eigen::Vector3d Normalised(const Eigen::Vector2d& uv, const CameraIntrinsics& k) {
+  return {(uv.x() - k.cx) / k.fx, (uv.y() - k.cy) / k.fy, 1.0};
+}
+
+void AddPriorResiduals(const std::vector<PriorCorrespondence>& correspondences,
+                       const std::vector<int>& pnp_inliers, const CameraIntrinsics& k,
+                       const MotionPriorOptions& options, double* aa, double* t,
+                       ceres::Problem& problem) {
+  auto add_reprojection = [&](const PriorCorrespondence& c) {
+    const Eigen::Vector3d p_prev = Normalised(c.uv_prev, k) * c.depth_prev_m;
+    problem.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<PriorReprojectionCost, 2, 3, 3>(
+            new PriorReprojectionCost(p_prev, c.uv_cur, k)),
+        new ceres::CauchyLoss(options.reprojection_loss_px), aa, t);
+  };
+  if (pnp_inliers.empty()) {
+    for (const PriorCorrespondence& c : correspondences) {
+      if (c.depth_prev_m > 0.0) add_reprojection(c);
+    }
+  } else {
+    for (int i : pnp_inliers) add_reprojection(correspondences[i]);
+  }
+  int without_depth = 0;
+  for (const PriorCorrespondence& c : correspondences) without_depth += c.depth_prev_m <= 0.0;
+  if (options.max_epipolar_points == 0 || options.epipolar_weight == 0.0) return;
+  // An even stride caps the cost of frames with thousands of depthless tracks.
+  const int stride = std::max(1, (without_depth + options.max_epipolar_points - 1) /
+                                     options.max_epipolar_points);
+  const double focal_px = 0.5 * (k.fx + k.fy);
+  int index = 0;
+  for (const PriorCorrespondence& c : correspondences) {
+    if (c.depth_prev_m > 0.0 || (index++ % stride) != 0) continue;
+    problem.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<PriorEpipolarCost, 1, 3, 3>(
+            new PriorEpipolarCost(Normalised(c.uv_prev, k), Normalised(c.uv_cur, k), focal_px)),
+        Weighted(new ceres::CauchyLoss(options.epipolar_loss_px), options.epipolar_weight), aa, t);
+  }
+}
+
+}  // namespace
+
+Eigen::Isometry3d RefineMotion(const std::vector<PriorCorrespondence>& correspondences,
+                               const std::vector<int>& pnp_inliers,
+                               const CameraIntrinsics& intrinsics,
+                               const MotionPriorOptions& options,
+                               const Eigen::Isometry3d& T_cur_prev_init) {
+  double aa[3], t[3];
+  const Eigen::AngleAxisd angle_axis(T_cur_prev_init.linear());
+  const Eigen::Vector3d aa_init = angle_axis.angle() * angle_axis.axis();
+  for (int i = 0; i < 3; ++i) {
+    aa[i] = aa_init[i];
+    t[i] = T_cur_prev_init.translation()[i];
+  }
+  ceres::Problem problem;
+  AddPriorResiduals(correspondences, pnp_inliers, intrinsics, options, aa, t, problem);
+  if (problem.NumResidualBlocks() == 0) return T_cur_prev_init;
+  ceres::Solver::Options solver;
+  solver.linear_solver_type = ceres::DENSE_QR;
+  solver.max_num_iterations = options.max_iterations;
+  solver.num_threads = 1;
+  solver.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver, &problem, &summary);
+  if (!summary.IsSolutionUsable()) return T_cur_prev_init;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  const Eigen::Vector3d aa_out(aa[0], aa[1], aa[2]);
+  if (aa_out.norm() > 0.0) T.linear() = Eigen::AngleAxisd(aa_out.norm(), aa_out.normalized()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(t[0], t[1], t[2]);
+  return T;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Window bundle adjustment.
+namespace {
+
+enum ResidualType { kReprojection = 0, kDepth = 1, kGround = 2 };
+
+using PoseManifold = ceres::ProductManifold<ceres::QuaternionManifold, ceres::EuclideanManifold<3>>;
+
+// The window's parameters copied into one buffer with a fixed layout (landmarks by id, then per
+// active KF oldest first: pose[7], normal[3], distance). Ceres orders the blocks of an
+// elimination group by address, so a fixed layout makes the elimination order, and with it every
+// bit of the result, independent of where the heap put the landmarks.
+class WindowParameters {
+ public:
+  static constexpr int kKeyframeSize = 11;
+
+  WindowParameters(const WindowInput& input, const std::vector<Keyframe>& keyframes,
+                   const LandmarkMap& landmarks)
+      : input_(input), slots_(keyframes.size(), -1) {
+    values_.reserve(3 * input.selected.size() + kKeyframeSize * input.active.size());
+    for (std::uint64_t id : input.selected) {
+      const auto& p = landmarks.at(id).p_world;
+      values_.insert(values_.end(), p.begin(), p.end());
+    }
+    for (std::size_t slot = 0; slot < input.active.size(); ++slot) {
+      const Keyframe& kf = keyframes[input.active[slot]];
+      slots_[input.active[slot]] = static_cast<int>(slot);
+      values_.insert(values_.end(), kf.q_cam_world.begin(), kf.q_cam_world.end());
+      values_.insert(values_.end(), kf.t_cam_world.begin(), kf.t_cam_world.end());
+      values_.insert(values_.end(), kf.plane_normal.begin(), kf.plane_normal.end());
+      values_.push_back(kf.plane_distance);
+    }
+  }
+
+  int slot(int kf) const { return slots_[kf]; }  // -1 when the KF is not active
+  double* landmark(std::uint64_t id) {
+    const auto it = std::lower_bound(input_.selected.begin(), input_.selected.end(), id);
+    return values_.data() + 3 * (it - input_.selected.begin());
+  }
+  double* pose(int slot) { return keyframe(slot); }
+  double* normal(int slot) { return keyframe(slot) + 7; }
+  double* distance(int slot) { return keyframe(slot) + 10; }
+
+  void WriteBack(std::vector<Keyframe>& keyframes, LandmarkMap& landmarks) {
+    for (std::uint64_t id : input_.selected) {
+      const double* p = landmark(id);
+      landmarks.at(id).p_world = {p[0], p[1], p[2]};
+    }
+    for (std::size_t slot = 0; slot < input_.active.size(); ++slot) {
+      Keyframe& kf = keyframes[input_.active[slot]];
+      const double* x = keyframe(static_cast<int>(slot));
+      std::copy(x, x + 4, kf.q_cam_world.begin());
+      std::copy(x + 4, x + 7, kf.t_cam_world.begin());
+      std::copy(x + 7, x + 10, kf.plane_normal.begin());
+      kf.plane_distance = x[10];
+    }
+  }
+
+ private:
+  double* keyframe(int slot) {
+    return values_.data() + 3 * input_.selected.size() + kKeyframeSize * slot;
+  }
+
+  const WindowInput& input_;
+  std::vector<int> slots_;
+  std::vector<double> values_;
+};
+
+// One Ceres problem over the window, built without the excluded (trimmed) landmarks.
+class WindowProblem {
+ public:
+  WindowProblem(const WindowInput& input, const BundleAdjustmentOptions& options,
+                const std::vector<Keyframe>& keyframes, const LandmarkMap& landmarks,
+                WindowParameters& parameters)
+      : input_(input), options_(options), keyframes_(keyframes), landmarks_(landmarks),
+        x_(parameters) {}
+
+  void Build(const std::set<std::uint64_t>& excluded) {
+    problem_ = std::make_unique<ceres::Problem>();
+    for (auto& blocks : blocks_) blocks.clear();
+    landmark_blocks_.clear();
+    for (std::uint64_t id : input_.selected) {
+      if (excluded.count(id) == 0) AddLandmark(landmarks_.at(id));
+    }
+    AddScaleTerm();
+    if (!blocks_[kGround].empty()) AddPlaneRegularization();
+    SetManifolds();
+    FixGaugeAndPlanes();
+  }
+
+  // Solves with at most `iterations` (no time limit: determinism).
+  ceres::Solver::Summary Solve(int iterations) {
+    ceres::Solver::Options solver;
+    solver.linear_solver_type = ceres::DENSE_SCHUR;
+    solver.max_num_iterations = iterations;
+    solver.num_threads = options_.num_threads;
+    solver.function_tolerance = options_.function_tolerance;
+    solver.logging_type = ceres::SILENT;
+    auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+    for (double* p : landmark_blocks_) ordering->AddElementToGroup(p, 0);
+    for (int slot = 0; slot < static_cast<int>(input_.active.size()); ++slot) {
+      for (double* p : {x_.pose(slot), x_.normal(slot), x_.distance(slot)}) {
+        if (problem_->HasParameterBlock(p)) ordering->AddElementToGroup(p, 1);
+      }
+    }
+    solver.linear_solver_ordering = ordering;
+    ceres::Solver::Summary summary;
+    if (problem_->NumResidualBlocks() > 0) ceres::Solve(solver, problem_.get(), &summary);
+    return summary;
+  }
+
+  // Per residual type (reprojection, depth): landmarks whose largest raw residual norm is in the
+  // top (1 - q) fraction (original TrimmerQuantile), when the type has >= min_groups landmarks.
+  std::set<std::uint64_t> TrimmedLandmarks(double quantile) const {
+    std::set<std::uint64_t> trimmed;
+    for (int type : {kReprojection, kDepth}) {
+      const std::vector<std::pair<double, std::uint64_t>> worst = LargestResiduals(type);
+      if (static_cast<int>(worst.size()) < options_.min_groups_for_trimming) continue;
+      const auto keep = static_cast<std::size_t>(std::floor(worst.size() * quantile));
+      for (std::size_t i = keep; i < worst.size(); ++i) trimmed.insert(worst[i].second);
+    }
+    return trimmed;
+  }
+
+  int count(ResidualType type) const { return static_cast<int>(blocks_[type].size()); }
+  bool scale_term() const { return scale_term_; }
+
+ private:
+  struct Block {
+    ceres::ResidualBlockId id;
+    std::uint64_t landmark;
+  };
+
+  void AddLandmark(const Landmark& landmark) {
+    const double weight = landmark.shrubbery ? input_.shrubbery_weight : 1.0;
+    // A landmark needs two active views or one depth; a single ray leaves it unconstrained.
+    int views = 0, depths = 0;
+    for (int kf : landmark.keyframes) {
+      if (x_.slot(kf) < 0) continue;
+      ++views;
+      depths += keyframes_[kf].Find(landmark.id)->depth_kind != DepthKind::kNone;
+    }
+    if (views == 0 || (views < 2 && depths == 0)) return;
+    double* p = x_.landmark(landmark.id);
+    landmark_blocks_.push_back(p);
+    for (int kf : landmark.keyframes) {
+      if (x_.slot(kf) >= 0) AddObservation(landmark.id, kf, weight, p);
+    }
+    if (landmark.ground) AddGroundResidual(landmark, p);
+  }
+
+  void AddObservation(std::uint64_t id, int kf, double weight, double* p) {
+    const TrackObservation& obs = *keyframes_[kf].Find(id);
+    double* pose = x_.pose(x_.slot(kf));
+    blocks_[kReprojection].push_back(
+        {problem_->AddResidualBlock(
+             new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 7, 3>(
+                 new ReprojectionCost(obs.u, obs.v, input_.intrinsics)),
+             Weighted(new ceres::CauchyLoss(options_.reprojection_loss_px), weight), pose, p),
+         id});
+    if (obs.depth_kind == DepthKind::kNone || obs.depth_m <= 0.0f) return;
+    blocks_[kDepth].push_back(
+        {problem_->AddResidualBlock(
+             new ceres::AutoDiffCostFunction<DepthCost, 1, 7, 3>(new DepthCost(obs.depth_m)),
+             Weighted(new ceres::CauchyLoss(options_.depth_loss_m), weight), pose, p),
+         id});
+  }
+
+  // The active KF nearest to the landmark carries its plane residual (original 1.6 d).
+  void AddGroundResidual(const Landmark& landmark, double* p) {
+    int nearest = -1;
+    double nearest_m = options_.ground_range_m;
+    for (int slot = 0; slot < static_cast<int>(input_.active.size()); ++slot) {
+      const double d = (keyframes_[input_.active[slot]].position_world() - landmark.position()).norm();
+      if (d < nearest_m) nearest_m = d, nearest = slot;
+    }
+    if (nearest < 0) return;
+    const double weight = options_.ground_weight * (1.0 - nearest_m / options_.ground_range_m);
+    blocks_[kGround].push_back(
+        {problem_->AddResidualBlock(
+             new ceres::AutoDiffCostFunction<GroundPlaneCost, 1, 7, 3, 1, 3>(new GroundPlaneCost),
+             Weighted(new ceres::HuberLoss(options_.ground_huber_m), weight), x_.pose(nearest),
+             x_.normal(nearest), x_.distance(nearest), p),
+         landmark.id});
+  }
+
+  // Original solve(): scale observed by depth or ground residuals gets 1000 / (n_depth + n_gp)
+  // unless there are >= 30 ground residuals; unobserved scale gets 1000.
+  void AddScaleTerm() {
+    scale_term_ = false;
+    if (input_.active.size() < 2) return;
+    const int n_depth = count(kDepth), n_gp = count(kGround);
+    const bool observed =
+        n_depth > options_.scale_observed_count || n_gp > options_.scale_observed_count;
+    if (observed && n_gp >= options_.ground_count_no_scale) return;
+    const double weight =
+        observed ? options_.scale_weight / (n_depth + n_gp) : options_.scale_weight;
+    const Keyframe& k0 = keyframes_[input_.active[0]];
+    const Keyframe& k1 = keyframes_[input_.active[1]];
+    const double distance_m = (k1.position_world() - k0.position_world()).norm();
+    problem_->AddResidualBlock(
+        new ceres::AutoDiffCostFunction<ScaleCost, 1, 7, 7>(new ScaleCost(distance_m)),
+        Weighted(nullptr, weight), x_.pose(0), x_.pose(1));
+    scale_term_ = true;
+  }
+
+  void AddPlaneRegularization() {
+    const double w = options_.plane_regularization_weight;
+    const int n = static_cast<int>(input_.active.size());
+    for (int a = 0; a < n; ++a) {
+      problem_->AddResidualBlock(new ceres::AutoDiffCostFunction<NormalUpCost, 3, 3>(new NormalUpCost),
+                                 Weighted(nullptr, w), x_.normal(a));
+      if (a + 1 == n) break;
+      const int b = a + 1;
+      problem_->AddResidualBlock(
+          new ceres::AutoDiffCostFunction<NormalDifferenceCost, 3, 3, 3>(new NormalDifferenceCost),
+          Weighted(nullptr, 3 * w), x_.normal(a), x_.normal(b));
+      problem_->AddResidualBlock(
+          new ceres::AutoDiffCostFunction<DistanceDifferenceCost, 1, 1, 1>(new DistanceDifferenceCost),
+          Weighted(nullptr, w), x_.distance(a), x_.distance(b));
+      problem_->AddResidualBlock(
+          new ceres::AutoDiffCostFunction<MotionInPlaneCost, 1, 7, 7, 3>(new MotionInPlaneCost),
+          Weighted(nullptr, 2 * w), x_.pose(a), x_.pose(b), x_.normal(a));
+    }
+  }
+
+  // Unit quaternions and unit plane normals.
+  void SetManifolds() {
+    for (int slot = 0; slot < static_cast<int>(input_.active.size()); ++slot) {
+      if (problem_->HasParameterBlock(x_.pose(slot))) {
+        problem_->SetManifold(x_.pose(slot), new PoseManifold);
+      }
+      if (problem_->HasParameterBlock(x_.normal(slot))) {
+        problem_->SetManifold(x_.normal(slot), new ceres::SphereManifold<3>);
+      }
+    }
+  }
+
+  // The oldest active KF is the gauge: pose, normal and distance constant (original 1.6 f).
+  // Fewer than 10 depth residuals: every plane distance constant.
+  void FixGaugeAndPlanes() {
+    for (double* p : {x_.pose(0), x_.normal(0), x_.distance(0)}) {
+      if (problem_->HasParameterBlock(p)) problem_->SetParameterBlockConstant(p);
+    }
+    if (count(kDepth) >= options_.min_depth_for_free_plane) return;
+    for (int slot = 0; slot < static_cast<int>(input_.active.size()); ++slot) {
+      if (problem_->HasParameterBlock(x_.distance(slot))) {
+        problem_->SetParameterBlockConstant(x_.distance(slot));
+      }
+    }
+  }
+
+  // (largest raw residual norm, landmark id) per landmark, ascending; ties by id.
+  std::vector<std::pair<double, std::uint64_t>> LargestResiduals(int type) const {
+    std::map<std::uint64_t, double> worst;
+    double residual[2];
+    for (const Block& block : blocks_[type]) {
+      double cost = 0.0;
+      problem_->EvaluateResidualBlock(block.id, /*apply_loss_function=*/false, &cost, residual,
+                                      nullptr);
+      double& w = worst[block.landmark];
+      w = std::max(w, std::sqrt(2.0 * cost));
+    }
+    std::vector<std::pair<double, std::uint64_t>> sorted;
+    sorted.reserve(worst.size());
+    for (const auto& [id, norm] : worst) sorted.emplace_back(norm, id);
+    std::sort(sorted.begin(), sorted.end());
+    return sorted;
+  }
+
+  const WindowInput& input_;
+  const BundleAdjustmentOptions& options_;
+  const std::vector<Keyframe>& keyframes_;
+  const LandmarkMap& landmarks_;
+  WindowParameters& x_;
+  std::unique_ptr<ceres::Problem> problem_;
+  std::vector<Block> blocks_[3];
+  std::vector<double*> landmark_blocks_;
+  bool scale_term_ = false;
+};
+
+}  // namespace
+
+WindowSummary SolveWindow(const WindowInput& input, const BundleAdjustmentOptions& options,
+                          std::vector<Keyframe>& keyframes, LandmarkMap& landmarks) {
+  WindowParameters parameters(input, keyframes, landmarks);
+  WindowProblem problem(input, options, keyframes, landmarks, parameters);
+  std::set<std::uint64_t> excluded;
+  // Original solveTrimmed (limo-original.md 1.7): only with > 100 selected landmarks.
+  const bool trim = static_cast<int>(input.selected.size()) > options.min_landmarks_for_trimming &&
+                    input.quantile < 1.0;
+  for (int round = 0; trim && round < options.trimming_rounds; ++round) {
+    problem.Build(excluded);
+    const ceres::Solver::Summary first = problem.Solve(options.trimming_iterations);
+    if (first.final_cost >= first.initial_cost) problem.Solve(options.trimming_retry_iterations);
+    const std::set<std::uint64_t> trimmed = problem.TrimmedLandmarks(input.quantile);
+    excluded.insert(trimmed.begin(), trimmed.end());
+  }
+  problem.Build(excluded);
+  const ceres::Solver::Summary final_summary = problem.Solve(options.max_iterations);
+  WindowSummary summary;
+  summary.reprojection_residuals = problem.count(kReprojection);
+  summary.depth_residuals = problem.count(kDepth);
+  summary.ground_residuals = problem.count(kGround);
+  summary.trimmed_landmarks = static_cast<int>(excluded.size());
+  summary.scale_term = problem.scale_term();
+  summary.iterations = static_cast<int>(final_summary.iterations.size());
+  summary.usable = summary.reprojection_residuals > 0 && final_summary.IsSolutionUsable();
+  if (summary.usable) parameters.WriteBack(keyframes, landmarks);
+  return summary;
+}
+
+}  // namespace galimo::backend
