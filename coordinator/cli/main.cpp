@@ -7,6 +7,7 @@
 
 #include "common/cli/cli.hpp"
 #include "worker/frontend/frontend_command.hpp"
+#include "coordinator/cli/service_commands.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{
@@ -26,6 +27,9 @@ int main(int argc, char** argv) {
   galimo::cli::AddMetricBench(*bench, exit_code);
   galimo::cli::AddFrontendCommand(app, exit_code);
   galimo::cli::AddFrontendBench(*bench, exit_code);
+  galimo::cli::AddCoordinatorCommand(app, exit_code);
+  galimo::cli::AddWorkerCommand(app, exit_code);
+  galimo::cli::AddControlCommands(app, exit_code);
 
   try {
     app.parse(argc, argv);

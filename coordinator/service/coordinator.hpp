@@ -1,0 +1,57 @@
+#pragma once
+// The coordinator service: one process, one single-threaded event loop (zmq_poll) over two
+// ROUTER sockets, one for workers (DEALER) and one for control clients (REQ), and the SQLite
+// state store. It runs the GA of every job, cuts each generation into tasks of one parameter set
+// on one sequence, dispatches them (longest sequence first, jobs served round robin) to workers
+// that hold the job's pinned data, leases them, and advances a job once every task of its
+// generation has a committed final result. Protocol: proto/galimo.proto; design notes:
+// tuning-systems.md section 3 ("Majordomo-lite plus leases").
+
+#include <atomic>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "common/status.hpp"
+
+namespace zmq {
+class context_t;
+}
+
+namespace galimo {
+
+struct CoordinatorOptions {
+  std::string worker_endpoint = "tcp://127.0.0.1:5555";   // ROUTER the workers connect to
+  std::string control_endpoint = "tcp://127.0.0.1:5556";  // ROUTER the CLI connects to
+  std::filesystem::path state_dir = "galimo-state";       // holds galimo.sqlite
+  int heartbeat_ms = 1000;           // heartbeat interval both ways [ms], [10, 60000]
+  int liveness = 3;                  // missed heartbeats before a worker is dead, [1, 100]
+  int max_messages_per_pass = 4096;  // messages read per socket per loop pass, [1, 1e6]
+
+  bool IsValid(std::string* why) const;
+};
+
+class Coordinator {
+ public:
+  // Opens the store, binds both sockets and loads every job (unfinished ones continue).
+  // `context` may be null (the coordinator then owns one).
+  static StatusOr<std::unique_ptr<Coordinator>> Create(const CoordinatorOptions& options,
+                                                       zmq::context_t* context = nullptr);
+  ~Coordinator();
+
+  // Runs the event loop until `stop` becomes true (or a store write fails: then an error).
+  Status Run(const std::atomic<bool>& stop);
+
+  // The endpoints actually bound (a "*" port resolved).
+  std::string worker_endpoint() const;
+  std::string control_endpoint() const;
+
+  class Impl;
+
+ private:
+  explicit Coordinator(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace galimo

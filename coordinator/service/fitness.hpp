@@ -1,0 +1,32 @@
+#pragma once
+// Fitness of one chromosome from its per-sequence errors (pure).
+//
+// The seed code's fitness is 1 / mean error over the fitness sequences (ga-and-metrics.md A.3:
+// `1/rmse_avg`, the mean taken per sequence as in E.1); the paper's Algorithm 1 describes the
+// mean of the inverse errors instead. Both are offered. A sequence whose evaluation failed (or
+// has no value for the job's metric) gives the chromosome fitness 0 (E.4).
+
+#include <optional>
+#include <span>
+#include <string_view>
+
+#include "common/status.hpp"
+
+namespace galimo {
+
+enum class FitnessKind {
+  kInverseMeanError,  // 1 / mean_s(e_s), the seed code
+  kMeanInverseError,  // mean_s(1 / e_s), the paper's text
+};
+
+std::string_view ToString(FitnessKind kind);
+StatusOr<FitnessKind> ParseFitnessKind(std::string_view text);
+
+// Errors smaller than this are treated as this value, so a perfect sequence gives a large but
+// finite fitness.
+inline constexpr double kMinError = 1e-9;
+
+// errors[s] = the metric's error on fitness sequence s, nullopt when it failed. Empty -> 0.
+double ComputeFitness(FitnessKind kind, std::span<const std::optional<double>> errors);
+
+}  // namespace galimo

@@ -1,0 +1,147 @@
+#pragma once
+// One tuning job inside the coordinator: its GA, the evaluations ("units") its current step
+// needs, and the queue of those still to dispatch. No sockets and no SQLite here: the coordinator
+// (coordinator.cpp) moves units between the queue, the workers and the store.
+//
+// A unit is one parameter set on one sequence. Individuals with the same decoded parameters share
+// a unit, so a chromosome appearing twice in a generation is evaluated once; units already in the
+// fitness cache are final as soon as they are built.
+
+#include <chrono>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <map>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "coordinator/ga/ga_engine.hpp"
+#include "coordinator/service/job_spec.hpp"
+#include "coordinator/service/state_store.hpp"
+
+namespace galimo {
+
+using Clock = std::chrono::steady_clock;
+
+// What a job fixed the first time a worker could serve it: the evaluator's pipeline hash and the
+// fingerprint and frame count of every sequence. Workers that differ get none of its tasks.
+struct JobPins {
+  std::string pipeline_hash;
+  std::map<std::string, std::string> fingerprints;  // sequence -> fingerprint
+  std::map<std::string, int> frames;                // sequence -> frame count
+  std::string ToJson() const;
+  static std::optional<JobPins> FromJson(const std::string& text);
+};
+
+struct Unit {
+  std::string key;          // params|sequence, unique within the job's current step
+  std::string params_key;   // FormatValues(params)
+  LimoParams params;
+  std::string chromosome;   // the first individual's chromosome ("" for the stock parameters)
+  int individual = -1;      // the first individual's index (-1 in the final step)
+  std::string sequence;
+  int frames = 0;
+  // Dispatch state.
+  std::uint64_t task_id = 0;
+  int attempt = 0;           // dispatches so far
+  bool final = false;
+  bool queued = false;
+  std::string worker;        // routing id of the worker holding the current lease
+  Clock::time_point dispatched_at{};
+  Clock::time_point deadline{};
+  std::optional<StoredEvaluation> evaluation;  // set when final
+};
+
+enum class JobPhase { kGa, kFinal, kStopped };
+
+// A unit's parameters with what they stand for, to build units from.
+struct Candidate {
+  LimoParams params;
+  std::string chromosome;
+  int individual = -1;
+};
+
+class Job {
+ public:
+  // Returns a final evaluation for a unit key if one is known (own results, then the cache).
+  // `hit` says whether it counts as a cache hit (false: this job evaluated it for this step).
+  using Lookup = std::function<std::optional<StoredEvaluation>(const Unit& unit, bool* hit)>;
+
+  Job(JobRow row, JobSpec spec, GaEngine ga);
+
+  JobRow& row() { return row_; }
+  const JobRow& row() const { return row_; }
+  const JobSpec& spec() const { return spec_; }
+  std::string id() const { return std::to_string(row_.id); }
+  GaEngine& ga() { return ga_; }
+  const GaEngine& ga() const { return ga_; }
+  JobPhase phase() const { return phase_; }
+  int step_generation() const { return phase_ == JobPhase::kFinal ? -1 : ga_.generation(); }
+  bool running() const { return row_.state == "running" || row_.state == "queued"; }
+
+  const std::optional<JobPins>& pins() const { return pins_; }
+  void set_pins(JobPins pins) { pins_ = std::move(pins); }
+  // Every sequence the job evaluates: fitness sequences, then holdout.
+  std::vector<std::string> AllSequences() const;
+
+  // Builds the units of the current GA generation (or of the final step) and queues those the
+  // lookup cannot resolve, longest sequence first. Precondition: pins() set.
+  void BuildGenerationUnits(const Lookup& lookup);
+  void BuildFinalUnits(const Lookup& lookup);
+  void Stop() {
+    phase_ = JobPhase::kStopped;
+    units_.clear();
+    queue_.clear();
+    final_units_ = 0;
+  }
+
+  // The next queued unit (skipping ones finalised meanwhile), or nullptr.
+  Unit* PopQueued();
+  void Requeue(Unit& unit);  // at the front: a lost task is redone first
+  bool has_queued() const { return !queue_.empty(); }
+  Unit* FindUnit(const std::string& key);
+  std::map<std::string, Unit>& units() { return units_; }
+  const std::map<std::string, Unit>& units() const { return units_; }
+
+  bool StepComplete() const { return final_units_ == units_.size() && !units_.empty(); }
+  void MarkFinal(Unit& unit, StoredEvaluation evaluation);
+
+  // Fitness of ga().pending() in index order, from the final units. Precondition: StepComplete().
+  std::vector<double> GenerationFitness() const;
+  // The fitness of `params` over the fitness sequences from `errors` (nullopt entries failed).
+  double FitnessOf(const std::vector<std::optional<double>>& errors) const;
+  std::optional<double> MetricOf(const StoredEvaluation& evaluation) const;
+
+  std::int64_t step_cache_hits() const { return step_cache_hits_; }
+  int queued_count() const;
+  int running_count() const;
+  int done_count() const { return static_cast<int>(final_units_); }
+
+  // The best individual over the whole history (ties: the earliest generation).
+  std::optional<GenerationSummary> BestEver() const;
+
+  // Completion times of recent units, for the status rate.
+  std::deque<Clock::time_point>& recent_completions() { return recent_completions_; }
+
+ private:
+  void AddCandidate(const Candidate& candidate, const std::string& sequence, const Lookup& lookup);
+  void SortQueue();
+
+  JobRow row_;
+  JobSpec spec_;
+  GaEngine ga_;
+  JobPhase phase_ = JobPhase::kGa;
+  std::optional<JobPins> pins_;
+  std::map<std::string, Unit> units_;
+  std::vector<std::string> individual_params_;  // params key per pending individual
+  std::deque<std::string> queue_;
+  std::size_t final_units_ = 0;
+  std::int64_t step_cache_hits_ = 0;
+  std::deque<Clock::time_point> recent_completions_;
+};
+
+std::string UnitKey(const std::string& params_key, const std::string& sequence);
+
+}  // namespace galimo

@@ -1,0 +1,226 @@
+#include "coordinator/service/job_spec.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <regex>
+#include <set>
+
+#include <yaml-cpp/yaml.h>
+
+#include "proto/wire.hpp"
+
+namespace galimo {
+namespace {
+
+const std::set<std::string> kTopKeys = {"name", "dataset", "sequences", "holdout", "metric",
+                                        "fitness", "ga", "evaluation"};
+const std::set<std::string> kGaKeys = {"population", "generations", "mode", "selection_pressure",
+                                       "crossover_rate", "mutation_rate", "elitism",
+                                       "pairs_per_iteration", "seed", "decoding", "seeds"};
+const std::set<std::string> kEvaluationKeys = {"task_timeout_s", "max_attempts"};
+
+// Collects problems while reading one file.
+class Reader {
+ public:
+  std::vector<std::string> errors;
+
+  void Problem(const std::string& key, const std::string& what) {
+    errors.push_back(key + ": " + what);
+  }
+
+  void CheckKeys(const YAML::Node& map, const std::set<std::string>& known,
+                 const std::string& prefix) {
+    for (const auto& item : map) {
+      const std::string key = item.first.Scalar();
+      if (!known.count(key)) Problem(prefix + key, "unknown key");
+    }
+  }
+
+  template <class T>
+  void Scalar(const YAML::Node& map, const std::string& key, const std::string& path, T* out) {
+    const YAML::Node node = map[key];
+    if (!node) return;
+    try {
+      if (!node.IsScalar()) throw YAML::Exception(node.Mark(), "not a scalar");
+      *out = node.as<T>();
+    } catch (const YAML::Exception&) {
+      Problem(path, "expected type " + TypeName<T>() + ", got '" + Text(node) + "'");
+    }
+  }
+
+  std::vector<std::string> StringList(const YAML::Node& map, const std::string& key) {
+    std::vector<std::string> out;
+    const YAML::Node node = map[key];
+    if (!node) return out;
+    if (!node.IsSequence()) {
+      Problem(key, "expected a list of strings");
+      return out;
+    }
+    for (const YAML::Node& item : node) {
+      if (!item.IsScalar() || item.Scalar().empty()) {
+        Problem(key, "every entry must be a non-empty string");
+        continue;
+      }
+      out.push_back(item.Scalar());
+    }
+    return out;
+  }
+
+ private:
+  template <class T>
+  static std::string TypeName() {
+    if constexpr (std::is_same_v<T, std::string>) return "string";
+    if constexpr (std::is_integral_v<T>) return "integer";
+    return "number";
+  }
+  static std::string Text(const YAML::Node& node) {
+    if (node.IsScalar()) return node.Scalar();
+    return node.IsSequence() ? "<list>" : "<map>";
+  }
+};
+
+void CheckRange(Reader& r, const std::string& key, double value, double lo, double hi) {
+  if (!(value >= lo && value <= hi)) {
+    r.Problem(key, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
+                       std::to_string(value));
+  }
+}
+
+void ReadTop(Reader& r, const YAML::Node& root, JobSpec& spec) {
+  r.Scalar(root, "name", "name", &spec.name);
+  r.Scalar(root, "dataset", "dataset", &spec.dataset);
+  spec.sequences = r.StringList(root, "sequences");
+  spec.holdout = r.StringList(root, "holdout");
+  r.Scalar(root, "metric", "metric", &spec.metric);
+  std::string fitness = std::string(ToString(spec.fitness));
+  r.Scalar(root, "fitness", "fitness", &fitness);
+  const StatusOr<FitnessKind> kind = ParseFitnessKind(fitness);
+  if (kind.ok()) spec.fitness = *kind; else r.Problem("fitness", kind.message());
+}
+
+void CheckTop(Reader& r, const JobSpec& spec) {
+  static const std::regex kNamePattern("[A-Za-z0-9_.-]{1,64}");
+  if (spec.name.empty()) r.Problem("name", "required");
+  else if (!std::regex_match(spec.name, kNamePattern)) {
+    r.Problem("name", "must match [A-Za-z0-9_.-]{1,64}");
+  }
+  if (spec.dataset.empty()) r.Problem("dataset", "required");
+  if (spec.sequences.empty()) r.Problem("sequences", "required: at least one sequence");
+  const std::set<std::string> fitness_set(spec.sequences.begin(), spec.sequences.end());
+  if (fitness_set.size() != spec.sequences.size()) r.Problem("sequences", "has duplicates");
+  const std::set<std::string> holdout_set(spec.holdout.begin(), spec.holdout.end());
+  if (holdout_set.size() != spec.holdout.size()) r.Problem("holdout", "has duplicates");
+  for (const std::string& s : spec.holdout) {
+    if (fitness_set.count(s)) r.Problem("holdout", "sequence " + s + " is also a fitness sequence");
+  }
+  if (!wire::IsKnownMetric(spec.metric)) {
+    r.Problem("metric", "unknown metric '" + spec.metric + "' (expected kitti_t_err or ape_rmse)");
+  }
+}
+
+void ReadSeeds(Reader& r, const YAML::Node& ga, JobSpec& spec) {
+  const std::vector<std::string> seeds = r.StringList(ga, "seeds");
+  for (const std::string& text : seeds) {
+    if (text == "stock") {
+      if (spec.decoding != Decoding::kScaled) {
+        r.Problem("ga.seeds", "'stock' needs decoding: scaled (the reference decoding cannot "
+                              "represent the stock values)");
+      }
+      spec.ga.seed_chromosomes.push_back(StockChromosome());
+      continue;
+    }
+    const StatusOr<Chromosome> chromosome = Chromosome::Parse(text);
+    if (chromosome.ok()) spec.ga.seed_chromosomes.push_back(*chromosome);
+    else r.Problem("ga.seeds", "'" + text + "': " + chromosome.message());
+  }
+}
+
+void ReadGa(Reader& r, const YAML::Node& ga, JobSpec& spec) {
+  r.CheckKeys(ga, kGaKeys, "ga.");
+  GaOptions& o = spec.ga;
+  r.Scalar(ga, "population", "ga.population", &o.population);
+  r.Scalar(ga, "generations", "ga.generations", &o.generations);
+  r.Scalar(ga, "selection_pressure", "ga.selection_pressure", &o.selection_pressure);
+  r.Scalar(ga, "crossover_rate", "ga.crossover_rate", &o.crossover_rate);
+  r.Scalar(ga, "mutation_rate", "ga.mutation_rate", &o.mutation_rate);
+  r.Scalar(ga, "elitism", "ga.elitism", &o.elitism);
+  r.Scalar(ga, "pairs_per_iteration", "ga.pairs_per_iteration", &o.pairs_per_iteration);
+  r.Scalar(ga, "seed", "ga.seed", &o.seed);
+  std::string mode = "generational", decoding = "scaled";
+  r.Scalar(ga, "mode", "ga.mode", &mode);
+  const StatusOr<GaMode> parsed_mode = ParseGaMode(mode);
+  if (parsed_mode.ok()) o.mode = *parsed_mode; else r.Problem("ga.mode", parsed_mode.message());
+  r.Scalar(ga, "decoding", "ga.decoding", &decoding);
+  const StatusOr<Decoding> parsed = ParseDecoding(decoding);
+  if (parsed.ok()) spec.decoding = *parsed; else r.Problem("ga.decoding", parsed.message());
+  ReadSeeds(r, ga, spec);
+}
+
+void CheckGa(Reader& r, const GaOptions& o) {
+  CheckRange(r, "ga.population", o.population, 2, 100000);
+  CheckRange(r, "ga.generations", o.generations, 1, 100000);
+  CheckRange(r, "ga.selection_pressure", o.selection_pressure, 1.0, 2.0);
+  CheckRange(r, "ga.crossover_rate", o.crossover_rate, 0.0, 1.0);
+  CheckRange(r, "ga.mutation_rate", o.mutation_rate, 0.0, 1.0);
+  CheckRange(r, "ga.pairs_per_iteration", o.pairs_per_iteration, 1, 100000);
+  if (o.elitism < 0 || o.elitism >= o.population) {
+    r.Problem("ga.elitism", "must be in [0, population), got " + std::to_string(o.elitism));
+  }
+  if (static_cast<int>(o.seed_chromosomes.size()) > o.population) {
+    r.Problem("ga.seeds", "more seed chromosomes than ga.population");
+  }
+}
+
+void ReadEvaluation(Reader& r, const YAML::Node& node, EvaluationOptions& e) {
+  r.CheckKeys(node, kEvaluationKeys, "evaluation.");
+  r.Scalar(node, "task_timeout_s", "evaluation.task_timeout_s", &e.task_timeout_s);
+  r.Scalar(node, "max_attempts", "evaluation.max_attempts", &e.max_attempts);
+  if (!(e.task_timeout_s > 0.0 && e.task_timeout_s <= 1e6)) {
+    r.Problem("evaluation.task_timeout_s", "must be in (0, 1e6] seconds");
+  }
+  CheckRange(r, "evaluation.max_attempts", e.max_attempts, 1, 100);
+}
+
+void ReadSection(Reader& r, const YAML::Node& root, const std::string& key,
+                 const std::function<void(const YAML::Node&)>& read) {
+  const YAML::Node node = root[key];
+  if (!node) return;
+  if (!node.IsMap()) {
+    r.Problem(key, "expected a map");
+    return;
+  }
+  read(node);
+}
+
+}  // namespace
+
+Chromosome StockChromosome() { return EncodeNearest(LimoParams{}); }
+
+JobSpecParse ParseJobSpec(std::string_view yaml_text) {
+  JobSpecParse out;
+  Reader r;
+  YAML::Node root;
+  try {
+    root = YAML::Load(std::string(yaml_text));
+  } catch (const YAML::Exception& e) {
+    out.errors.push_back("YAML syntax: " + std::string(e.what()));
+    return out;
+  }
+  if (!root.IsMap()) {
+    out.errors.push_back("the job file must be a YAML map (name:, dataset:, sequences:, ...)");
+    return out;
+  }
+  JobSpec spec;
+  r.CheckKeys(root, kTopKeys, "");
+  ReadTop(r, root, spec);
+  CheckTop(r, spec);
+  ReadSection(r, root, "ga", [&](const YAML::Node& n) { ReadGa(r, n, spec); });
+  CheckGa(r, spec.ga);
+  ReadSection(r, root, "evaluation",
+              [&](const YAML::Node& n) { ReadEvaluation(r, n, spec.evaluation); });
+  out.errors = std::move(r.errors);
+  if (out.errors.empty()) out.spec = std::move(spec);
+  return out;
+}
+
+}  // namespace galimo

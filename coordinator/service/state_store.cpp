@@ -1,0 +1,375 @@
+#include "coordinator/service/state_store.hpp"
+
+#include <system_error>
+
+#include <sqlite3.h>
+
+namespace galimo {
+namespace {
+
+constexpr const char* kSchema = R"sql(
+PRAGMA journal_mode = WAL;
+PRAGMA synchronous = NORMAL;
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS jobs (
+  id INTEGER PRIMARY KEY AUTOINCREMENT, name TEXT NOT NULL, yaml TEXT NOT NULL,
+  state TEXT NOT NULL, dataset TEXT NOT NULL, metric TEXT NOT NULL, fitness TEXT NOT NULL,
+  population INTEGER NOT NULL, generations INTEGER NOT NULL, pins TEXT NOT NULL,
+  parent_id INTEGER NOT NULL, fork_generation INTEGER NOT NULL, cache_hits INTEGER NOT NULL,
+  retried INTEGER NOT NULL, created_unix_s REAL NOT NULL, message TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS generations (
+  job_id INTEGER NOT NULL, generation INTEGER NOT NULL, ga_state TEXT NOT NULL,
+  fitness TEXT NOT NULL, best_fitness REAL NOT NULL, mean_fitness REAL NOT NULL,
+  best_chromosome TEXT NOT NULL, PRIMARY KEY (job_id, generation));
+CREATE TABLE IF NOT EXISTS evaluations (
+  key TEXT PRIMARY KEY, params TEXT NOT NULL, fingerprint TEXT NOT NULL, sequence TEXT NOT NULL,
+  metric TEXT NOT NULL, pipeline_hash TEXT NOT NULL, status TEXT NOT NULL, message TEXT NOT NULL,
+  frames INTEGER, segments INTEGER, t_err_pct REAL, r_err_deg_per_m REAL, ape_rmse_m REAL,
+  keyframes INTEGER, prior_fallbacks INTEGER, frontend_s REAL, backend_s REAL, total_s REAL,
+  worker_id TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS task_results (
+  job_id INTEGER NOT NULL, generation INTEGER NOT NULL, params TEXT NOT NULL,
+  sequence TEXT NOT NULL, task_id INTEGER NOT NULL, attempt INTEGER NOT NULL,
+  source TEXT NOT NULL, status TEXT NOT NULL, message TEXT NOT NULL,
+  frames INTEGER, segments INTEGER, t_err_pct REAL, r_err_deg_per_m REAL, ape_rmse_m REAL,
+  keyframes INTEGER, prior_fallbacks INTEGER, frontend_s REAL, backend_s REAL, total_s REAL,
+  worker_id TEXT NOT NULL);
+CREATE INDEX IF NOT EXISTS task_results_job ON task_results (job_id);
+)sql";
+
+const char* StatusText(EvaluationStatus status) {
+  switch (status) {
+    case EvaluationStatus::kOk: return "ok";
+    case EvaluationStatus::kFailed: return "failed";
+    case EvaluationStatus::kTimeout: return "timeout";
+    case EvaluationStatus::kRejected: return "rejected";
+  }
+  return "failed";
+}
+
+EvaluationStatus StatusFromText(const std::string& text) {
+  if (text == "ok") return EvaluationStatus::kOk;
+  if (text == "timeout") return EvaluationStatus::kTimeout;
+  if (text == "rejected") return EvaluationStatus::kRejected;
+  return EvaluationStatus::kFailed;
+}
+
+void BindText(sqlite3_stmt* s, int i, const std::string& text) {
+  sqlite3_bind_text(s, i, text.data(), static_cast<int>(text.size()), SQLITE_TRANSIENT);
+}
+
+void BindOptional(sqlite3_stmt* s, int i, const std::optional<double>& v) {
+  if (v) sqlite3_bind_double(s, i, *v); else sqlite3_bind_null(s, i);
+}
+
+std::string ColumnText(sqlite3_stmt* s, int i) {
+  const unsigned char* text = sqlite3_column_text(s, i);
+  return text ? std::string(reinterpret_cast<const char*>(text)) : std::string();
+}
+
+std::optional<double> ColumnOptional(sqlite3_stmt* s, int i) {
+  if (sqlite3_column_type(s, i) == SQLITE_NULL) return std::nullopt;
+  return sqlite3_column_double(s, i);
+}
+
+// Binds status, message and the 11 measurement columns, then worker_id, from index `first`.
+void BindEvaluation(sqlite3_stmt* s, int first, const StoredEvaluation& e) {
+  const EvaluationResult& r = e.result;
+  BindText(s, first, StatusText(r.status));
+  BindText(s, first + 1, r.message);
+  sqlite3_bind_int(s, first + 2, r.frames);
+  sqlite3_bind_int(s, first + 3, r.segments);
+  BindOptional(s, first + 4, r.t_err_pct);
+  BindOptional(s, first + 5, r.r_err_deg_per_m);
+  BindOptional(s, first + 6, r.ape_rmse_m);
+  sqlite3_bind_int(s, first + 7, r.keyframes);
+  sqlite3_bind_int(s, first + 8, r.prior_fallbacks);
+  sqlite3_bind_double(s, first + 9, r.frontend_s);
+  sqlite3_bind_double(s, first + 10, r.backend_s);
+  sqlite3_bind_double(s, first + 11, e.total_s);
+  BindText(s, first + 12, e.worker_id);
+}
+
+StoredEvaluation ColumnEvaluation(sqlite3_stmt* s, int first) {
+  StoredEvaluation e;
+  EvaluationResult& r = e.result;
+  r.status = StatusFromText(ColumnText(s, first));
+  r.message = ColumnText(s, first + 1);
+  r.frames = sqlite3_column_int(s, first + 2);
+  r.segments = sqlite3_column_int(s, first + 3);
+  r.t_err_pct = ColumnOptional(s, first + 4);
+  r.r_err_deg_per_m = ColumnOptional(s, first + 5);
+  r.ape_rmse_m = ColumnOptional(s, first + 6);
+  r.keyframes = sqlite3_column_int(s, first + 7);
+  r.prior_fallbacks = sqlite3_column_int(s, first + 8);
+  r.frontend_s = sqlite3_column_double(s, first + 9);
+  r.backend_s = sqlite3_column_double(s, first + 10);
+  e.total_s = sqlite3_column_double(s, first + 11);
+  e.worker_id = ColumnText(s, first + 12);
+  return e;
+}
+
+constexpr const char* kEvaluationColumns =
+    "status, message, frames, segments, t_err_pct, r_err_deg_per_m, ape_rmse_m, keyframes, "
+    "prior_fallbacks, frontend_s, backend_s, total_s, worker_id";
+
+}  // namespace
+
+std::string EvaluationKey::ToString() const {
+  return params + "|" + fingerprint + "|" + sequence + "|" + metric + "|" + pipeline_hash;
+}
+
+StatusOr<std::unique_ptr<StateStore>> StateStore::Open(const std::filesystem::path& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return Status::Error("state dir " + dir.string() + ": " + ec.message());
+  const std::filesystem::path file = dir / "galimo.sqlite";
+  sqlite3* db = nullptr;
+  if (sqlite3_open(file.c_str(), &db) != SQLITE_OK) {
+    const std::string why = db ? sqlite3_errmsg(db) : "out of memory";
+    sqlite3_close(db);
+    return Status::Error(file.string() + ": " + why);
+  }
+  std::unique_ptr<StateStore> store(new StateStore(db));
+  sqlite3_busy_timeout(db, 5000);
+  const Status schema = store->Exec(kSchema);
+  if (!schema.ok()) return Status::Error(file.string() + ": " + schema.message());
+  return store;
+}
+
+StateStore::~StateStore() {
+  for (auto& [sql, statement] : statements_) sqlite3_finalize(statement);
+  sqlite3_close(db_);
+}
+
+Status StateStore::Error(const std::string& what) const {
+  return Status::Error("state store: " + what + ": " + sqlite3_errmsg(db_));
+}
+
+Status StateStore::Exec(const char* sql) {
+  char* message = nullptr;
+  if (sqlite3_exec(db_, sql, nullptr, nullptr, &message) != SQLITE_OK) {
+    const std::string why = message ? message : "unknown error";
+    sqlite3_free(message);
+    return Status::Error("state store: " + why);
+  }
+  return Status::Ok();
+}
+
+sqlite3_stmt* StateStore::Prepare(const char* sql) {
+  auto it = statements_.find(sql);
+  if (it != statements_.end()) return it->second;
+  sqlite3_stmt* statement = nullptr;
+  if (sqlite3_prepare_v2(db_, sql, -1, &statement, nullptr) != SQLITE_OK) return nullptr;
+  statements_[sql] = statement;
+  return statement;
+}
+
+Status StateStore::Step(sqlite3_stmt* statement) {
+  const int rc = sqlite3_step(statement);
+  sqlite3_reset(statement);
+  sqlite3_clear_bindings(statement);
+  if (rc != SQLITE_DONE && rc != SQLITE_ROW) return Error("write failed");
+  return Status::Ok();
+}
+
+Status StateStore::Begin() { return Exec("BEGIN IMMEDIATE"); }
+Status StateStore::Commit() { return Exec("COMMIT"); }
+Status StateStore::Rollback() { return Exec("ROLLBACK"); }
+
+StatusOr<std::uint32_t> StateStore::NextBootEpoch() {
+  const Status updated = Exec(
+      "INSERT INTO meta (key, value) VALUES ('boot_epoch', '1') ON CONFLICT(key) DO UPDATE SET "
+      "value = CAST(value AS INTEGER) + 1");
+  if (!updated.ok()) return updated;
+  sqlite3_stmt* s = Prepare("SELECT value FROM meta WHERE key = 'boot_epoch'");
+  if (!s || sqlite3_step(s) != SQLITE_ROW) return Error("reading boot_epoch");
+  const auto epoch = static_cast<std::uint32_t>(std::stoul(ColumnText(s, 0)));
+  sqlite3_reset(s);
+  return epoch;
+}
+
+namespace {
+constexpr const char* kInsertJob =
+    "INSERT INTO jobs (name, yaml, state, dataset, metric, fitness, population, generations, pins, "
+    "parent_id, fork_generation, cache_hits, retried, created_unix_s, message) "
+    "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15)";
+constexpr const char* kUpdateJob =
+    "UPDATE jobs SET state = ?2, generations = ?3, pins = ?4, cache_hits = ?5, retried = ?6, "
+    "message = ?7 WHERE id = ?1";
+constexpr const char* kSelectJobs =
+    "SELECT id, name, yaml, state, dataset, metric, fitness, population, generations, pins, "
+    "parent_id, fork_generation, cache_hits, retried, created_unix_s, message FROM jobs "
+    "ORDER BY id";
+}  // namespace
+
+StatusOr<std::int64_t> StateStore::InsertJob(const JobRow& job) {
+  sqlite3_stmt* s = Prepare(kInsertJob);
+  if (!s) return Error("preparing job insert");
+  BindText(s, 1, job.name);
+  BindText(s, 2, job.yaml);
+  BindText(s, 3, job.state);
+  BindText(s, 4, job.dataset);
+  BindText(s, 5, job.metric);
+  BindText(s, 6, job.fitness);
+  sqlite3_bind_int(s, 7, job.population);
+  sqlite3_bind_int(s, 8, job.generations);
+  BindText(s, 9, job.pins_json);
+  sqlite3_bind_int64(s, 10, job.parent_id);
+  sqlite3_bind_int(s, 11, job.fork_generation);
+  sqlite3_bind_int64(s, 12, job.cache_hits);
+  sqlite3_bind_int64(s, 13, job.retried);
+  sqlite3_bind_double(s, 14, job.created_unix_s);
+  BindText(s, 15, job.message);
+  const Status stepped = Step(s);
+  if (!stepped.ok()) return stepped;
+  return static_cast<std::int64_t>(sqlite3_last_insert_rowid(db_));
+}
+
+Status StateStore::UpdateJob(const JobRow& job) {
+  sqlite3_stmt* s = Prepare(kUpdateJob);
+  if (!s) return Error("preparing job update");
+  sqlite3_bind_int64(s, 1, job.id);
+  BindText(s, 2, job.state);
+  sqlite3_bind_int(s, 3, job.generations);
+  BindText(s, 4, job.pins_json);
+  sqlite3_bind_int64(s, 5, job.cache_hits);
+  sqlite3_bind_int64(s, 6, job.retried);
+  BindText(s, 7, job.message);
+  return Step(s);
+}
+
+std::vector<JobRow> StateStore::LoadJobs() {
+  std::vector<JobRow> jobs;
+  sqlite3_stmt* s = Prepare(kSelectJobs);
+  while (s && sqlite3_step(s) == SQLITE_ROW) {
+    JobRow j;
+    j.id = sqlite3_column_int64(s, 0);
+    j.name = ColumnText(s, 1);
+    j.yaml = ColumnText(s, 2);
+    j.state = ColumnText(s, 3);
+    j.dataset = ColumnText(s, 4);
+    j.metric = ColumnText(s, 5);
+    j.fitness = ColumnText(s, 6);
+    j.population = sqlite3_column_int(s, 7);
+    j.generations = sqlite3_column_int(s, 8);
+    j.pins_json = ColumnText(s, 9);
+    j.parent_id = sqlite3_column_int64(s, 10);
+    j.fork_generation = sqlite3_column_int(s, 11);
+    j.cache_hits = sqlite3_column_int64(s, 12);
+    j.retried = sqlite3_column_int64(s, 13);
+    j.created_unix_s = sqlite3_column_double(s, 14);
+    j.message = ColumnText(s, 15);
+    jobs.push_back(std::move(j));
+  }
+  if (s) sqlite3_reset(s);
+  return jobs;
+}
+
+Status StateStore::PutGeneration(const GenerationRow& row) {
+  sqlite3_stmt* s = Prepare(
+      "INSERT OR REPLACE INTO generations (job_id, generation, ga_state, fitness, best_fitness, "
+      "mean_fitness, best_chromosome) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)");
+  if (!s) return Error("preparing generation insert");
+  sqlite3_bind_int64(s, 1, row.job_id);
+  sqlite3_bind_int(s, 2, row.generation);
+  BindText(s, 3, row.ga_state);
+  BindText(s, 4, row.fitness_json);
+  sqlite3_bind_double(s, 5, row.best_fitness);
+  sqlite3_bind_double(s, 6, row.mean_fitness);
+  BindText(s, 7, row.best_chromosome);
+  return Step(s);
+}
+
+std::vector<GenerationRow> StateStore::LoadGenerations(std::int64_t job_id) {
+  std::vector<GenerationRow> rows;
+  sqlite3_stmt* s = Prepare(
+      "SELECT job_id, generation, ga_state, fitness, best_fitness, mean_fitness, best_chromosome "
+      "FROM generations WHERE job_id = ?1 ORDER BY generation");
+  if (!s) return rows;
+  sqlite3_bind_int64(s, 1, job_id);
+  while (sqlite3_step(s) == SQLITE_ROW) {
+    GenerationRow r;
+    r.job_id = sqlite3_column_int64(s, 0);
+    r.generation = sqlite3_column_int(s, 1);
+    r.ga_state = ColumnText(s, 2);
+    r.fitness_json = ColumnText(s, 3);
+    r.best_fitness = sqlite3_column_double(s, 4);
+    r.mean_fitness = sqlite3_column_double(s, 5);
+    r.best_chromosome = ColumnText(s, 6);
+    rows.push_back(std::move(r));
+  }
+  sqlite3_reset(s);
+  return rows;
+}
+
+Status StateStore::PutEvaluation(const EvaluationKey& key, const StoredEvaluation& evaluation) {
+  sqlite3_stmt* s = Prepare(
+      "INSERT OR IGNORE INTO evaluations (key, params, fingerprint, sequence, metric, "
+      "pipeline_hash, status, message, frames, segments, t_err_pct, r_err_deg_per_m, ape_rmse_m, "
+      "keyframes, prior_fallbacks, frontend_s, backend_s, total_s, worker_id) VALUES (?1, ?2, ?3, "
+      "?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19)");
+  if (!s) return Error("preparing evaluation insert");
+  BindText(s, 1, key.ToString());
+  BindText(s, 2, key.params);
+  BindText(s, 3, key.fingerprint);
+  BindText(s, 4, key.sequence);
+  BindText(s, 5, key.metric);
+  BindText(s, 6, key.pipeline_hash);
+  BindEvaluation(s, 7, evaluation);
+  return Step(s);
+}
+
+std::map<std::string, StoredEvaluation> StateStore::LoadEvaluations() {
+  std::map<std::string, StoredEvaluation> out;
+  const std::string sql = std::string("SELECT key, ") + kEvaluationColumns + " FROM evaluations";
+  sqlite3_stmt* s = nullptr;
+  if (sqlite3_prepare_v2(db_, sql.c_str(), -1, &s, nullptr) != SQLITE_OK) return out;
+  while (sqlite3_step(s) == SQLITE_ROW) out[ColumnText(s, 0)] = ColumnEvaluation(s, 1);
+  sqlite3_finalize(s);
+  return out;
+}
+
+Status StateStore::PutTaskResult(const TaskResultRow& row) {
+  sqlite3_stmt* s = Prepare(
+      "INSERT INTO task_results (job_id, generation, params, sequence, task_id, attempt, source, "
+      "status, message, frames, segments, t_err_pct, r_err_deg_per_m, ape_rmse_m, keyframes, "
+      "prior_fallbacks, frontend_s, backend_s, total_s, worker_id) VALUES (?1, ?2, ?3, ?4, ?5, "
+      "?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?20)");
+  if (!s) return Error("preparing task result insert");
+  sqlite3_bind_int64(s, 1, row.job_id);
+  sqlite3_bind_int(s, 2, row.generation);
+  BindText(s, 3, row.params);
+  BindText(s, 4, row.sequence);
+  sqlite3_bind_int64(s, 5, static_cast<std::int64_t>(row.task_id));
+  sqlite3_bind_int(s, 6, row.attempt);
+  BindText(s, 7, row.source);
+  BindEvaluation(s, 8, row.evaluation);
+  return Step(s);
+}
+
+std::vector<TaskResultRow> StateStore::LoadTaskResults(std::int64_t job_id) {
+  std::vector<TaskResultRow> rows;
+  const std::string sql =
+      std::string("SELECT generation, params, sequence, task_id, attempt, source, ") +
+      kEvaluationColumns + " FROM task_results WHERE job_id = ?1 ORDER BY rowid";
+  sqlite3_stmt* s = nullptr;
+  if (sqlite3_prepare_v2(db_, sql.c_str(), -1, &s, nullptr) != SQLITE_OK) return rows;
+  sqlite3_bind_int64(s, 1, job_id);
+  while (sqlite3_step(s) == SQLITE_ROW) {
+    TaskResultRow r;
+    r.job_id = job_id;
+    r.generation = sqlite3_column_int(s, 0);
+    r.params = ColumnText(s, 1);
+    r.sequence = ColumnText(s, 2);
+    r.task_id = static_cast<std::uint64_t>(sqlite3_column_int64(s, 3));
+    r.attempt = sqlite3_column_int(s, 4);
+    r.source = ColumnText(s, 5);
+    r.evaluation = ColumnEvaluation(s, 6);
+    rows.push_back(std::move(r));
+  }
+  sqlite3_finalize(s);
+  return rows;
+}
+
+}  // namespace galimo

@@ -1,0 +1,54 @@
+#pragma once
+// Framing and validation of galimo's wire messages (glue: protobuf in, checked values out).
+//
+// Every message a peer sends goes through Decode + one Validate* before anything uses it: the
+// size is bounded, the protobuf must parse, the envelope must name our protocol version and carry
+// a body of the kind this socket expects, and every field that body needs must be present and in
+// range. A failed check returns a Status naming the field; callers drop the message and log.
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <string_view>
+
+#include "common/params/limo_params.hpp"
+#include "common/status.hpp"
+#include "proto/galimo.pb.h"
+#include "worker/service/evaluator.hpp"
+
+namespace galimo::wire {
+
+inline constexpr std::uint32_t kProtocolVersion = 1;
+// Hard maximum of one message [bytes]; also set as ZMQ_MAXMSGSIZE on every socket.
+inline constexpr std::size_t kMaxMessageBytes = 1 << 20;
+
+// The metrics and fitness definitions the protocol knows.
+inline constexpr std::string_view kMetricKittiTErr = "kitti_t_err";
+inline constexpr std::string_view kMetricApeRmse = "ape_rmse";
+bool IsKnownMetric(std::string_view metric);
+
+// Parses one frame. Fails on oversize, undecodable bytes or an envelope without a body. The
+// version is NOT checked here, so the caller can answer a wrong version with a Reject.
+StatusOr<Envelope> Decode(std::string_view bytes);
+std::string Encode(const Envelope& envelope);  // sets protocol_version when it is 0
+
+Status CheckVersion(const Envelope& envelope);
+
+// What a worker may send to the coordinator (hello, ready, heartbeat, result, goodbye).
+Status ValidateFromWorker(const Envelope& envelope);
+// What the coordinator may send to a worker (welcome, reject, heartbeat, task, shutdown, reconnect).
+Status ValidateFromCoordinator(const Envelope& envelope);
+// A control client's request (exactly one request kind set).
+Status ValidateControlRequest(const Envelope& envelope);
+
+// Parameters on the wire and back; FromWire checks every bound (message names the field).
+Params ToWire(const LimoParams& params);
+StatusOr<LimoParams> FromWire(const Params& params);
+
+// A worker's evaluation on the wire and back (the sequence's errors, timings, status).
+void ResultToWire(const EvaluationResult& result, const std::string& sequence, Result* out);
+EvaluationResult ResultFromWire(const Result& result);
+
+std::string_view BodyName(const Envelope& envelope);  // "hello", "task", ... for log lines
+
+}  // namespace galimo::wire

@@ -1,0 +1,9 @@
+# Tests of the distributed evaluation service. Unit tests (job files, wire validation, store,
+# fitness, analytic evaluator, in-process transport over inproc:// and tcp://) and the cluster
+# tests that run real `galimo` processes on 127.0.0.1 (label service; each well under 60 s).
+
+galimo_add_test(service_unit_test
+  SOURCES job_spec_test.cpp wire_test.cpp store_test.cpp analytic_test.cpp
+  DEPS galimo_coordinator galimo_worker_service
+  LABELS service)
+

@@ -1,0 +1,87 @@
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "coordinator/service/state_store.hpp"
+
+namespace galimo {
+namespace {
+
+std::filesystem::path TempDir(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("galimo-store-" + name + "-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  return dir;
+}
+
+StoredEvaluation Evaluation(double t_err) {
+  StoredEvaluation e;
+  e.result.status = EvaluationStatus::kOk;
+  e.result.t_err_pct = t_err;
+  e.result.frames = 271;
+  e.worker_id = "w1";
+  e.total_s = 0.5;
+  return e;
+}
+
+TEST(StateStore, EverythingSurvivesReopening) {
+  const auto dir = TempDir("reopen");
+  JobRow job;
+  job.name = "j";
+  job.yaml = "name: j\n";
+  job.dataset = "kitti";
+  job.metric = "kitti_t_err";
+  job.fitness = "inverse_mean_error";
+  job.population = 12;
+  job.generations = 5;
+  const EvaluationKey key{"0.95,400,400,400,0.9", "fp", "04", "kitti_t_err", "analytic-v1"};
+  {
+    auto store = StateStore::Open(dir);
+    ASSERT_TRUE(store.ok()) << store.message();
+    EXPECT_EQ(*(*store)->NextBootEpoch(), 1u);
+    ASSERT_TRUE((*store)->Begin().ok());
+    StatusOr<std::int64_t> id = (*store)->InsertJob(job);
+    ASSERT_TRUE(id.ok());
+    job.id = *id;
+    job.state = "running";
+    job.cache_hits = 4;
+    ASSERT_TRUE((*store)->UpdateJob(job).ok());
+    ASSERT_TRUE((*store)->PutGeneration({job.id, 0, "state-text", "[0.5,0.25]", 0.5, 0.375, "0101"}).ok());
+    ASSERT_TRUE((*store)->PutEvaluation(key, Evaluation(1.25)).ok());
+    ASSERT_TRUE((*store)->PutTaskResult({job.id, 0, key.params, "04", 9, 2, "evaluated", Evaluation(1.25)}).ok());
+    ASSERT_TRUE((*store)->Commit().ok());
+    // An uncommitted transaction leaves nothing behind.
+    ASSERT_TRUE((*store)->Begin().ok());
+    ASSERT_TRUE((*store)->PutEvaluation({"x", "fp", "01", "m", "p"}, Evaluation(9.0)).ok());
+    ASSERT_TRUE((*store)->Rollback().ok());
+  }
+  auto store = StateStore::Open(dir);
+  ASSERT_TRUE(store.ok());
+  EXPECT_EQ(*(*store)->NextBootEpoch(), 2u);
+  const std::vector<JobRow> jobs = (*store)->LoadJobs();
+  ASSERT_EQ(jobs.size(), 1u);
+  EXPECT_EQ(jobs[0].state, "running");
+  EXPECT_EQ(jobs[0].cache_hits, 4);
+  EXPECT_EQ(jobs[0].yaml, job.yaml);
+  const std::vector<GenerationRow> generations = (*store)->LoadGenerations(job.id);
+  ASSERT_EQ(generations.size(), 1u);
+  EXPECT_EQ(generations[0].fitness_json, "[0.5,0.25]");
+  const auto cache = (*store)->LoadEvaluations();
+  ASSERT_EQ(cache.size(), 1u);
+  EXPECT_EQ(cache.at(key.ToString()).result.t_err_pct, 1.25);
+  EXPECT_FALSE(cache.at(key.ToString()).result.ape_rmse_m.has_value());
+  const std::vector<TaskResultRow> results = (*store)->LoadTaskResults(job.id);
+  ASSERT_EQ(results.size(), 1u);
+  EXPECT_EQ(results[0].task_id, 9u);
+  EXPECT_EQ(results[0].attempt, 2);
+  EXPECT_EQ(results[0].evaluation.worker_id, "w1");
+  std::filesystem::remove_all(dir);
+}
+
+TEST(StateStore, UnwritableDirectoryIsAnError) {
+  auto store = StateStore::Open("/proc/galimo-cannot-exist");
+  EXPECT_FALSE(store.ok());
+}
+
+}  // namespace
+}  // namespace galimo

@@ -1,0 +1,401 @@
+#include "worker/service/worker_service.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <iterator>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include <spdlog/spdlog.h>
+#include <zmq.hpp>
+#include <zmq_addon.hpp>
+
+#include "proto/wire.hpp"
+
+namespace galimo {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+std::string DefaultWorkerId() {
+  char host[256] = {0};
+  gethostname(host, sizeof host - 1);
+  return std::string(host) + ":" + std::to_string(getpid());
+}
+
+std::string SoftwareVersion() { return "galimo 0.1.0"; }
+
+}  // namespace
+
+bool WorkerOptions::IsValid(std::string* why) const {
+  auto fail = [why](const char* text) {
+    if (why) *why = text;
+    return false;
+  };
+  if (coordinator_endpoint.empty()) return fail("coordinator_endpoint: empty");
+  if (heartbeat_ms < 10 || heartbeat_ms > 60000) return fail("heartbeat_ms: must be in [10, 60000]");
+  if (liveness < 1 || liveness > 100) return fail("liveness: must be in [1, 100]");
+  if (reconnect_initial_ms < 1 || reconnect_initial_ms > 600000) {
+    return fail("reconnect_initial_ms: must be in [1, 600000]");
+  }
+  if (reconnect_max_ms < reconnect_initial_ms) return fail("reconnect_max_ms: below reconnect_initial_ms");
+  if (!(stop_grace_s >= 0.0)) return fail("stop_grace_s: must be >= 0");
+  return true;
+}
+
+class WorkerService::Impl {
+ public:
+  Impl(WorkerOptions options, std::vector<WorkerDataset> datasets,
+       std::unique_ptr<Evaluator> evaluator, zmq::context_t* context)
+      : options_(std::move(options)),
+        datasets_(std::move(datasets)),
+        evaluator_(std::move(evaluator)),
+        own_context_(context ? 0 : 1),
+        context_(context ? context : &own_context_),
+        signal_in_(*context_, zmq::socket_type::pair),
+        signal_out_(*context_, zmq::socket_type::pair) {
+    if (options_.worker_id.empty()) options_.worker_id = DefaultWorkerId();
+    const std::string signal = "inproc://galimo-worker-" + std::to_string(reinterpret_cast<std::uintptr_t>(this));
+    signal_in_.bind(signal);
+    signal_out_.connect(signal);
+    heartbeat_ms_ = options_.heartbeat_ms;
+    backoff_ms_ = options_.reconnect_initial_ms;
+    eval_thread_ = std::thread([this] { EvalLoop(); });
+  }
+
+  ~Impl() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      quit_ = true;
+    }
+    cv_.notify_all();
+    eval_thread_.join();
+  }
+
+  WorkerOutcome Run(const std::atomic<bool>& stop);
+
+ private:
+  void EvalLoop();
+  void Connect();
+  bool Backoff(const std::atomic<bool>& stop);
+  void Send(const wire::Envelope& envelope);
+  void SendHello();
+  std::optional<Status> HandleMessage(std::vector<zmq::message_t>& frames, bool stopping);
+  void StartTask(const wire::Task& task);
+  void Refuse(const wire::Task& task, const std::string& why);
+  void CollectDone();
+  wire::Envelope Evaluate(const wire::Task& task);
+
+  WorkerOptions options_;
+  std::vector<WorkerDataset> datasets_;
+  std::unique_ptr<Evaluator> evaluator_;
+  zmq::context_t own_context_;
+  zmq::context_t* context_;
+  zmq::socket_t signal_in_, signal_out_;
+  std::unique_ptr<zmq::socket_t> socket_;
+
+  // Socket thread only.
+  bool welcomed_ = false;
+  bool busy_ = false;  // a task is on the evaluation thread or its result is unsent
+  std::uint64_t task_in_hand_ = 0;
+  std::optional<wire::Task> current_task_;
+  std::optional<wire::Envelope> unsent_result_;
+  Clock::time_point last_heard_{}, next_heartbeat_{};
+  int heartbeat_ms_ = 1000;
+  int backoff_ms_ = 1000;
+  std::int64_t evaluations_ = 0;
+
+  // Shared with the evaluation thread.
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::optional<wire::Task> next_;
+  std::optional<wire::Envelope> done_;
+  bool quit_ = false;
+  std::atomic<double> progress_{0.0};
+  std::thread eval_thread_;
+};
+
+void WorkerService::Impl::Send(const wire::Envelope& envelope) {
+  wire::Envelope copy = envelope;
+  copy.set_protocol_version(options_.protocol_version ? options_.protocol_version
+                                                      : wire::kProtocolVersion);
+  const std::string payload = copy.SerializeAsString();
+  try {
+    socket_->send(zmq::buffer(payload), zmq::send_flags::dontwait);
+  } catch (const zmq::error_t& e) {
+    spdlog::warn("send failed: {}", e.what());
+  }
+}
+
+void WorkerService::Impl::SendHello() {
+  wire::Envelope envelope;
+  wire::WorkerHello& hello = *envelope.mutable_hello();
+  hello.set_worker_id(options_.worker_id);
+  hello.set_software_version(SoftwareVersion());
+  hello.set_pipeline_hash(evaluator_->pipeline_hash());
+  hello.set_evaluator(evaluator_->name());
+  hello.set_capacity(1);
+  for (const WorkerDataset& dataset : datasets_) {
+    wire::DatasetInfo& info = *hello.add_datasets();
+    info.set_name(dataset.name);
+    for (const WorkerSequence& s : dataset.sequences) {
+      wire::SequenceInfo& sequence = *info.add_sequences();
+      sequence.set_name(s.name);
+      sequence.set_fingerprint(s.fingerprint);
+      sequence.set_frames(s.frames);
+    }
+  }
+  welcomed_ = false;
+  Send(envelope);
+}
+
+void WorkerService::Impl::Connect() {
+  socket_ = std::make_unique<zmq::socket_t>(*context_, zmq::socket_type::dealer);
+  socket_->set(zmq::sockopt::linger, 0);
+  socket_->set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(wire::kMaxMessageBytes));
+  socket_->connect(options_.coordinator_endpoint);
+  last_heard_ = Clock::now();
+  next_heartbeat_ = last_heard_ + std::chrono::milliseconds(heartbeat_ms_);
+  SendHello();
+}
+
+// Waits out the back-off (collecting a finished evaluation meanwhile); false if stopped.
+bool WorkerService::Impl::Backoff(const std::atomic<bool>& stop) {
+  spdlog::warn("coordinator silent for {} ms: reconnecting in {} ms",
+               heartbeat_ms_ * options_.liveness, backoff_ms_);
+  socket_.reset();
+  const auto until = Clock::now() + std::chrono::milliseconds(backoff_ms_);
+  backoff_ms_ = std::min(2 * backoff_ms_, options_.reconnect_max_ms);
+  while (Clock::now() < until) {
+    if (stop.load()) return false;
+    zmq::pollitem_t items[] = {{signal_in_.handle(), 0, ZMQ_POLLIN, 0}};
+    zmq::poll(items, 1, std::chrono::milliseconds(50));
+    if (items[0].revents & ZMQ_POLLIN) CollectDone();
+  }
+  Connect();
+  return true;
+}
+
+void WorkerService::Impl::CollectDone() {
+  zmq::message_t ignored;
+  while (signal_in_.recv(ignored, zmq::recv_flags::dontwait)) {
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (done_) {
+    unsent_result_ = std::move(done_);
+    done_.reset();
+  }
+}
+
+void WorkerService::Impl::Refuse(const wire::Task& task, const std::string& why) {
+  wire::Envelope envelope;
+  wire::Result& result = *envelope.mutable_result();
+  result.set_job_id(task.job_id());
+  result.set_task_id(task.task_id());
+  result.set_attempt(task.attempt());
+  result.set_status(wire::RESULT_STATUS_REJECTED);
+  result.set_worker_id(options_.worker_id);
+  result.set_message(why);
+  Send(envelope);
+}
+
+void WorkerService::Impl::StartTask(const wire::Task& task) {
+  busy_ = true;
+  task_in_hand_ = task.task_id();
+  current_task_ = task;
+  progress_ = 0.0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    next_ = task;
+  }
+  cv_.notify_all();
+}
+
+std::optional<Status> WorkerService::Impl::HandleMessage(std::vector<zmq::message_t>& frames,
+                                                          bool stopping) {
+  if (frames.size() != 1) {
+    spdlog::warn("dropped a coordinator message of {} frames", frames.size());
+    return std::nullopt;
+  }
+  StatusOr<wire::Envelope> envelope =
+      wire::Decode(std::string_view(frames[0].data<char>(), frames[0].size()));
+  if (!envelope.ok()) {
+    spdlog::warn("dropped a coordinator message: {}", envelope.message());
+    return std::nullopt;
+  }
+  if (envelope->body_case() == wire::Envelope::kReject) {
+    return Status::Error("rejected by the coordinator: " + envelope->reject().reason());
+  }
+  Status valid = wire::CheckVersion(*envelope);
+  if (valid.ok()) valid = wire::ValidateFromCoordinator(*envelope);
+  if (!valid.ok()) {
+    spdlog::warn("dropped a coordinator message: {}", valid.message());
+    return std::nullopt;
+  }
+  last_heard_ = Clock::now();
+  switch (envelope->body_case()) {
+    case wire::Envelope::kWelcome: {
+      welcomed_ = true;
+      heartbeat_ms_ = envelope->welcome().heartbeat_ms();
+      backoff_ms_ = options_.reconnect_initial_ms;
+      spdlog::info("welcomed by coordinator {} (heartbeat {} ms)",
+                   envelope->welcome().coordinator_id(), heartbeat_ms_);
+      wire::Envelope ready;
+      ready.mutable_ready()->set_free_slots(busy_ ? 0 : 1);
+      Send(ready);
+      break;
+    }
+    case wire::Envelope::kTask: {
+      const wire::Task& task = envelope->task();
+      if (busy_) Refuse(task, "busy with task " + std::to_string(task_in_hand_));
+      else if (stopping) Refuse(task, "worker stopping");
+      else StartTask(task);
+      break;
+    }
+    case wire::Envelope::kReconnect: SendHello(); break;
+    case wire::Envelope::kShutdown:
+      spdlog::info("coordinator shutting down: {}", envelope->shutdown().reason());
+      last_heard_ = Clock::now() - std::chrono::milliseconds(heartbeat_ms_ * options_.liveness + 1);
+      break;
+    default: break;
+  }
+  return std::nullopt;
+}
+
+WorkerOutcome WorkerService::Impl::Run(const std::atomic<bool>& stop) {
+  WorkerOutcome outcome;
+  Connect();
+  std::optional<Clock::time_point> stop_deadline;
+  while (true) {
+    if (stop.load() && !stop_deadline) {
+      stop_deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                         std::chrono::duration<double>(options_.stop_grace_s));
+      spdlog::info("stopping: {}", busy_ ? "finishing the task in hand" : "idle");
+    }
+    zmq::pollitem_t items[] = {{socket_->handle(), 0, ZMQ_POLLIN, 0},
+                               {signal_in_.handle(), 0, ZMQ_POLLIN, 0}};
+    try {
+      zmq::poll(items, 2, std::chrono::milliseconds(std::min(heartbeat_ms_, 100)));
+    } catch (const zmq::error_t& e) {
+      if (e.num() != EINTR) spdlog::warn("poll: {}", e.what());
+      continue;
+    }
+    if (items[1].revents & ZMQ_POLLIN) CollectDone();
+    for (int i = 0; (items[0].revents & ZMQ_POLLIN) && i < 1000; ++i) {
+      std::vector<zmq::message_t> frames;
+      if (!zmq::recv_multipart(*socket_, std::back_inserter(frames), zmq::recv_flags::dontwait)) break;
+      if (std::optional<Status> fatal = HandleMessage(frames, stop_deadline.has_value())) {
+        outcome.status = *fatal;
+        outcome.evaluations = evaluations_;
+        return outcome;
+      }
+    }
+    if (welcomed_ && unsent_result_) {
+      Send(*unsent_result_);
+      unsent_result_.reset();
+      busy_ = false;
+      task_in_hand_ = 0;
+      current_task_.reset();
+      ++evaluations_;
+    }
+    const auto now = Clock::now();
+    if (stop_deadline && (!busy_ || now >= *stop_deadline)) {
+      if (busy_ && current_task_) {
+        Refuse(*current_task_, "worker stopping: task handed back");
+        outcome.evaluation_running = true;
+      }
+      wire::Envelope goodbye;
+      goodbye.mutable_goodbye()->set_reason("worker stopping");
+      Send(goodbye);
+      outcome.evaluations = evaluations_;
+      return outcome;
+    }
+    if (now - last_heard_ > std::chrono::milliseconds(heartbeat_ms_ * options_.liveness)) {
+      if (!Backoff(stop)) {
+        outcome.evaluation_running = busy_;
+        outcome.evaluations = evaluations_;
+        return outcome;
+      }
+      continue;
+    }
+    if (now >= next_heartbeat_) {
+      wire::Envelope heartbeat;
+      heartbeat.mutable_heartbeat()->set_task_id(task_in_hand_);
+      heartbeat.mutable_heartbeat()->set_progress(busy_ ? progress_.load() : 0.0);
+      Send(heartbeat);
+      next_heartbeat_ = now + std::chrono::milliseconds(heartbeat_ms_);
+    }
+  }
+}
+
+wire::Envelope WorkerService::Impl::Evaluate(const wire::Task& task) {
+  const auto start = Clock::now();
+  EvaluationResult result;
+  const WorkerDataset* dataset = nullptr;
+  for (const WorkerDataset& d : datasets_) {
+    if (d.name == task.dataset()) dataset = &d;
+  }
+  const WorkerSequence* sequence = dataset ? dataset->Find(task.sequence()) : nullptr;
+  if (!sequence) {
+    result.status = EvaluationStatus::kRejected;
+    result.message = "no sequence " + task.sequence() + " of dataset " + task.dataset() + " here";
+  } else if (!task.fingerprint().empty() && task.fingerprint() != sequence->fingerprint) {
+    result.status = EvaluationStatus::kRejected;
+    result.message = "fingerprint of " + task.sequence() + " here is " + sequence->fingerprint;
+  } else {
+    EvaluationRequest request{task.dataset(), dataset->root, task.sequence(),
+                              *wire::FromWire(task.params())};
+    try {
+      result = evaluator_->Evaluate(request, [this](double f) { progress_ = f; });
+    } catch (const std::exception& e) {
+      result = EvaluationResult{};
+      result.message = std::string("evaluator threw: ") + e.what();
+    }
+    if (result.frames == 0) result.frames = sequence->frames;
+  }
+  wire::Envelope envelope;
+  wire::Result& out = *envelope.mutable_result();
+  wire::ResultToWire(result, task.sequence(), &out);
+  out.set_job_id(task.job_id());
+  out.set_task_id(task.task_id());
+  out.set_attempt(task.attempt());
+  out.set_worker_id(options_.worker_id);
+  out.mutable_timings()->set_total_s(std::chrono::duration<double>(Clock::now() - start).count());
+  spdlog::info("evaluated task {} attempt {} of job {}: {} on {} -> {}", task.task_id(),
+               task.attempt(), task.job_id(), FormatValues(*wire::FromWire(task.params())),
+               task.sequence(), result.status == EvaluationStatus::kOk ? "ok" : result.message);
+  return envelope;
+}
+
+void WorkerService::Impl::EvalLoop() {
+  while (true) {
+    wire::Task task;
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      cv_.wait(lock, [this] { return quit_ || next_.has_value(); });
+      if (quit_) return;
+      task = std::move(*next_);
+      next_.reset();
+    }
+    wire::Envelope result = Evaluate(task);
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      done_ = std::move(result);
+    }
+    signal_out_.send(zmq::str_buffer("done"), zmq::send_flags::dontwait);
+  }
+}
+
+WorkerService::WorkerService(WorkerOptions options, std::vector<WorkerDataset> datasets,
+                             std::unique_ptr<Evaluator> evaluator, zmq::context_t* context)
+    : impl_(std::make_unique<Impl>(std::move(options), std::move(datasets), std::move(evaluator),
+                                   context)) {}
+
+WorkerService::~WorkerService() = default;
+
+WorkerOutcome WorkerService::Run(const std::atomic<bool>& stop) { return impl_->Run(stop); }
+
+}  // namespace galimo
