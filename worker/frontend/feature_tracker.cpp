@@ -17,14 +17,43 @@ bool Fail(std::string* why, const std::string& message) {
 
 bool IsOdd(int n) { return n % 2 == 1; }
 
+// 3x3 non-maximum suppression on the response image (u, v at least 1 px inside it).
+bool IsLocalMaximum(const cv::Mat& response, int u, int v) {
+  const float* up = response.ptr<float>(v - 1);
+  const float* mid = response.ptr<float>(v);
+  const float* down = response.ptr<float>(v + 1);
+  const float m = std::max({up[u - 1], up[u], up[u + 1], mid[u - 1], mid[u + 1], down[u - 1],
+                            down[u], down[u + 1]});
+  return mid[u] >= m;
+}
+
+// Indices of the points inside the rectangle, in a serpentine order over 32 px bands: Subdiv2D
+// locates each new point by walking from the previous one, so spatial coherence makes it faster.
+std::vector<int> InsertionOrder(const std::vector<cv::Point2f>& points, int width, int height) {
+  std::vector<int> order;
+  order.reserve(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const cv::Point2f& p = points[i];
+    if (p.x >= 0 && p.y >= 0 && p.x < width && p.y < height) order.push_back(static_cast<int>(i));
+  }
+  constexpr int kBand = 32;
+  std::stable_sort(order.begin(), order.end(), [&points](int a, int b) {
+    const int band_a = static_cast<int>(points[a].y) / kBand;
+    const int band_b = static_cast<int>(points[b].y) / kBand;
+    if (band_a != band_b) return band_a < band_b;
+    return band_a % 2 == 0 ? points[a].x < points[b].x : points[a].x > points[b].x;
+  });
+  return order;
+}
+
 // Delaunay edges of `points` as pairs of point indices (a < b). Coincident points share one
-// vertex; the later ones are mapped to it (vertex_of_point).
+// vertex (vertex_of_point; -1 for points outside the rectangle).
 std::vector<std::pair<int, int>> DelaunayEdges(const std::vector<cv::Point2f>& points, int width,
                                                int height, std::vector<int>* vertex_of_point,
                                                std::vector<int>* point_of_vertex) {
   cv::Subdiv2D subdiv(cv::Rect(0, 0, width, height));
-  vertex_of_point->resize(points.size());
-  for (std::size_t i = 0; i < points.size(); ++i) {
+  vertex_of_point->assign(points.size(), -1);
+  for (const int i : InsertionOrder(points, width, height)) {
     const int vertex = subdiv.insert(points[i]);
     (*vertex_of_point)[i] = vertex;
     if (vertex >= static_cast<int>(point_of_vertex->size())) point_of_vertex->resize(vertex + 1, -1);
@@ -89,32 +118,32 @@ std::vector<bool> FilterByFlowConsistency(const std::vector<cv::Point2f>& prev,
     }
   }
   std::vector<bool> keep(cur.size());
-  for (std::size_t i = 0; i < cur.size(); ++i) keep[i] = supports[vertex_of_point[i]] >= min_supports;
+  for (std::size_t i = 0; i < cur.size(); ++i) {
+    keep[i] = vertex_of_point[i] >= 0 && supports[vertex_of_point[i]] >= min_supports;
+  }
   return keep;
 }
 
 FeatureTracker::FeatureTracker(const TrackerOptions& options) : options_(options) {}
 
 TrackerStep FeatureTracker::Track(const cv::Mat& image) {
-  std::vector<cv::Mat> pyramid = BuildPyramid(image);
+  BuildPyramid(image, &pyramid_);
   TrackerStep step;
   if (!previous_pyramid_.empty() && !features_.empty()) {
     std::vector<cv::Point2f> matched;
-    const std::vector<bool> keep = MatchFeatures(pyramid, &matched);
+    const std::vector<bool> keep = MatchFeatures(pyramid_, &matched);
     step = Advance(keep, matched);
   } else {
     features_.clear();
   }
   Replenish(image);
-  previous_pyramid_ = std::move(pyramid);
+  std::swap(previous_pyramid_, pyramid_);
   return step;
 }
 
-std::vector<cv::Mat> FeatureTracker::BuildPyramid(const cv::Mat& image) const {
-  std::vector<cv::Mat> pyramid;
+void FeatureTracker::BuildPyramid(const cv::Mat& image, std::vector<cv::Mat>* pyramid) const {
   const cv::Size window(options_.lk_window_px, options_.lk_window_px);
-  cv::buildOpticalFlowPyramid(image, pyramid, window, options_.lk_pyramid_levels - 1, true);
-  return pyramid;
+  cv::buildOpticalFlowPyramid(image, *pyramid, window, options_.lk_pyramid_levels - 1, true);
 }
 
 // Forward LK, backward LK (circular check), then the Delaunay flow-consistency vote.
@@ -183,8 +212,14 @@ TrackerStep FeatureTracker::Advance(const std::vector<bool>& keep,
 }
 
 // One corner per empty grid cell: the strongest Shi-Tomasi response that is a 3x3 local maximum
-// (non-maximum suppression) and above min_corner_response.
+// (non-maximum suppression) and above min_corner_response. New candidates follow the cell order.
 void FeatureTracker::Replenish(const cv::Mat& image) {
+  for (const cv::Point& corner : BestCornersInEmptyCells(image)) {
+    features_.push_back({cv::Point2f(corner), 0, false});
+  }
+}
+
+std::vector<cv::Point> FeatureTracker::BestCornersInEmptyCells(const cv::Mat& image) {
   const int cell = options_.grid_cell_px;
   const int cols = (image.cols + cell - 1) / cell;
   const int rows = (image.rows + cell - 1) / cell;
@@ -192,35 +227,31 @@ void FeatureTracker::Replenish(const cv::Mat& image) {
   for (const Feature& f : features_) {
     occupied[static_cast<int>(f.point.y) / cell * cols + static_cast<int>(f.point.x) / cell] = true;
   }
-  cv::Mat response;
-  cv::cornerMinEigenVal(image, response, options_.corner_block_size, 3);
+  cv::cornerMinEigenVal(image, response_, options_.corner_block_size, 3);
   const int lo = options_.border_px;
   const int hi_u = image.cols - 1 - options_.border_px;
   const int hi_v = image.rows - 1 - options_.border_px;
-  for (int cell_row = 0; cell_row < rows; ++cell_row) {
-    for (int cell_col = 0; cell_col < cols; ++cell_col) {
-      if (occupied[cell_row * cols + cell_col]) continue;
-      float best = static_cast<float>(options_.min_corner_response);
-      cv::Point best_pixel(-1, -1);
-      const int v_end = std::min(hi_v, cell_row * cell + cell - 1);
-      const int u_end = std::min(hi_u, cell_col * cell + cell - 1);
-      for (int v = std::max(lo, cell_row * cell); v <= v_end; ++v) {
-        const float* r = response.ptr<float>(v);
-        for (int u = std::max(lo, cell_col * cell); u <= u_end; ++u) {
-          if (r[u] < best) continue;
-          const float* up = response.ptr<float>(v - 1);
-          const float* down = response.ptr<float>(v + 1);
-          const float m = std::max({up[u - 1], up[u], up[u + 1], r[u - 1], r[u + 1], down[u - 1],
-                                    down[u], down[u + 1]});
-          if (r[u] >= m) {
-            best = r[u];
-            best_pixel = cv::Point(u, v);
-          }
+  std::vector<cv::Point> corners;
+  for (int cell_index = 0; cell_index < cols * rows; ++cell_index) {
+    if (occupied[cell_index]) continue;
+    const int u0 = std::max(lo, cell_index % cols * cell);
+    const int v0 = std::max(lo, cell_index / cols * cell);
+    const int u1 = std::min(hi_u, cell_index % cols * cell + cell - 1);
+    const int v1 = std::min(hi_v, cell_index / cols * cell + cell - 1);
+    float best = static_cast<float>(options_.min_corner_response);
+    cv::Point best_pixel(-1, -1);
+    for (int v = v0; v <= v1; ++v) {
+      const float* r = response_.ptr<float>(v);
+      for (int u = u0; u <= u1; ++u) {
+        if (r[u] >= best && IsLocalMaximum(response_, u, v)) {
+          best = r[u];
+          best_pixel = cv::Point(u, v);
         }
       }
-      if (best_pixel.x >= 0) features_.push_back({cv::Point2f(best_pixel), 0, false});
     }
+    if (best_pixel.x >= 0) corners.push_back(best_pixel);
   }
+  return corners;
 }
 
 }  // namespace galimo

@@ -24,9 +24,9 @@ struct TrackerOptions {
   int border_px = 10;                  // no feature closer than this to the image border [px], 1..100
   double min_corner_response = 3e-4;   // Shi-Tomasi min eigenvalue, OpenCV-normalised, > 0
   int corner_block_size = 3;           // Shi-Tomasi averaging window [px], odd, 3..7
-  int lk_window_px = 15;               // Lucas-Kanade window side [px], odd, 5..41
-  int lk_pyramid_levels = 4;           // pyramid levels incl. full resolution, 1..6
-  int lk_max_iterations = 20;          // LK iterations per level, 1..100
+  int lk_window_px = 11;               // Lucas-Kanade window side [px], odd, 5..41
+  int lk_pyramid_levels = 3;           // pyramid levels incl. full resolution, 1..6
+  int lk_max_iterations = 10;          // LK iterations per level, 1..100
   double lk_epsilon_px = 0.01;         // LK convergence step [px], > 0
   double lk_min_eigen = 1e-4;          // LK rejects windows whose min eigenvalue is below, >= 0
   double fb_max_error_px = 0.5;        // forward-backward closure (circular match) [px], > 0
@@ -52,7 +52,8 @@ struct TrackerStep {
 
 // Keeps, of the matches prev[i] -> cur[i], those whose flow agrees with >= min_supports Delaunay
 // neighbours (of the current positions) within tolerance_l1_px in L1 (viso2 removeOutliers).
-// Points must lie inside [0, width) x [0, height). Returns one flag per match.
+// Matches whose current point is not inside [0, width) x [0, height) are rejected. Returns one
+// flag per match.
 std::vector<bool> FilterByFlowConsistency(const std::vector<cv::Point2f>& prev,
                                           const std::vector<cv::Point2f>& cur, int width,
                                           int height, double tolerance_l1_px, int min_supports);
@@ -77,10 +78,14 @@ class FeatureTracker {
                                   std::vector<cv::Point2f>* matched) const;
   TrackerStep Advance(const std::vector<bool>& keep, const std::vector<cv::Point2f>& matched);
   void Replenish(const cv::Mat& image);
-  std::vector<cv::Mat> BuildPyramid(const cv::Mat& image) const;
+  void BuildPyramid(const cv::Mat& image, std::vector<cv::Mat>* pyramid) const;
+  std::vector<cv::Point> BestCornersInEmptyCells(const cv::Mat& image);
 
   TrackerOptions options_;
+  // Buffers reused from frame to frame (no per-frame allocation of image-sized memory).
   std::vector<cv::Mat> previous_pyramid_;
+  std::vector<cv::Mat> pyramid_;
+  cv::Mat response_;
   std::vector<Feature> features_;  // tracks (ascending id), then candidates (cell order)
   std::uint64_t next_track_id_ = 0;
 };

@@ -3,6 +3,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <memory>
 #include <system_error>
@@ -42,6 +43,13 @@ struct Frame {
 
 double Seconds(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// CPU time of this process [s]: the per-core figure, robust against other load on the machine.
+double CpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return t.tv_sec + 1e-9 * t.tv_nsec;
 }
 
 // A label image with road, vegetation, car and sky regions: exercises the dilation and vote at
@@ -89,18 +97,22 @@ nlohmann::json BenchPipeline(const KittiSequence& sequence, const std::vector<Fr
   FrontendPipeline pipeline(FrontendOptions{}, sequence.calibration().intrinsics(),
                             sequence.calibration().T_cam0_velo);
   const auto start = std::chrono::steady_clock::now();
+  const double cpu_start = CpuSeconds();
   for (int i = 0; i < n; ++i) {
     const Frame& f = frames[PingPong(i, static_cast<int>(frames.size()))];
     pipeline.AddFrame(f.image, f.scan, f.labels, 0.1 * i);
   }
   const double seconds = Seconds(start);
+  const double cpu_seconds = CpuSeconds() - cpu_start;
   const FrontendSequence result = pipeline.TakeResult();
   std::int64_t observations = 0;
   for (const FrameTracks& frame : result.frames) observations += frame.observations.size();
   return {{"frames", n},
-          {"seconds", seconds},
-          {"frames_per_second", n / seconds},
-          {"ms_per_frame", 1000 * seconds / n},
+          {"wall_seconds", seconds},
+          {"cpu_seconds", cpu_seconds},
+          {"frames_per_second", n / cpu_seconds},
+          {"frames_per_second_wall", n / seconds},
+          {"ms_per_frame", 1000 * cpu_seconds / n},
           {"tracks_per_frame", double(observations) / n}};
 }
 
@@ -188,9 +200,11 @@ int RunBench(const BenchOptions& opt) {
   std::printf("frontend (tracking + labels + depth), 1 thread, %dx%d, labels %s\n",
               out["image"]["width"].get<int>(), out["image"]["height"].get<int>(),
               out["labels"].get<std::string>().c_str());
-  std::printf("  %d frames in %.3f s: %.1f frames/s (%.2f ms/frame), %.0f tracks/frame\n",
-              p["frames"].get<int>(), p["seconds"].get<double>(), p["frames_per_second"].get<double>(),
-              p["ms_per_frame"].get<double>(), p["tracks_per_frame"].get<double>());
+  std::printf("  %d frames in %.3f s CPU (%.3f s wall): %.1f frames/s per core (%.2f ms/frame), "
+              "%.0f tracks/frame\n",
+              p["frames"].get<int>(), p["cpu_seconds"].get<double>(), p["wall_seconds"].get<double>(),
+              p["frames_per_second"].get<double>(), p["ms_per_frame"].get<double>(),
+              p["tracks_per_frame"].get<double>());
   const auto& c = out["cache"];
   std::printf("cache %d frames x %d tracks (%.1f MB): write %.3f s, load %.3f s (worst of 3: %.3f s)\n",
               c["frames"].get<int>(), c["tracks_per_frame"].get<int>(), c["megabytes"].get<double>(),

@@ -4,8 +4,6 @@
 
 namespace galimo {
 
-// One frame's depth estimator and dilated label image (empty without labels), kept for one more
-// frame for the newborn tracks' first observations.
 struct FrontendPipeline::FrameContext {
   LidarDepthEstimator depth;
   cv::Mat labels;
@@ -25,17 +23,22 @@ FrontendPipeline::~FrontendPipeline() = default;
 
 void FrontendPipeline::AddFrame(const cv::Mat& image, const LidarScan& scan, const cv::Mat& labels,
                                 double time_s) {
-  auto current = std::make_unique<FrameContext>(FrameContext{
-      LidarDepthEstimator(options_.depth, scan, T_cam0_velo_, intrinsics_, image.cols, image.rows),
-      labels.empty() ? cv::Mat() : DilateLabels(labels, options_.labels)});
+  const bool has_previous = !result_.frames.empty();
+  current_ = 1 - current_;
+  std::unique_ptr<FrameContext>& current = contexts_[current_];
+  if (!current) {
+    current = std::make_unique<FrameContext>(FrameContext{
+        LidarDepthEstimator(options_.depth, T_cam0_velo_, intrinsics_, image.cols, image.rows), {}});
+  }
+  current->depth.SetScan(scan);
+  current->labels = labels.empty() ? cv::Mat() : DilateLabels(labels, options_.labels);
   const TrackerStep step = tracker_.Track(image);
-  if (previous_) Append(step.newborn_previous, *previous_, &result_.frames.back());
+  if (has_previous) Append(step.newborn_previous, *contexts_[1 - current_], &result_.frames.back());
   result_.frames.push_back(FrameTracks{time_s, {}});
   Append(step.current, *current, &result_.frames.back());
   result_.image_width = image.cols;
   result_.image_height = image.rows;
   result_.has_labels = !labels.empty();
-  previous_ = std::move(current);
 }
 
 void FrontendPipeline::Append(const std::vector<TrackedPoint>& points, const FrameContext& context,

@@ -30,6 +30,8 @@ class FrontendPipeline {
   FrontendSequence TakeResult();
 
  private:
+  // One frame's depth estimator and dilated label image (empty without labels); two of them
+  // alternate (current / previous) so their buffers are reused.
   struct FrameContext;
   void Append(const std::vector<TrackedPoint>& points, const FrameContext& context,
               FrameTracks* frame) const;
@@ -38,7 +40,8 @@ class FrontendPipeline {
   CameraIntrinsics intrinsics_;
   Eigen::Isometry3d T_cam0_velo_;
   FeatureTracker tracker_;
-  std::unique_ptr<FrameContext> previous_;
+  std::unique_ptr<FrameContext> contexts_[2];
+  int current_ = 0;  // index of the newest frame's context
   FrontendSequence result_;
 };
 

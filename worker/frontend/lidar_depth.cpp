@@ -58,6 +58,26 @@ std::optional<Plane> PlaneThrough(const Eigen::Vector3d& a, const Eigen::Vector3
   return plane;
 }
 
+// Least-squares plane of the points within `threshold` of `plane`, from running sums (no copy).
+Plane FitInliers(const std::vector<Eigen::Vector3d>& points, const Plane& plane, double threshold) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d sum_outer = Eigen::Matrix3d::Zero();
+  double n = 0;
+  for (const Eigen::Vector3d& p : points) {
+    if (std::abs(plane.Distance(p)) > threshold) continue;
+    sum += p;
+    sum_outer += p * p.transpose();
+    n += 1;
+  }
+  const Eigen::Vector3d centroid = sum / n;
+  const Eigen::Matrix3d scatter = sum_outer / n - centroid * centroid.transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(scatter);
+  Plane fitted;
+  fitted.normal = solver.eigenvectors().col(0).normalized();
+  fitted.offset = -fitted.normal.dot(centroid);
+  return fitted;
+}
+
 int CountInliers(const std::vector<Eigen::Vector3d>& points, const Plane& plane, double threshold) {
   int count = 0;
   for (const Eigen::Vector3d& p : points) count += std::abs(plane.Distance(p)) <= threshold;
@@ -109,6 +129,11 @@ std::optional<Plane> EstimateGroundPlane(const std::vector<Eigen::Vector3d>& poi
   for (const Eigen::Vector3d& p : points_velo) {
     if (p.z() >= options.ground_min_z_m && p.z() <= options.ground_max_z_m) band.push_back(p);
   }
+  return FitGroundPlaneRansac(band, options, seed);
+}
+
+std::optional<Plane> FitGroundPlaneRansac(const std::vector<Eigen::Vector3d>& band,
+                                          const DepthOptions& options, std::uint64_t seed) {
   if (band.size() < 3) return std::nullopt;
   const double min_normal_z = std::cos(options.ground_max_tilt_deg * kPi / 180.0);
   Rng rng(seed);
@@ -131,50 +156,61 @@ std::optional<Plane> EstimateGroundPlane(const std::vector<Eigen::Vector3d>& poi
   }
   if (!best) return std::nullopt;
   // Least-squares refinement on the inliers (the original's ransac_plane_use_refinement).
-  std::vector<Eigen::Vector3d> inliers;
-  for (const Eigen::Vector3d& p : band) {
-    if (std::abs(best->Distance(p)) <= options.ground_ransac_threshold_m) inliers.push_back(p);
-  }
-  Plane refined = FitPlane(inliers, std::vector<double>(inliers.size(), 1.0), nullptr);
+  Plane refined = FitInliers(band, *best, options.ground_ransac_threshold_m);
   if (refined.normal.z() < 0) refined = {-refined.normal, -refined.offset};
   if (refined.normal.z() < min_normal_z) return best;
   return refined;
 }
 
+LidarDepthEstimator::LidarDepthEstimator(const DepthOptions& options,
+                                         const Eigen::Isometry3d& T_cam0_velo,
+                                         const CameraIntrinsics& intrinsics, int width, int height)
+    : options_(options), T_cam0_velo_(T_cam0_velo), intrinsics_(intrinsics), width_(width),
+      height_(height), pixel_point_(static_cast<std::size_t>(width) * height, -1) {}
+
 LidarDepthEstimator::LidarDepthEstimator(const DepthOptions& options, const LidarScan& scan,
                                          const Eigen::Isometry3d& T_cam0_velo,
                                          const CameraIntrinsics& intrinsics, int width, int height)
-    : options_(options), intrinsics_(intrinsics), width_(width), height_(height),
-      pixel_point_(static_cast<std::size_t>(width) * height, -1) {
-  Project(scan, T_cam0_velo);
-  if (options_.use_ground_fallback) {
-    std::vector<Eigen::Vector3d> all_velo;
-    all_velo.reserve(scan.size());
-    for (const LidarPoint& p : scan) all_velo.emplace_back(p.x, p.y, p.z);
-    ground_plane_velo_ = EstimateGroundPlane(all_velo, options_, options_.ground_ransac_seed);
+    : LidarDepthEstimator(options, T_cam0_velo, intrinsics, width, height) {
+  SetScan(scan);
+}
+
+void LidarDepthEstimator::SetScan(const LidarScan& scan) {
+  Project(scan);
+  ground_plane_velo_.reset();
+  if (!options_.use_ground_fallback) return;
+  band_velo_.clear();
+  for (const LidarPoint& p : scan) {
+    if (p.z >= options_.ground_min_z_m && p.z <= options_.ground_max_z_m) band_velo_.emplace_back(p.x, p.y, p.z);
   }
+  ground_plane_velo_ = FitGroundPlaneRansac(band_velo_, options_, options_.ground_ransac_seed);
   if (ground_plane_velo_) {
     // n_velo . R^T (p_cam - t) + d = (R n_velo) . p_cam - (R n_velo) . t + d.
-    ground_plane_cam_.normal = T_cam0_velo.linear() * ground_plane_velo_->normal;
+    ground_plane_cam_.normal = T_cam0_velo_.linear() * ground_plane_velo_->normal;
     ground_plane_cam_.offset =
-        ground_plane_velo_->offset - ground_plane_cam_.normal.dot(T_cam0_velo.translation());
+        ground_plane_velo_->offset - ground_plane_cam_.normal.dot(T_cam0_velo_.translation());
   }
 }
 
 // The per-pixel table keeps the first point (cloud order) that lands in each pixel.
-void LidarDepthEstimator::Project(const LidarScan& scan, const Eigen::Isometry3d& T_cam0_velo) {
+void LidarDepthEstimator::Project(const LidarScan& scan) {
+  for (const std::int32_t pixel : point_pixel_) pixel_point_[pixel] = -1;
+  points_cam_.clear();
+  points_velo_.clear();
+  point_pixel_.clear();
   for (const LidarPoint& p : scan) {
     const Eigen::Vector3d p_velo(p.x, p.y, p.z);
-    const Eigen::Vector3d p_cam = T_cam0_velo * p_velo;
+    const Eigen::Vector3d p_cam = T_cam0_velo_ * p_velo;
     if (!(p_cam.z() > 0.0)) continue;
     const double u = intrinsics_.fx * p_cam.x() / p_cam.z() + intrinsics_.cx;
     const double v = intrinsics_.fy * p_cam.y() / p_cam.z() + intrinsics_.cy;
     const long col = std::lround(u);
     const long row = std::lround(v);
     if (col < 0 || row < 0 || col >= width_ || row >= height_) continue;
-    std::int32_t& slot = pixel_point_[static_cast<std::size_t>(row) * width_ + col];
-    if (slot >= 0) continue;
-    slot = static_cast<std::int32_t>(points_cam_.size());
+    const std::int32_t pixel = static_cast<std::int32_t>(row * width_ + col);
+    if (pixel_point_[pixel] >= 0) continue;
+    pixel_point_[pixel] = static_cast<std::int32_t>(points_cam_.size());
+    point_pixel_.push_back(pixel);
     points_cam_.push_back(p_cam);
     points_velo_.push_back(p_velo);
   }

@@ -68,20 +68,29 @@ struct Plane {
 // Empty when fewer than 3 band points or no sample meets the tilt limit.
 std::optional<Plane> EstimateGroundPlane(const std::vector<Eigen::Vector3d>& points_velo,
                                          const DepthOptions& options, std::uint64_t seed);
+// The same on points already restricted to the band.
+std::optional<Plane> FitGroundPlaneRansac(const std::vector<Eigen::Vector3d>& band_velo,
+                                          const DepthOptions& options, std::uint64_t seed);
 
 struct DepthEstimate {
   float depth_m = 0.0f;
   DepthKind kind = DepthKind::kNone;
 };
 
-// Depths for the features of one image from the scan of the same frame. Construction projects the
-// scan and fits the ground plane once; Estimate is then cheap, const and thread-safe.
+// Depths for the features of one image from the scan of the same frame. SetScan projects the
+// scan and fits the ground plane once; Estimate is then cheap, const and thread-safe. An
+// estimator can be reused for the next scan (its buffers are kept).
 class LidarDepthEstimator {
  public:
-  // Preconditions: options.IsValid(), width, height > 0.
+  // Preconditions: options.IsValid(), width, height > 0. No scan yet (no depths).
+  LidarDepthEstimator(const DepthOptions& options, const Eigen::Isometry3d& T_cam0_velo,
+                      const CameraIntrinsics& intrinsics, int width, int height);
   LidarDepthEstimator(const DepthOptions& options, const LidarScan& scan,
                       const Eigen::Isometry3d& T_cam0_velo, const CameraIntrinsics& intrinsics,
                       int width, int height);
+
+  // Replaces the scan (LIDAR frame).
+  void SetScan(const LidarScan& scan);
 
   DepthEstimate Estimate(float u, float v) const;
 
@@ -89,7 +98,7 @@ class LidarDepthEstimator {
   int num_projected_points() const { return static_cast<int>(points_cam_.size()); }
 
  private:
-  void Project(const LidarScan& scan, const Eigen::Isometry3d& T_cam0_velo);
+  void Project(const LidarScan& scan);
   std::vector<int> PointsInBox(float u, float v, double width_px, double height_px) const;
   std::optional<double> ObjectDepth(float u, float v) const;
   std::optional<double> GroundDepth(float u, float v) const;
@@ -97,12 +106,15 @@ class LidarDepthEstimator {
   Eigen::Vector3d Ray(float u, float v) const;  // (x/z, y/z, 1) of the pixel
 
   DepthOptions options_;
+  Eigen::Isometry3d T_cam0_velo_;
   CameraIntrinsics intrinsics_;
   int width_ = 0;
   int height_ = 0;
   std::vector<Eigen::Vector3d> points_cam_;   // projected points, camera-0 frame
   std::vector<Eigen::Vector3d> points_velo_;  // the same points, LIDAR frame
   std::vector<std::int32_t> pixel_point_;     // per pixel (row-major): first point index or -1
+  std::vector<std::int32_t> point_pixel_;     // pixel of each projected point (to reset the table)
+  std::vector<Eigen::Vector3d> band_velo_;    // scan points in the ground z band
   std::optional<Plane> ground_plane_velo_;
   Plane ground_plane_cam_;  // the same plane in the camera-0 frame (valid with ground_plane_velo_)
 };
