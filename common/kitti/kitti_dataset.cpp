@@ -340,15 +340,21 @@ Status ReadSequenceText(const fs::path& dir, const fs::path& poses_file, Sequenc
 
 // image_0 and velodyne (required), labels_0 and depth_0 (when the folder exists).
 Status ListFrameFolders(const fs::path& dir, SequenceIndex* index) {
-  const std::pair<const char*, const char*> kFolders[] = {
-      {"image_0", ".png"}, {"velodyne", ".bin"}, {"labels_0", ".png"}, {"depth_0", ".png"}};
-  for (const auto& [folder, extension] : kFolders) {
+  struct FolderSpec {
+    const char* name;
+    const char* extension;
+    bool required;
+  };
+  static constexpr FolderSpec kFolders[] = {{"image_0", ".png", true},
+                                            {"velodyne", ".bin", true},
+                                            {"labels_0", ".png", false},
+                                            {"depth_0", ".png", false}};
+  for (const FolderSpec& folder : kFolders) {
     std::error_code ec;
-    const bool optional = std::string_view(folder) == "labels_0" || std::string_view(folder) == "depth_0";
-    if (optional && !fs::is_directory(dir / folder, ec)) continue;
-    StatusOr<std::vector<FrameFile>> listed = ListFrameFiles(dir / folder, extension);
+    if (!folder.required && !fs::is_directory(dir / folder.name, ec)) continue;
+    StatusOr<std::vector<FrameFile>> listed = ListFrameFiles(dir / folder.name, folder.extension);
     if (!listed.ok()) return listed.status();
-    index->folders[folder] = std::move(*listed);
+    index->folders[folder.name] = std::move(*listed);
   }
   for (const FrameFile& scan : index->folders["velodyne"]) {  // cheap, so checked before any load
     if (scan.size % 16 != 0) {
@@ -577,7 +583,8 @@ fs::path KittiSequence::depth_path(int frame) const {
 
 StatusOr<cv::Mat> KittiSequence::LoadImage(int frame) const {
   if (Status s = CheckFrameIndex(directory(), frame, num_frames()); !s.ok()) return s;
-  StatusOr<cv::Mat> image = ReadImageFile(image_path(frame), frame, cv::IMREAD_GRAYSCALE);
+  // IMREAD_UNCHANGED and a type check rather than a silent conversion of a colour or 16-bit image.
+  StatusOr<cv::Mat> image = ReadImageFile(image_path(frame), frame, cv::IMREAD_UNCHANGED);
   if (!image.ok()) return image.status();
   if (Status s = CheckImage(image_path(frame), frame, *image, CV_8UC1, image_rows_, image_cols_);
       !s.ok()) {

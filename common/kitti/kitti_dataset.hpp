@@ -98,7 +98,8 @@ class KittiSequence {
   int image_rows() const { return image_rows_; }  // size of every image (frame 0's) [px]
   int image_cols() const { return image_cols_; }
 
-  // 8-bit grey image; error if it does not decode or differs in size from frame 0's image.
+  // 8-bit grey image; error if it does not decode, is not 8-bit single-channel (no silent
+  // conversion) or differs in size from frame 0's image.
   StatusOr<cv::Mat> LoadImage(int frame) const;
   // 8-bit label image of the image's size. Precondition: has_labels().
   StatusOr<cv::Mat> LoadLabels(int frame) const;

@@ -62,13 +62,24 @@ double RotationAngle(const Eigen::Matrix4d& E) {
 // All segments of one sequence (calcSequenceErrors() of the devkit). With E = inv(dEST) dGT,
 // dEST = inv(est_f) est_l and dGT = inv(gt_f) gt_l, E = inv(est_l) est_f inv(gt_f) gt_l: the
 // inverses of est_l are precomputed once, est_f inv(gt_f) once per start frame.
-void AccumulateSequence(const Trajectory& gt, const Trajectory& est, SegmentSums* sums) {
+// The devkit inverts general 4x4 matrices (an estimate need not be exactly rigid); a singular pose
+// would turn into inf/NaN errors, so it is reported instead.
+Status AccumulateSequence(const Trajectory& gt, const Trajectory& est, SegmentSums* sums) {
   const int n = static_cast<int>(gt.size());
   const std::vector<float> dist = PathDistances(gt);
   std::vector<Eigen::Matrix4d> est_inverse(gt.size());
-  for (int i = 0; i < n; ++i) est_inverse[i] = est[i].matrix().inverse();
+  for (int i = 0; i < n; ++i) {
+    est_inverse[i] = est[i].matrix().inverse();
+    if (!est_inverse[i].allFinite()) {
+      return Status::Error("estimate pose " + std::to_string(i) + " is singular");
+    }
+  }
   for (int first = 0; first < n; first += kKittiStepFrames) {
-    const Eigen::Matrix4d est_f_gt_f_inv = est[first].matrix() * gt[first].matrix().inverse();
+    const Eigen::Matrix4d gt_f_inverse = gt[first].matrix().inverse();
+    if (!gt_f_inverse.allFinite()) {
+      return Status::Error("ground truth pose " + std::to_string(first) + " is singular");
+    }
+    const Eigen::Matrix4d est_f_gt_f_inv = est[first].matrix() * gt_f_inverse;
     int last = first;  // lengths ascend, so each search resumes where the shorter one stopped
     for (int k = 0; k < kNumLengths; ++k) {
       const float length = static_cast<float>(kKittiSegmentLengthsM[k]);
@@ -81,6 +92,7 @@ void AccumulateSequence(const Trajectory& gt, const Trajectory& est, SegmentSums
       sums->r_err_rad_per_m[k] += RotationAngle(E) / length;
     }
   }
+  return Status::Ok();
 }
 
 KittiErrors Summarise(const SegmentSums& sums, int frames) {
@@ -149,7 +161,9 @@ StatusOr<KittiErrors> ComputeKittiErrors(std::span<const TrajectoryPair> sequenc
     const TrajectoryPair& pair = sequences[i];
     const std::string where = "sequence " + std::to_string(i) + ": ";
     if (Status s = CheckPair(pair.ground_truth, pair.estimate, where); !s.ok()) return s;
-    AccumulateSequence(pair.ground_truth, pair.estimate, &sums);
+    if (Status s = AccumulateSequence(pair.ground_truth, pair.estimate, &sums); !s.ok()) {
+      return Status::Error(where + s.message());
+    }
     frames += static_cast<int>(pair.ground_truth.size());
   }
   return Summarise(sums, frames);

@@ -330,6 +330,16 @@ TEST_F(TinyDataset, ImageOfAnotherSizeThanFrame0) {
   EXPECT_TRUE(Contains(out_of_range.message(), "frame 4 out of range")) << out_of_range.message();
 }
 
+TEST_F(TinyDataset, ImageThatIsNotEightBitGrey) {
+  ASSERT_TRUE(cv::imwrite(image(1).string(), cv::Mat(24, 32, CV_8UC3, cv::Scalar(1, 2, 3))));
+  const StatusOr<KittiSequence> sequence = Open();
+  ASSERT_TRUE(sequence.ok()) << sequence.message();
+  const StatusOr<cv::Mat> loaded = sequence->LoadImage(1);
+  ASSERT_FALSE(loaded.ok()) << "no silent colour-to-grey conversion";
+  EXPECT_TRUE(Contains(loaded.message(), "image_0/000001.png")) << loaded.message();
+  EXPECT_TRUE(Contains(loaded.message(), "pixel type")) << loaded.message();
+}
+
 TEST_F(TinyDataset, EmptySequenceIsAnError) {
   fs::remove_all(dir() / "image_0");
   fs::remove_all(dir() / "velodyne");

@@ -240,6 +240,12 @@ TEST(KittiErrors, NonFinitePoseIsAnErrorNotANaN) {
   ASSERT_FALSE(errors.ok());
   EXPECT_NE(errors.message().find("estimate pose 123"), std::string::npos) << errors.message();
   EXPECT_FALSE(ComputeApeRmse(gt, est).ok());
+  est = gt;
+  est[57].matrix().topLeftCorner<3, 3>().setZero();  // a diverged run writing zeros
+  const StatusOr<KittiErrors> singular = ComputeKittiErrors(gt, est);
+  ASSERT_FALSE(singular.ok());
+  EXPECT_NE(singular.message().find("sequence 0: estimate pose 57 is singular"), std::string::npos)
+      << singular.message();
 }
 
 TEST(Ape, ConstantOffsetIsRemovedBySe3AndMeasuredWithoutAlignment) {
