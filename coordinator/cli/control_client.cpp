@@ -12,10 +12,11 @@ std::string DefaultControlEndpoint() {
 }
 
 StatusOr<wire::ControlReply> CallCoordinator(const std::string& endpoint,
-                                             const wire::ControlRequest& request, int timeout_ms) {
+                                             const wire::ControlRequest& request, int timeout_ms,
+                                             zmq::context_t* shared_context) {
   try {
-    zmq::context_t context(1);
-    zmq::socket_t socket(context, zmq::socket_type::req);
+    zmq::context_t own_context(shared_context ? 0 : 1);
+    zmq::socket_t socket(shared_context ? *shared_context : own_context, zmq::socket_type::req);
     socket.set(zmq::sockopt::linger, 0);
     socket.set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(64 * wire::kMaxMessageBytes));
     socket.connect(endpoint);

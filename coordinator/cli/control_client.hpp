@@ -7,6 +7,10 @@
 #include "common/status.hpp"
 #include "proto/wire.hpp"
 
+namespace zmq {
+class context_t;
+}
+
 namespace galimo::cli {
 
 inline constexpr int kControlTimeoutMs = 5000;
@@ -16,6 +20,7 @@ std::string DefaultControlEndpoint();
 
 StatusOr<wire::ControlReply> CallCoordinator(const std::string& endpoint,
                                              const wire::ControlRequest& request,
-                                             int timeout_ms = kControlTimeoutMs);
+                                             int timeout_ms = kControlTimeoutMs,
+                                             zmq::context_t* context = nullptr);
 
 }  // namespace galimo::cli

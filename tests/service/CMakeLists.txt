@@ -7,3 +7,13 @@ galimo_add_test(service_unit_test
   DEPS galimo_coordinator galimo_worker_service
   LABELS service)
 
+
+galimo_add_test(service_transport_test
+  SOURCES transport_test.cpp
+  DEPS galimo_coordinator galimo_worker_service galimo_cli_service
+  LABELS service)
+
+galimo_add_test(service_cluster_test
+  SOURCES cluster_test.cpp
+  DEPS galimo_coordinator galimo_worker_service galimo_cli_service
+  LABELS service)

@@ -1,0 +1,323 @@
+// End-to-end tests of the service: real `galimo coordinator` and `galimo worker` processes on
+// 127.0.0.1 (free ports), the analytic evaluator, short heartbeats (100 ms, dead after 300 ms).
+
+#include <gtest/gtest.h>
+#include <zmq.hpp>
+#include <zmq_addon.hpp>
+
+#include "common/random.hpp"
+#include "proto/wire.hpp"
+#include "tests/service/service_test_util.hpp"
+
+namespace galimo::testing {
+namespace {
+
+constexpr int kHeartbeatMs = 100;
+
+class Cluster {
+ public:
+  explicit Cluster(const std::string& name)
+      : dir_(std::filesystem::temp_directory_path() /
+             ("galimo-cluster-" + name + "-" + std::to_string(::getpid()))),
+        workers_(Endpoint(FreePort())),
+        control_(Endpoint(FreePort())) {
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+  }
+  ~Cluster() {
+    for (pid_t pid : pids_) {
+      ::kill(pid, SIGCONT);
+      ::kill(pid, SIGKILL);
+      WaitExit(pid, 2000);
+    }
+    std::filesystem::remove_all(dir_);
+  }
+
+  pid_t StartCoordinator() {
+    coordinator_ = Start({GALIMO_BINARY, "coordinator", "--listen", workers_, "--control", control_,
+                          "--state-dir", (dir_ / "state").string(), "--heartbeat-ms",
+                          std::to_string(kHeartbeatMs)},
+                         "coordinator");
+    EXPECT_TRUE(WaitFor([this] { return Status(control_, "").contains("jobs"); }, 10000));
+    return coordinator_;
+  }
+
+  pid_t StartWorker(const std::string& id, int delay_ms, const std::string& dataset = kTestDataset,
+                    std::vector<std::string> extra = {}) {
+    std::vector<std::string> args = {GALIMO_BINARY, "worker", "--coordinator", workers_,
+                                     "--dataset", dataset, "--evaluator",
+                                     "analytic:" + std::to_string(delay_ms), "--id", id,
+                                     "--heartbeat-ms", std::to_string(kHeartbeatMs),
+                                     "--reconnect-initial-ms", "100", "--reconnect-max-ms", "400"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return Start(args, id);
+  }
+
+  pid_t Start(const std::vector<std::string>& args, const std::string& log) {
+    const pid_t pid = Spawn(args, Log(log));
+    pids_.push_back(pid);
+    return pid;
+  }
+
+  // Kills with a signal and reaps (SIGKILL) or just signals (others).
+  void Signal(pid_t pid, int signal) {
+    ::kill(pid, signal);
+    if (signal == SIGKILL) WaitExit(pid, 5000);
+  }
+
+  json WaitDone(const std::string& job, int timeout_ms = 45000) {
+    json status;
+    WaitFor([&] { return IsFinished(status = Status(control_, job)); }, timeout_ms);
+    return status;
+  }
+
+  bool WorkerBusy(const std::string& id) {
+    wire::ControlRequest request;
+    request.mutable_workers();
+    const json doc = Control(control_, request);
+    if (!doc.contains("workers")) return false;
+    for (const json& w : doc["workers"]) {
+      if (w["id"] == id && w["state"] == "busy") return true;
+    }
+    return false;
+  }
+
+  int Evaluations(const std::string& worker) {
+    return CountOccurrences(ReadText(Log(worker)), "evaluated task");
+  }
+
+  std::string Log(const std::string& name) const { return (dir_ / (name + ".log")).string(); }
+  const std::string& workers() const { return workers_; }
+  const std::string& control() const { return control_; }
+  const std::filesystem::path& dir() const { return dir_; }
+  pid_t coordinator() const { return coordinator_; }
+
+ private:
+  std::filesystem::path dir_;
+  std::string workers_, control_;
+  std::vector<pid_t> pids_;
+  pid_t coordinator_ = 0;
+};
+
+// A finished job's results against the in-process reference run of the same job.
+void ExpectMatchesReference(const json& results, const ReferenceRun& reference) {
+  ASSERT_TRUE(results.contains("history")) << results.dump();
+  EXPECT_EQ(results["state"], "done");
+  EXPECT_EQ(results["history"], HistoryJson(reference.history));
+  EXPECT_FALSE(results["best"]["fitness"].is_null());
+  EXPECT_FALSE(results["stock"]["fitness"].is_null());
+  EXPECT_FALSE(results["holdout"]["best"]["00"].is_null());
+  EXPECT_FALSE(results["holdout"]["stock"]["00"].is_null());
+  EXPECT_GT(results["best"]["fitness"].get<double>(), results["stock"]["fitness"].get<double>());
+}
+
+TEST(Cluster, TwoWorkersOneWorkerAndInProcessGiveTheSameHistory) {
+  const ReferenceRun reference = InProcessRun(TestJobYaml());
+  json two_results, one_results;
+  {
+    Cluster cluster("two");
+    cluster.StartCoordinator();
+    cluster.StartWorker("w1", 5);
+    cluster.StartWorker("w2", 5);
+    const std::string job = Submit(cluster.control(), TestJobYaml());
+    ASSERT_FALSE(job.empty());
+    ASSERT_TRUE(WaitFor([&] { return Status(cluster.control(), job)["state"] == "running"; }, 10000));
+    // A worker whose sequence 04 has other data (another fingerprint) gets none of the job.
+    cluster.StartWorker("w-other-data", 5, "kitti=virtual:04=270,01=1101,00=4541");
+    EXPECT_EQ(cluster.WaitDone(job)["state"], "done");
+    two_results = Results(cluster.control(), job);
+    EXPECT_GT(cluster.Evaluations("w1"), 0);
+    EXPECT_GT(cluster.Evaluations("w2"), 0);
+    EXPECT_EQ(cluster.Evaluations("w-other-data"), 0);
+    EXPECT_NE(ReadText(cluster.Log("coordinator")).find("fingerprint of sequence 04"), std::string::npos);
+  }
+  {
+    Cluster cluster("one");
+    cluster.StartCoordinator();
+    cluster.StartWorker("solo", 0);
+    const std::string job = Submit(cluster.control(), TestJobYaml());
+    EXPECT_EQ(cluster.WaitDone(job)["state"], "done");
+    one_results = Results(cluster.control(), job);
+  }
+  ExpectMatchesReference(two_results, reference);
+  ExpectMatchesReference(one_results, reference);
+  EXPECT_EQ(two_results["best"]["chromosome"], one_results["best"]["chromosome"]);
+  EXPECT_EQ(two_results["evaluations"]["unique"].get<int>(), int(reference.distinct_evaluations));
+  EXPECT_EQ(one_results["evaluations"]["unique"].get<int>(), int(reference.distinct_evaluations));
+}
+
+TEST(Cluster, KilledWorkerTaskIsDispatchedAgain) {
+  const ReferenceRun reference = InProcessRun(TestJobYaml());
+  Cluster cluster("killworker");
+  cluster.StartCoordinator();
+  const pid_t victim = cluster.StartWorker("victim", 150);
+  cluster.StartWorker("survivor", 20);
+  const std::string job = Submit(cluster.control(), TestJobYaml());
+  ASSERT_TRUE(WaitFor([&] { return cluster.WorkerBusy("victim"); }, 10000));
+  cluster.Signal(victim, SIGKILL);
+  EXPECT_EQ(cluster.WaitDone(job)["state"], "done");
+  const json results = Results(cluster.control(), job);
+  ExpectMatchesReference(results, reference);
+  EXPECT_GE(results["evaluations"]["retried"].get<int>(), 1);
+  EXPECT_EQ(results["evaluations"]["failed"].get<int>(), 0);
+  const std::string log = ReadText(cluster.Log("coordinator"));
+  EXPECT_NE(log.find("worker victim removed"), std::string::npos);
+  EXPECT_NE(log.find("goes back to the queue"), std::string::npos);
+}
+
+TEST(Cluster, KilledCoordinatorResumesWithoutRedoingFinishedEvaluations) {
+  const ReferenceRun reference = InProcessRun(TestJobYaml());
+  Cluster cluster("killcoordinator");
+  cluster.StartCoordinator();
+  cluster.StartWorker("w1", 40);
+  cluster.StartWorker("w2", 40);
+  const std::string job = Submit(cluster.control(), TestJobYaml());
+  ASSERT_TRUE(WaitFor([&] { return Status(cluster.control(), job).value("generation", 0) >= 2; }, 20000));
+  cluster.Signal(cluster.coordinator(), SIGKILL);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  cluster.StartCoordinator();
+  EXPECT_EQ(cluster.WaitDone(job)["state"], "done");
+  const json results = Results(cluster.control(), job);
+  ExpectMatchesReference(results, reference);
+  // Every distinct evaluation was committed exactly once; the workers ran at most the (at most
+  // two) tasks in flight at the kill a second time.
+  EXPECT_EQ(results["evaluations"]["unique"].get<int>(), int(reference.distinct_evaluations));
+  const int ran = cluster.Evaluations("w1") + cluster.Evaluations("w2");
+  EXPECT_GE(ran, int(reference.distinct_evaluations));
+  EXPECT_LE(ran, int(reference.distinct_evaluations) + 2);
+  EXPECT_NE(ReadText(cluster.Log("coordinator")).find("continues at generation"), std::string::npos);
+}
+
+TEST(Cluster, StoppedWorkerLeaseExpiresAndItsLateResultIsDropped) {
+  const ReferenceRun reference = InProcessRun(TestJobYaml());
+  Cluster cluster("sigstop");
+  cluster.StartCoordinator();
+  const pid_t sleeper = cluster.StartWorker("sleeper", 100);
+  cluster.StartWorker("awake", 10);
+  const std::string job = Submit(cluster.control(), TestJobYaml());
+  ASSERT_TRUE(WaitFor([&] { return cluster.WorkerBusy("sleeper"); }, 10000));
+  cluster.Signal(sleeper, SIGSTOP);
+  EXPECT_EQ(cluster.WaitDone(job)["state"], "done");
+  cluster.Signal(sleeper, SIGCONT);
+  EXPECT_TRUE(WaitFor([&] {
+    return ReadText(cluster.Log("coordinator")).find("late result dropped") != std::string::npos;
+  }, 10000));
+  const json results = Results(cluster.control(), job);
+  ExpectMatchesReference(results, reference);
+  EXPECT_NE(ReadText(cluster.Log("coordinator")).find("worker sleeper removed"), std::string::npos);
+}
+
+// Garbage of every kind at both sockets while a job runs beside it.
+void Flood(zmq::context_t& context, const std::string& workers, const std::string& control, int n) {
+  Rng rng(5);
+  zmq::socket_t peer(context, zmq::socket_type::dealer);
+  zmq::socket_t client(context, zmq::socket_type::dealer);
+  for (zmq::socket_t* s : {&peer, &client}) s->set(zmq::sockopt::linger, 0);
+  peer.connect(workers);
+  client.connect(control);
+  wire::Envelope result;
+  result.mutable_result()->set_job_id("1");
+  result.mutable_result()->set_task_id(123456789);
+  result.mutable_result()->set_attempt(1);
+  result.mutable_result()->set_worker_id("ghost");
+  result.mutable_result()->set_status(wire::RESULT_STATUS_FAILED);
+  wire::Envelope hello;
+  hello.mutable_hello()->set_worker_id("half");
+  wire::Envelope old = result;
+  old.set_protocol_version(99);
+  const std::vector<std::string> samples = {wire::Encode(result), wire::Encode(hello),
+                                            old.SerializeAsString(), std::string()};
+  for (int i = 0; i < n; ++i) {
+    std::string bytes(rng.UniformIndex(200), '\0');
+    for (char& c : bytes) c = static_cast<char>(rng.UniformIndex(256));
+    if (i % 3 == 0) bytes = samples[rng.UniformIndex(samples.size())];
+    const bool multi = i % 7 == 0;
+    for (zmq::socket_t* s : {&peer, &client}) {
+      if (multi) s->send(zmq::buffer(bytes), zmq::send_flags::sndmore);
+      s->send(zmq::buffer(bytes), zmq::send_flags::none);
+    }
+  }
+}
+
+TEST(Cluster, TenThousandMalformedMessagesChangeNothing) {
+  const ReferenceRun reference = InProcessRun(TestJobYaml());
+  Cluster cluster("flood");
+  cluster.StartCoordinator();
+  cluster.StartWorker("w1", 20);
+  cluster.StartWorker("w2", 20);
+  const std::string job = Submit(cluster.control(), TestJobYaml());
+  zmq::context_t context(1);
+  Flood(context, cluster.workers(), cluster.control(), 10000);
+  // Oversized messages (above the 1 MiB maximum) are cut off by the transport.
+  zmq::socket_t big(context, zmq::socket_type::dealer);
+  big.set(zmq::sockopt::linger, 0);
+  big.connect(cluster.workers());
+  big.send(zmq::buffer(std::string(2 << 20, 'x')), zmq::send_flags::none);
+  EXPECT_EQ(cluster.WaitDone(job)["state"], "done");
+  ExpectMatchesReference(Results(cluster.control(), job), reference);
+  const json all = Status(cluster.control(), "");
+  ASSERT_TRUE(all.contains("service"));
+  EXPECT_GE(all["service"]["messages_dropped"].get<int>(), 10000);
+  EXPECT_EQ(WaitExit(cluster.coordinator(), 0), -1);  // still running
+}
+
+TEST(Cluster, InvalidJobIsRefusedWithEveryProblem) {
+  Cluster cluster("refuse");
+  cluster.StartCoordinator();
+  const std::string file = (cluster.dir() / "bad.yaml").string();
+  std::ofstream(file) << "name: ok\nsequences: []\nmetric: bogus\nga:\n  population: 1\n  colour: red\n";
+  const pid_t submit = cluster.Start({GALIMO_BINARY, "submit", file, "--control", cluster.control()}, "submit");
+  EXPECT_EQ(WaitExit(submit, 10000), 1);
+  const std::string out = ReadText(cluster.Log("submit"));
+  for (const char* needle : {"dataset: required", "sequences: required", "metric: unknown",
+                             "ga.population", "ga.colour: unknown key"}) {
+    EXPECT_NE(out.find(needle), std::string::npos) << needle << " not in: " << out;
+  }
+  EXPECT_TRUE(Status(cluster.control(), "")["jobs"].empty());
+}
+
+TEST(Cluster, WorkerOfAnotherProtocolVersionIsRejectedAndExits) {
+  Cluster cluster("version");
+  cluster.StartCoordinator();
+  const pid_t worker = cluster.StartWorker("old", 0, kTestDataset, {"--protocol-version", "2"});
+  EXPECT_EQ(WaitExit(worker, 10000), 1);
+  EXPECT_NE(ReadText(cluster.Log("old")).find("protocol version 2 is not supported"), std::string::npos);
+}
+
+TEST(Cluster, ResumeRunsMoreGenerationsAndForksFromACheckpoint) {
+  const ReferenceRun seven = InProcessRun(TestJobYaml(7));
+  Cluster cluster("resume");
+  cluster.StartCoordinator();
+  cluster.StartWorker("w1", 0);
+  const std::string job = Submit(cluster.control(), TestJobYaml(5));
+  EXPECT_EQ(cluster.WaitDone(job)["state"], "done");
+  wire::ControlRequest resume;
+  resume.mutable_resume()->set_job_id(job);
+  EXPECT_TRUE(Control(cluster.control(), resume).contains("errors"));  // nothing left to run
+  resume.mutable_resume()->set_generations(2);
+  EXPECT_EQ(Control(cluster.control(), resume)["job"], job);
+  EXPECT_EQ(cluster.WaitDone(job)["state"], "done");
+  EXPECT_EQ(Results(cluster.control(), job)["history"], HistoryJson(seven.history));
+  resume.mutable_resume()->set_generations(0);
+  resume.mutable_resume()->set_fork(true);
+  resume.mutable_resume()->set_from_generation(2);
+  const json fork = Control(cluster.control(), resume);
+  ASSERT_TRUE(fork.contains("job")) << fork.dump();
+  EXPECT_NE(fork["job"], job);
+  const std::string fork_id = fork["job"].get<std::string>();
+  EXPECT_EQ(cluster.WaitDone(fork_id)["state"], "done");
+  const json forked = Results(cluster.control(), fork_id);
+  EXPECT_EQ(forked["history"], Results(cluster.control(), job)["history"]);  // 7 generations again
+  EXPECT_EQ(forked["evaluations"]["unique"].get<int>(), 0);  // everything came from the cache
+}
+
+TEST(Cluster, NoCoordinatorMeansAClearErrorAfterTheTimeout) {
+  const std::string log = (std::filesystem::temp_directory_path() / ("galimo-nocoord-" + std::to_string(::getpid()))).string();
+  const pid_t status = Spawn({GALIMO_BINARY, "status", "--control", Endpoint(FreePort())}, log);
+  EXPECT_EQ(WaitExit(status, 15000), 1);
+  EXPECT_NE(ReadText(log).find("no coordinator answered"), std::string::npos);
+  std::filesystem::remove(log);
+}
+
+}  // namespace
+}  // namespace galimo::testing

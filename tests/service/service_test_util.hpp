@@ -1,0 +1,193 @@
+#pragma once
+// Helpers of the service tests: free ports, child processes, control calls, the reference run.
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "coordinator/cli/control_client.hpp"
+#include "coordinator/ga/ga_engine.hpp"
+#include "coordinator/service/fitness.hpp"
+#include "coordinator/service/job_spec.hpp"
+#include "worker/service/analytic_evaluator.hpp"
+
+namespace galimo::testing {
+
+using nlohmann::json;
+
+inline int FreePort() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  address.sin_port = 0;
+  ::bind(fd, reinterpret_cast<sockaddr*>(&address), sizeof address);
+  socklen_t length = sizeof address;
+  ::getsockname(fd, reinterpret_cast<sockaddr*>(&address), &length);
+  const int port = ntohs(address.sin_port);
+  ::close(fd);
+  return port;
+}
+
+inline std::string Endpoint(int port) { return "tcp://127.0.0.1:" + std::to_string(port); }
+
+inline pid_t Spawn(const std::vector<std::string>& args, const std::string& log_path) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    std::FILE* log = std::fopen(log_path.c_str(), "a");
+    ::dup2(fileno(log), 1);
+    ::dup2(fileno(log), 2);
+    std::vector<char*> argv;
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    ::execv(argv[0], argv.data());
+    std::_Exit(127);
+  }
+  return pid;
+}
+
+// Exit code of `pid`, or -1 if it did not end within timeout_ms.
+inline int WaitExit(pid_t pid, int timeout_ms) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+  while (std::chrono::steady_clock::now() < until) {
+    int status = 0;
+    if (::waitpid(pid, &status, WNOHANG) == pid) {
+      return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return -1;
+}
+
+inline bool WaitFor(const std::function<bool()>& condition, int timeout_ms) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+  while (std::chrono::steady_clock::now() < until) {
+    if (condition()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return condition();
+}
+
+inline std::string ReadText(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+inline int CountOccurrences(const std::string& text, const std::string& needle) {
+  int n = 0;
+  for (std::size_t at = text.find(needle); at != std::string::npos; at = text.find(needle, at + 1)) ++n;
+  return n;
+}
+
+// A control request; json of the reply document (or {"errors": [...]} when refused / unanswered).
+inline json Control(const std::string& endpoint, const wire::ControlRequest& request,
+                    zmq::context_t* context = nullptr) {
+  StatusOr<wire::ControlReply> reply = cli::CallCoordinator(endpoint, request, 3000, context);
+  if (!reply.ok()) return {{"errors", {reply.message()}}};
+  if (!reply->ok()) return {{"errors", std::vector<std::string>(reply->errors().begin(), reply->errors().end())}};
+  if (!reply->job_id().empty() && reply->json().empty()) return {{"job", reply->job_id()}};
+  return json::parse(reply->json());
+}
+
+inline json Status(const std::string& endpoint, const std::string& job, zmq::context_t* context = nullptr) {
+  wire::ControlRequest request;
+  request.mutable_status()->set_job_id(job);
+  return Control(endpoint, request, context);
+}
+
+inline json Results(const std::string& endpoint, const std::string& job, zmq::context_t* context = nullptr) {
+  wire::ControlRequest request;
+  request.mutable_results()->set_job_id(job);
+  return Control(endpoint, request, context);
+}
+
+inline std::string Submit(const std::string& endpoint, const std::string& yaml,
+                          zmq::context_t* context = nullptr) {
+  wire::ControlRequest request;
+  request.mutable_submit()->set_yaml(yaml);
+  request.mutable_submit()->set_source("test");
+  const json reply = Control(endpoint, request, context);
+  return reply.contains("job") ? reply["job"].get<std::string>() : "";
+}
+
+inline bool IsFinished(const json& status) {
+  return status.contains("state") && (status["state"] == "done" || status["state"] == "failed" ||
+                                      status["state"] == "cancelled");
+}
+
+// The job every cluster test runs: population 12 x 5 generations on two sequences (+ holdout).
+inline std::string TestJobYaml(int generations = 5, const std::string& name = "cluster") {
+  return "name: " + name + "\ndataset: kitti\nsequences: ['04', '01']\nholdout: ['00']\n"
+         "metric: kitti_t_err\nfitness: inverse_mean_error\n"
+         "ga:\n  population: 12\n  generations: " + std::to_string(generations) +
+         "\n  seed: 11\n  elitism: 1\n  seeds: [stock]\n"
+         "evaluation:\n  task_timeout_s: 20\n  max_attempts: 3\n";
+}
+
+inline const char* kTestDataset = "kitti=virtual:04=271,01=1101,00=4541";
+
+struct ReferenceRun {
+  std::vector<GenerationSummary> history;
+  std::size_t distinct_evaluations = 0;  // (params, sequence) pairs incl. final best / stock
+};
+
+// The same job run in-process: the GA with the analytic fitness, no service in between.
+inline ReferenceRun InProcessRun(const std::string& yaml) {
+  const JobSpec spec = *ParseJobSpec(yaml).spec;
+  GaEngine ga(spec.ga);
+  std::set<std::string> evaluated;
+  auto error = [&](const LimoParams& params, const std::string& sequence) {
+    evaluated.insert(FormatValues(params) + "|" + sequence);
+    return AnalyticErrors(params, sequence).t_err_pct;
+  };
+  while (!ga.done()) {
+    std::vector<double> fitness;
+    for (const Chromosome& c : ga.pending()) {
+      std::vector<std::optional<double>> errors;
+      for (const std::string& s : spec.sequences) errors.push_back(error(Decode(c, spec.decoding), s));
+      fitness.push_back(ComputeFitness(spec.fitness, errors));
+    }
+    ga.Tell(fitness);
+  }
+  GenerationSummary best = ga.history().front();
+  for (const GenerationSummary& s : ga.history()) {
+    if (s.best_fitness > best.best_fitness) best = s;
+  }
+  std::vector<std::string> all = spec.sequences;
+  all.insert(all.end(), spec.holdout.begin(), spec.holdout.end());
+  for (const std::string& s : all) {
+    error(Decode(best.best_chromosome, spec.decoding), s);
+    error(LimoParams{}, s);
+  }
+  return {ga.history(), evaluated.size()};
+}
+
+inline json HistoryJson(const std::vector<GenerationSummary>& history) {
+  json out = json::array();
+  for (const GenerationSummary& s : history) {
+    out.push_back({{"generation", s.generation},
+                   {"best_fitness", s.best_fitness},
+                   {"mean_fitness", s.mean_fitness},
+                   {"best_chromosome", s.best_chromosome.ToString()}});
+  }
+  return out;
+}
+
+}  // namespace galimo::testing
