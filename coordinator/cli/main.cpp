@@ -8,6 +8,7 @@
 #include "common/cli/cli.hpp"
 #include "worker/frontend/frontend_command.hpp"
 #include "coordinator/cli/service_commands.hpp"
+#include "common/synth/synth_command.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{
@@ -30,6 +31,8 @@ int main(int argc, char** argv) {
   galimo::cli::AddCoordinatorCommand(app, exit_code);
   galimo::cli::AddWorkerCommand(app, exit_code);
   galimo::cli::AddControlCommands(app, exit_code);
+  galimo::cli::AddSynthCommand(app, exit_code);
+  galimo::cli::AddSynthBench(*bench, exit_code);
 
   try {
     app.parse(argc, argv);

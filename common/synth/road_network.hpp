@@ -1,0 +1,68 @@
+#pragma once
+// The road network of a synthetic world (pure): straight and circular-arc segments in the ground
+// plane. Segments of road 0 form the driven route in order; other roads are side streets at
+// intersections. Nearest() finds the road a ground point belongs to, which decides road, sidewalk
+// or terrain and gives the (s, d) coordinates for lane markings and paving.
+
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace galimo::synth {
+
+struct RoadSegment {
+  Eigen::Vector2d start = Eigen::Vector2d::Zero();  // world [m]
+  double heading_rad = 0.0;                         // direction of travel at the start
+  double length_m = 0.0;
+  double curvature_per_m = 0.0;                     // 0 = straight, > 0 turns left
+  double s0_m = 0.0;                                // arc length of the start along its road
+  int road = 0;                                     // 0 = driven route
+};
+
+struct RoadPose {
+  Eigen::Vector2d position = Eigen::Vector2d::Zero();
+  double heading_rad = 0.0;
+  double curvature_per_m = 0.0;
+};
+
+RoadPose SegmentPointAt(const RoadSegment& segment, double s_local_m);
+
+struct RoadProjection {
+  int segment = -1;      // -1: no road within reach
+  double s_m = 0.0;      // arc length along the segment's road
+  double d_m = 0.0;      // signed distance from the centre line, left positive
+  double distance_m = 0.0;
+};
+
+// Projection of p onto one segment (clamped to its ends).
+RoadProjection ProjectOntoSegment(const RoadSegment& segment, const Eigen::Vector2d& p);
+
+class RoadNetwork {
+ public:
+  RoadNetwork() = default;
+  // Route segments first (road 0, chained), then side streets; reach_m bounds Nearest().
+  RoadNetwork(std::vector<RoadSegment> segments, double reach_m);
+
+  const std::vector<RoadSegment>& segments() const { return segments_; }
+  double route_length_m() const { return route_length_m_; }
+  // Pose on the driven route at arc length s (extrapolated straight beyond the ends).
+  RoadPose RoutePose(double s_m) const;
+  // Nearest segment within reach_m of p, or segment = -1.
+  RoadProjection Nearest(const Eigen::Vector2d& p) const;
+
+ private:
+  void BuildGrid();
+  int CellIndex(const Eigen::Vector2d& p) const;
+
+  std::vector<RoadSegment> segments_;
+  std::vector<int> route_;  // indices of road-0 segments in order
+  double route_length_m_ = 0.0;
+  double reach_m_ = 0.0;
+  static constexpr double kCellM = 8.0;
+  Eigen::Vector2d grid_min_ = Eigen::Vector2d::Zero();
+  int nx_ = 0, ny_ = 0;
+  std::vector<int> cell_begin_;  // CSR: candidates of cell c are cell_items_[begin[c], begin[c+1])
+  std::vector<int> cell_items_;
+};
+
+}  // namespace galimo::synth

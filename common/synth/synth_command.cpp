@@ -1,0 +1,207 @@
+// `galimo synth` and `galimo bench synth`.
+
+#include "common/synth/synth_command.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <numeric>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "common/cli/cli.hpp"
+#include "common/synth/synth_writer.hpp"
+
+namespace galimo::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using synth::Scenario;
+
+struct SynthCliOptions {
+  std::string scenario = "urban";
+  std::string out;
+  std::string sequence = "00";
+  int frames = 0;
+  std::uint64_t seed = 1;
+  std::string lidar_skew = "on";
+  int threads = 2;
+  bool json = false;
+};
+
+// Validates the command line into generator options; returns an error message or "".
+std::string ToOptions(const SynthCliOptions& cli, synth::SynthOptions* out) {
+  if (!synth::ParseScenario(cli.scenario, &out->scenario)) {
+    return "--scenario: unknown scenario '" + cli.scenario + "' (expected urban, highway or suburban)";
+  }
+  if (cli.lidar_skew != "on" && cli.lidar_skew != "off") {
+    return "--lidar-skew: expected on or off, got '" + cli.lidar_skew + "'";
+  }
+  if (cli.frames < 0 || cli.frames == 1) return "--frames: must be >= 2 (got " + std::to_string(cli.frames) + ")";
+  out->frames = cli.frames;
+  out->seed = cli.seed;
+  out->lidar_skew = cli.lidar_skew == "on";
+  out->threads = cli.threads;
+  std::string why;
+  if (!out->IsValid(&why)) return why;
+  return "";
+}
+
+nlohmann::json Stats(const std::vector<int>& values) {
+  nlohmann::json j;
+  if (values.empty()) return j;
+  j["mean"] = std::accumulate(values.begin(), values.end(), 0.0) / values.size();
+  j["min"] = *std::min_element(values.begin(), values.end());
+  j["max"] = *std::max_element(values.begin(), values.end());
+  return j;
+}
+
+nlohmann::json SummaryJson(const synth::WriteSummary& s) {
+  nlohmann::json j;
+  j["frames"] = s.frames;
+  j["points_per_scan"] = {{"mean", s.points_mean}, {"min", s.points_min}, {"max", s.points_max}};
+  j["corners_per_image"] = Stats(s.corners);
+  j["corners_per_image"]["sampled_frames"] = s.corner_frames;
+  j["corners_per_image"]["counts"] = s.corners;
+  j["seconds"] = s.seconds;
+  j["frames_per_s"] = s.seconds > 0.0 ? s.frames / s.seconds : 0.0;
+  return j;
+}
+
+std::function<void(int, int)> ProgressPrinter(bool enabled) {
+  if (!enabled) return {};
+  auto start = std::make_shared<std::chrono::steady_clock::time_point>(std::chrono::steady_clock::now());
+  return [start](int done, int total) {
+    const int step = std::max(1, total / 20);
+    if (done % step != 0 && done != total) return;
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - *start).count();
+    std::cerr << "galimo synth: " << done << "/" << total << " frames (" << (100 * done / total)
+              << " %), " << (s > 0 ? done / s : 0.0) << " frames/s\n";
+  };
+}
+
+int RunSynth(const SynthCliOptions& cli) {
+  synth::SynthOptions options;
+  const std::string error = ToOptions(cli, &options);
+  if (!error.empty()) return Fail("synth", error, kExitUsage);
+  const synth::SequenceGenerator generator(options);
+  synth::WriteOptions write;
+  write.root = cli.out;
+  write.sequence = cli.sequence;
+  write.progress = ProgressPrinter(generator.num_frames() >= 20);
+  const StatusOr<synth::WriteSummary> summary = synth::WriteSequence(generator, write);
+  if (!summary.ok()) return Fail("synth", summary.message(), kExitFailure);
+  nlohmann::json j = SummaryJson(*summary);
+  j["scenario"] = cli.scenario;
+  j["sequence"] = cli.sequence;
+  j["root"] = cli.out;
+  j["seed"] = cli.seed;
+  j["lidar_skew"] = options.lidar_skew;
+  if (cli.json) {
+    PrintJson(j);
+  } else {
+    std::cout << "wrote " << (fs::path(cli.out) / "sequences" / cli.sequence).string() << ": "
+              << summary->frames << " frames, " << static_cast<int>(summary->points_mean)
+              << " points per scan, " << j["frames_per_s"].get<double>() << " frames/s\n";
+  }
+  return kExitOk;
+}
+
+const char* kSynthFooter =
+    "\nWrites ROOT/sequences/NN/{image_0,velodyne,labels_0,depth_0}/%06d.{png,bin}, calib.txt,\n"
+    "times.txt and ROOT/poses/NN.txt in the KITTI odometry layout (1241x376 grey, KITTI 00 calib).\n"
+    "labels_0: Cityscapes label ids; depth_0: camera z in metres x 256 (uint16), 0 = sky.\n"
+    "Scenarios: urban (like KITTI 04, 271 frames), highway (01, 1101), suburban (00, 1000).\n"
+    "Same seed and options give byte-identical files. Exit: 0 ok, 1 I/O failure, 2 bad options.\n";
+
+void AddCommonOptions(CLI::App* cmd, SynthCliOptions* opt) {
+  cmd->add_option("--scenario", opt->scenario, "urban | highway | suburban (default urban)");
+  cmd->add_option("--frames", opt->frames, "number of frames, >= 2 (default: the scenario's)");
+  cmd->add_option("--seed", opt->seed, "world, drive and noise seed (default 1)");
+  cmd->add_option("--threads", opt->threads, "render threads, 1..64 (default 2; output does not depend on it)");
+  cmd->add_option("--lidar-skew", opt->lidar_skew, "on | off: skew the sweep by the car's motion (default on)");
+  cmd->add_flag("--json", opt->json, "print a JSON summary on stdout");
+}
+
+struct BenchResult {
+  double camera_ms = 0.0, lidar_ms = 0.0;
+};
+
+// Per-stage times of a few frames, for finding where the time goes.
+BenchResult StageTimes(const synth::SequenceGenerator& g) {
+  BenchResult r;
+  const int n = std::min(3, g.num_frames());
+  for (int i = 0; i < n; ++i) {
+    auto t0 = std::chrono::steady_clock::now();
+    const synth::CameraFrame camera = g.RenderCamera(i);
+    auto t1 = std::chrono::steady_clock::now();
+    const synth::LidarSweep lidar = g.ScanLidar(i);
+    auto t2 = std::chrono::steady_clock::now();
+    r.camera_ms += std::chrono::duration<double, std::milli>(t1 - t0).count() / n;
+    r.lidar_ms += std::chrono::duration<double, std::milli>(t2 - t1).count() / n;
+  }
+  return r;
+}
+
+int RunBench(const SynthCliOptions& cli) {
+  synth::SynthOptions options;
+  const std::string error = ToOptions(cli, &options);
+  if (!error.empty()) return Fail("bench synth", error, kExitUsage);
+  const auto build_start = std::chrono::steady_clock::now();
+  const synth::SequenceGenerator generator(options);
+  const double build_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - build_start).count();
+  const fs::path root = fs::temp_directory_path() / ("galimo-bench-synth-" + std::to_string(::getpid()));
+  synth::WriteOptions write;
+  write.root = root;
+  write.corner_samples = std::min(5, generator.num_frames());
+  const StatusOr<synth::WriteSummary> summary = synth::WriteSequence(generator, write);
+  std::error_code ec;
+  fs::remove_all(root, ec);
+  if (!summary.ok()) return Fail("bench synth", summary.message(), kExitFailure);
+  const BenchResult stages = StageTimes(generator);
+  nlohmann::json j = SummaryJson(*summary);
+  j["scenario"] = cli.scenario;
+  j["threads"] = cli.threads;
+  j["world_build_s"] = build_s;
+  j["camera_ms_per_frame"] = stages.camera_ms;
+  j["lidar_ms_per_frame"] = stages.lidar_ms;
+  j["peak_rss_mib"] = synth::PeakRssMiB();
+  if (cli.json) {
+    PrintJson(j);
+  } else {
+    std::cout << "bench synth (" << cli.scenario << ", " << summary->frames << " frames, all outputs): "
+              << j["frames_per_s"].get<double>() << " frames/s, peak RSS " << j["peak_rss_mib"].get<double>()
+              << " MiB, " << static_cast<int>(summary->points_mean) << " points per scan, corners per image "
+              << j["corners_per_image"]["mean"].get<double>() << " (camera " << stages.camera_ms
+              << " ms, lidar " << stages.lidar_ms << " ms per frame)\n";
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+void AddSynthCommand(CLI::App& app, int& exit_code) {
+  auto opt = std::make_shared<SynthCliOptions>();
+  CLI::App* cmd = app.add_subcommand("synth", "Generate a KITTI-format sequence (camera, Velodyne, labels, depth, ground truth)");
+  cmd->add_option("--out", opt->out, "dataset root to write into")->required();
+  cmd->add_option("--sequence", opt->sequence, "sequence name, e.g. 04 (default 00)");
+  AddCommonOptions(cmd, opt.get());
+  cmd->footer(kSynthFooter);
+  cmd->callback([opt, &exit_code] { exit_code = RunSynth(*opt); });
+}
+
+void AddSynthBench(CLI::App& bench, int& exit_code) {
+  auto opt = std::make_shared<SynthCliOptions>();
+  opt->frames = 20;
+  CLI::App* cmd = bench.add_subcommand("synth", "Frames/s of `galimo synth` with all outputs written, peak RSS, points, corners");
+  AddCommonOptions(cmd, opt.get());
+  cmd->footer("\nWrites into a temporary directory (removed afterwards). Default 20 urban frames.\n");
+  cmd->callback([opt, &exit_code] { exit_code = RunBench(*opt); });
+}
+
+}  // namespace galimo::cli

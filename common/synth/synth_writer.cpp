@@ -1,0 +1,184 @@
+#include "common/synth/synth_writer.hpp"
+
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <system_error>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "common/kitti/kitti_dataset.hpp"
+
+namespace galimo::synth {
+namespace fs = std::filesystem;
+namespace {
+
+std::string FrameName(int frame, const char* ext) {
+  char name[32];
+  std::snprintf(name, sizeof(name), "%06d.%s", frame, ext);
+  return name;
+}
+
+cv::Mat ImageMat(const CameraFrame& f, const std::vector<std::uint8_t>& data) {
+  return cv::Mat(f.height, f.width, CV_8UC1, const_cast<std::uint8_t*>(data.data()));
+}
+
+Status WritePng(const fs::path& file, const cv::Mat& image) {
+  // Level 1: fast, still lossless (the default level 3 costs ~2x the time for ~5 % smaller files).
+  const std::vector<int> params = {cv::IMWRITE_PNG_COMPRESSION, 1};
+  bool ok = false;
+  try {
+    ok = cv::imwrite(file.string(), image, params);
+  } catch (const cv::Exception& e) {
+    return Status::Error(file.string() + ": cannot write PNG: " + e.what());
+  }
+  return ok ? Status::Ok() : Status::Error(file.string() + ": cannot write PNG");
+}
+
+LidarScan ToScan(const LidarSweep& sweep) {
+  LidarScan scan(sweep.points.size());
+  for (size_t i = 0; i < scan.size(); ++i) {
+    const Eigen::Vector4f& p = sweep.points[i];
+    scan[i] = {p.x(), p.y(), p.z(), p.w()};
+  }
+  return scan;
+}
+
+Status WriteFrame(const fs::path& dir, int frame, const SynthFrame& f) {
+  const CameraFrame& c = f.camera;
+  Status s = WritePng(dir / "image_0" / FrameName(frame, "png"), ImageMat(c, c.image));
+  if (s.ok()) s = WritePng(dir / "labels_0" / FrameName(frame, "png"), ImageMat(c, c.labels));
+  if (s.ok()) {
+    const cv::Mat depth(c.height, c.width, CV_16UC1, const_cast<std::uint16_t*>(c.depth.data()));
+    s = WritePng(dir / "depth_0" / FrameName(frame, "png"), depth);
+  }
+  if (s.ok()) s = WriteScan(dir / "velodyne" / FrameName(frame, "bin"), ToScan(f.lidar));
+  return s;
+}
+
+Status MakeDirectories(const fs::path& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir)) {
+    return Status::Error(dir.string() + ": cannot create directory: " + ec.message());
+  }
+  // Probe: a directory can exist and still refuse new files.
+  const fs::path probe = dir / (".probe-" + std::to_string(::getpid()));
+  std::FILE* file = std::fopen(probe.c_str(), "wb");
+  if (!file) return Status::Error(dir.string() + ": directory is not writable");
+  std::fclose(file);
+  fs::remove(probe, ec);
+  return Status::Ok();
+}
+
+KittiCalibration ToKitti(const SynthCalibration& c) {
+  KittiCalibration k;
+  k.P = c.P;
+  k.T_cam0_velo = c.T_cam0_velo;
+  return k;
+}
+
+Status WriteMetadata(const SequenceGenerator& g, const fs::path& dir, const fs::path& poses_tmp) {
+  Status s = WriteCalibration(dir / "calib.txt", ToKitti(g.calibration()));
+  if (s.ok()) s = WriteTimes(dir / "times.txt", g.times_s());
+  if (s.ok()) s = WritePoses(poses_tmp, g.poses());
+  return s;
+}
+
+std::vector<int> SampleFrames(int frames, int samples) {
+  std::vector<int> out;
+  for (int k = 0; k < std::min(samples, frames); ++k) {
+    const int f = samples == 1 ? 0 : static_cast<int>(static_cast<long>(k) * (frames - 1) / (std::min(samples, frames) - 1));
+    if (out.empty() || out.back() != f) out.push_back(f);
+  }
+  return out;
+}
+
+void Account(const SynthFrame& f, int frame, const std::vector<int>& sampled, WriteSummary* summary) {
+  const int points = static_cast<int>(f.lidar.points.size());
+  summary->points_min = summary->frames == 0 ? points : std::min(summary->points_min, points);
+  summary->points_max = std::max(summary->points_max, points);
+  summary->points_mean += points;
+  ++summary->frames;
+  if (std::find(sampled.begin(), sampled.end(), frame) != sampled.end()) {
+    summary->corner_frames.push_back(frame);
+    summary->corners.push_back(CountCorners(f.camera));
+  }
+}
+
+// Moves the finished sequence into place: poses first, so a crash in between leaves no
+// sequences/NN (which the reader would take for complete).
+Status Publish(const fs::path& tmp_dir, const fs::path& dir, const fs::path& poses_tmp, const fs::path& poses) {
+  std::error_code ec;
+  fs::remove_all(dir, ec);
+  fs::rename(poses_tmp, poses, ec);
+  if (ec) return Status::Error(poses.string() + ": cannot move into place: " + ec.message());
+  fs::rename(tmp_dir, dir, ec);
+  if (ec) return Status::Error(dir.string() + ": cannot move into place: " + ec.message());
+  return Status::Ok();
+}
+
+Status WriteAll(const SequenceGenerator& g, const WriteOptions& options, const fs::path& tmp_dir,
+                const fs::path& poses_tmp, WriteSummary* summary) {
+  for (const char* sub : {"image_0", "velodyne", "labels_0", "depth_0"}) {
+    const Status s = MakeDirectories(tmp_dir / sub);
+    if (!s.ok()) return s;
+  }
+  Status s = WriteMetadata(g, tmp_dir, poses_tmp);
+  const std::vector<int> sampled = SampleFrames(g.num_frames(), options.corner_samples);
+  for (int i = 0; s.ok() && i < g.num_frames(); ++i) {
+    const SynthFrame frame = g.Render(i);
+    s = WriteFrame(tmp_dir, i, frame);
+    Account(frame, i, sampled, summary);
+    if (options.progress) options.progress(i + 1, g.num_frames());
+  }
+  return s;
+}
+
+}  // namespace
+
+int CountCorners(const CameraFrame& frame) {
+  std::vector<cv::Point2f> corners;
+  cv::goodFeaturesToTrack(ImageMat(frame, frame.image), corners, 0, 0.01, 5.0);
+  return static_cast<int>(corners.size());
+}
+
+double PeakRssMiB() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_maxrss / 1024.0;  // Linux reports KiB
+}
+
+StatusOr<WriteSummary> WriteSequence(const SequenceGenerator& g, const WriteOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  if (options.sequence.empty() || options.sequence.find('/') != std::string::npos || options.sequence[0] == '.') {
+    return Status::Error("sequence name '" + options.sequence + "' is not a plain directory name");
+  }
+  const fs::path sequences = options.root / "sequences", poses_dir = options.root / "poses";
+  for (const fs::path& dir : {sequences, poses_dir}) {
+    const Status s = MakeDirectories(dir);
+    if (!s.ok()) return s;
+  }
+  const std::string tag = ".partial-" + std::to_string(::getpid());
+  const fs::path tmp_dir = sequences / ("." + options.sequence + tag);
+  const fs::path poses_tmp = poses_dir / ("." + options.sequence + ".txt" + tag);
+  WriteSummary summary;
+  Status s = WriteAll(g, options, tmp_dir, poses_tmp, &summary);
+  if (s.ok()) s = Publish(tmp_dir, sequences / options.sequence, poses_tmp, poses_dir / (options.sequence + ".txt"));
+  std::error_code ec;
+  if (!s.ok()) {
+    fs::remove_all(tmp_dir, ec);
+    fs::remove(poses_tmp, ec);
+    return s;
+  }
+  if (summary.frames > 0) summary.points_mean /= summary.frames;
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return summary;
+}
+
+}  // namespace galimo::synth

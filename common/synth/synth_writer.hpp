@@ -1,0 +1,47 @@
+#pragma once
+// Writing a generated sequence in the KITTI odometry layout (glue: files).
+//
+// root/sequences/NN/{image_0,velodyne,labels_0,depth_0}/%06d.*, calib.txt, times.txt and
+// root/poses/NN.txt. Everything is first written under hidden temporary names next to the
+// targets (root/sequences/.NN.partial-<pid>, root/poses/.NN.txt.partial-<pid>) and renamed at the
+// end, poses first: an interrupted run leaves no sequences/NN that looks complete.
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "common/status.hpp"
+#include "common/synth/synth_sequence.hpp"
+
+namespace galimo::synth {
+
+struct WriteOptions {
+  std::filesystem::path root;   // dataset root (created if missing)
+  std::string sequence = "00";  // two digits or any name without '/'
+  int corner_samples = 10;      // frames (evenly spread) whose Shi-Tomasi corners are counted, >= 0
+  std::function<void(int done, int total)> progress;  // called after each frame, may be empty
+};
+
+struct WriteSummary {
+  int frames = 0;
+  double points_mean = 0.0;  // points per scan
+  int points_min = 0;
+  int points_max = 0;
+  std::vector<int> corner_frames;  // sampled frames and their corner counts
+  std::vector<int> corners;
+  double seconds = 0.0;      // wall time of rendering and writing
+};
+
+// Writes every frame of `generator`; I/O errors name the file.
+StatusOr<WriteSummary> WriteSequence(const SequenceGenerator& generator, const WriteOptions& options);
+
+// Shi-Tomasi corners as LIMO's frontend would find them: cv::goodFeaturesToTrack with quality
+// level 0.01 and minimum distance 5 px, no cap on the count.
+int CountCorners(const CameraFrame& frame);
+
+// Peak resident set size of this process [MiB] (getrusage ru_maxrss).
+double PeakRssMiB();
+
+}  // namespace galimo::synth

@@ -1,0 +1,125 @@
+#pragma once
+// A synthetic street world (pure): a road network, static objects along it, vehicles that drive
+// on their own and a sun; plus the ray caster the camera and the LIDAR share.
+//
+// Acceleration: static primitives sit in a uniform 2D grid over the ground plane (CSR cells with
+// the highest object top per cell); a ray walks the grid cells it crosses (Amanatides-Woo) and
+// stops at the first cell beyond its nearest hit, at the ground, or once it is above every object.
+// Moving vehicles are posed per time into a SceneSnapshot, culled to the sensor's surroundings.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "common/synth/road_network.hpp"
+#include "common/synth/scene.hpp"
+#include "common/synth/textures.hpp"
+#include "common/synth/trajectory.hpp"
+
+namespace galimo::synth {
+
+enum class Scenario { kUrban, kHighway, kSuburban };
+
+// "urban" | "highway" | "suburban"; false for anything else.
+bool ParseScenario(const std::string& name, Scenario* scenario);
+std::string ScenarioName(Scenario scenario);
+int DefaultFrames(Scenario scenario);
+
+// A vehicle driving along the route on its own.
+struct Mover {
+  double s0_m = 0.0;          // route arc length at t = 0 (or gap to the ego car if follows_ego)
+  double speed_mps = 0.0;     // along the route; negative = oncoming
+  double lane_offset_m = 0.0; // lateral offset, left positive
+  bool follows_ego = false;   // lead car: s = s_ego(t) + s0 + gap_amp sin(...)
+  double gap_amp_m = 0.0;
+  double gap_phase = 0.0;
+  std::vector<Primitive> parts;  // in the mover frame: x forward, y left, z up from the road
+};
+
+// Vehicles posed at one instant, culled to the surroundings of a sensor.
+struct SceneSnapshot {
+  double time_s = 0.0;                  // also drives vegetation sway
+  std::vector<Primitive> dynamic;       // world frame
+  std::vector<Eigen::Vector4d> bounds;  // bounding sphere (centre, radius) per dynamic primitive
+  std::vector<Eigen::Vector3d> sway;    // offset of every swaying static primitive (by sway_slot)
+};
+
+// The first thing a ray meets.
+struct RayHit {
+  double t = kNoHit;                                 // ray distance [m]; kNoHit = sky
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ(); // world
+  std::uint8_t label = kLabelSky;
+  SurfacePoint point;
+  bool sky() const { return t == kNoHit; }
+};
+
+// Per-thread scratch memory of the ray caster (mailboxes against testing an object twice).
+struct RayScratch {
+  std::vector<std::uint32_t> stamp;
+  std::uint32_t ray_id = 0;
+};
+
+class World {
+ public:
+  // Builds a world for `scenario` from `seed`, long enough for route_length_m of driving.
+  static std::unique_ptr<World> Build(Scenario scenario, std::uint64_t seed, double route_length_m);
+
+  const RoadNetwork& roads() const { return roads_; }
+  const RoadProfile& profile() const { return profile_; }
+  const MotionOptions& motion() const { return motion_; }
+  const Eigen::Vector3d& sun_dir() const { return sun_dir_; }  // unit, towards the sun
+  size_t num_static() const { return statics_.size(); }
+  size_t num_movers() const { return movers_.size(); }
+
+  SceneSnapshot Snapshot(double t_s, double ego_s_m, const Eigen::Vector3d& center,
+                         double radius_m) const;
+  RayScratch MakeScratch() const;
+  // Nearest hit for t in (0, t_max); the ground (z = 0) is hit if nothing is nearer.
+  RayHit Raycast(const Ray& ray, double t_max, const SceneSnapshot& snapshot,
+                 RayScratch* scratch) const;
+  // True if anything blocks the ray before t_max (shadow rays; the ground does not count).
+  bool Occluded(const Ray& ray, double t_max, const SceneSnapshot& snapshot,
+                RayScratch* scratch) const;
+  // Ground label and surface point at a world position on z = 0.
+  RayHit GroundAt(const Eigen::Vector3d& p) const;
+
+  // Construction (used by the scenario builders).
+  World(RoadNetwork roads, RoadProfile profile, MotionOptions motion, std::uint64_t seed);
+  void AddStatic(const Primitive& primitive) { statics_.push_back(primitive); }
+  void AddMover(Mover mover) { movers_.push_back(std::move(mover)); }
+  void Finalize();  // builds the grid; call once after the last AddStatic
+
+ private:
+  struct Traversal;
+  bool Walk(const Ray& ray, double t_end, const SceneSnapshot& snapshot, RayScratch* scratch,
+            bool any_hit, RayHit* best) const;
+  bool TestDynamic(const Ray& ray, const SceneSnapshot& snapshot, bool any_hit, RayHit* best) const;
+  bool TestCell(int cell, const Ray& ray, const SceneSnapshot& snapshot, RayScratch* scratch,
+                bool any_hit, RayHit* best) const;
+  void SetHit(const Primitive& p, const SurfaceHit& hit, RayHit* best) const;
+  Eigen::Vector3d Sway(const Primitive& p, double time_s) const;
+  Primitive PoseMoverPart(const Primitive& part, const Eigen::Vector2d& xy, double heading) const;
+
+  RoadNetwork roads_;
+  RoadProfile profile_;
+  MotionOptions motion_;
+  std::uint32_t seed_ = 0;
+  float asphalt_tone_ = 0.3f;
+  Eigen::Vector3d sun_dir_ = Eigen::Vector3d(0.3, 0.3, 0.9).normalized();
+  std::vector<Primitive> statics_;
+  std::vector<std::uint32_t> swaying_;  // indices of swaying statics, by sway_slot
+  std::vector<Mover> movers_;
+  // Grid over the ground plane.
+  static constexpr double kCellM = 4.0;
+  Eigen::Vector2d grid_min_ = Eigen::Vector2d::Zero();
+  int nx_ = 0, ny_ = 0;
+  double z_max_ = 0.0;  // highest object top [m]
+  std::vector<std::uint32_t> cell_begin_;
+  std::vector<std::uint32_t> cell_items_;
+  std::vector<float> cell_z_max_;
+};
+
+}  // namespace galimo::synth
