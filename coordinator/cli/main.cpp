@@ -31,6 +31,7 @@ int main(int argc, char** argv) {
   galimo::cli::AddCoordinatorCommand(app, exit_code);
   galimo::cli::AddWorkerCommand(app, exit_code);
   galimo::cli::AddControlCommands(app, exit_code);
+  galimo::cli::AddServiceBench(*bench, exit_code);
   galimo::cli::AddSynthCommand(app, exit_code);
   galimo::cli::AddSynthBench(*bench, exit_code);
 

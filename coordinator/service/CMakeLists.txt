@@ -11,6 +11,6 @@ galimo_add_library(galimo_coordinator
 
 galimo_add_cli_library(galimo_cli_service
   SOURCES ../cli/control_client.cpp ../cli/coordinator_command.cpp ../cli/control_commands.cpp
-
+          ../cli/bench_service.cpp
   DEPS galimo_coordinator galimo_worker_service galimo_cli_common CLI11::CLI11
        nlohmann_json::nlohmann_json)
