@@ -110,7 +110,15 @@ Status Coordinator::Impl::Run(const std::atomic<bool>& stop) {
       if (e.num() == EINTR) continue;
       return Status::Error(std::string("poll: ") + e.what());
     }
-    const Status pass = Pass();
+    Status pass = Status::Ok();
+    try {
+      pass = Pass();
+    } catch (const std::exception& e) {
+      // Nothing a peer sends should get here; if a bug does, log it and keep serving: every
+      // committed result is safe and the failed pass's transaction is rolled back.
+      spdlog::error("event loop pass failed: {}", e.what());
+      (void)store_->Rollback();
+    }
     if (!pass.ok()) return pass;
   }
   wire::Envelope bye;
@@ -336,7 +344,7 @@ void Coordinator::Impl::LoseTask(Job& job, Unit& unit, const std::string& reason
   StoredEvaluation failed;
   failed.result.status = EvaluationStatus::kFailed;
   failed.result.message = "failed after " + std::to_string(unit.attempt) + " attempts: " + reason;
-  failed.worker_id = unit.worker;
+  if (auto w = workers_.find(unit.worker); w != workers_.end()) failed.worker_id = w->second.hello.worker_id();
   spdlog::warn("task {} of job {} is final as failed: {}", unit.task_id, job.id(),
                failed.result.message);
   TaskResultRow row{job.row().id, job.step_generation(), unit.params_key, unit.sequence,
@@ -475,19 +483,28 @@ void Coordinator::Impl::SendTask(WorkerInfo& worker, Job& job, Unit& unit) {
   task.set_metric(job.spec().metric);
   task.set_fingerprint(job.pins()->fingerprints.at(unit.sequence));
   ++stats_.tasks_dispatched;
-  SendToWorker(worker.routing_id, envelope);
+  if (!SendToWorker(worker.routing_id, envelope)) {
+    // Not delivered (the peer's connection is gone): not an attempt of the task.
+    worker.tasks.erase(unit.task_id);
+    worker.ready = false;
+    --unit.attempt;
+    job.Requeue(unit);
+  }
 }
 
-void Coordinator::Impl::SendToWorker(const std::string& rid, const wire::Envelope& envelope) {
+bool Coordinator::Impl::SendToWorker(const std::string& rid, const wire::Envelope& envelope) {
   const std::string payload = wire::Encode(envelope);
   try {
     if (!workers_socket_.send(zmq::buffer(rid), zmq::send_flags::sndmore | zmq::send_flags::dontwait)) {
-      return Drop("send", "worker queue full");
+      Drop("send", "worker queue full");
+      return false;
     }
     workers_socket_.send(zmq::buffer(payload), zmq::send_flags::dontwait);
+    return true;
   } catch (const zmq::error_t& e) {
-    // EHOSTUNREACH (ROUTER_MANDATORY): the peer is gone; its lease will expire.
+    // EHOSTUNREACH (ROUTER_MANDATORY): the peer is gone; it expires by silence.
     Drop("send", std::string("to a departed peer: ") + e.what());
+    return false;
   }
 }
 

@@ -79,7 +79,7 @@ class Coordinator::Impl {
   Job* NextJobFor(WorkerInfo& worker, Unit** unit);
   bool Eligible(WorkerInfo& worker, const Job& job);
   void SendTask(WorkerInfo& worker, Job& job, Unit& unit);
-  void SendToWorker(const std::string& rid, const wire::Envelope& envelope);
+  bool SendToWorker(const std::string& rid, const wire::Envelope& envelope);  // false: not sent
   void SendHeartbeats();
   void Drop(const std::string& kind, const std::string& detail);
 

@@ -62,20 +62,20 @@ wire::ControlReply Coordinator::Impl::HandleControl(const wire::ControlRequest& 
     case wire::ControlRequest::kCancel: return Cancel(request.cancel());
     case wire::ControlRequest::kResume: return Resume(request.resume());
     case wire::ControlRequest::kWorkers:
-      reply.set_json(WorkersJson().dump());
+      reply.set_json(WorkersJson().dump(-1, ' ', false, json::error_handler_t::replace));
       break;
     case wire::ControlRequest::kStatus:
       if (request.status().job_id().empty()) {
         json all = {{"jobs", json::array()}, {"workers", workers_.size()}, {"service", ServiceJson()}};
         for (const auto& [id, job] : jobs_) all["jobs"].push_back(StatusJson(*job));
-        reply.set_json(all.dump());
+        reply.set_json(all.dump(-1, ' ', false, json::error_handler_t::replace));
       } else if (Job* job = find(request.status().job_id())) {
-        reply.set_json(StatusJson(*job).dump());
+        reply.set_json(StatusJson(*job).dump(-1, ' ', false, json::error_handler_t::replace));
       }
       break;
     case wire::ControlRequest::kResults:
       if (Job* job = find(request.results().job_id())) {
-        reply.set_json(ResultsJson(*job, request.results().with_evaluations()).dump());
+        reply.set_json(ResultsJson(*job, request.results().with_evaluations()).dump(-1, ' ', false, json::error_handler_t::replace));
       }
       break;
     default: reply.add_errors("unknown request"); break;

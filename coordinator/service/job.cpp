@@ -17,7 +17,7 @@ std::string JobPins::ToJson() const {
   doc["pipeline_hash"] = pipeline_hash;
   doc["fingerprints"] = fingerprints;
   doc["frames"] = frames;
-  return doc.dump();
+  return doc.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
 }
 
 std::optional<JobPins> JobPins::FromJson(const std::string& text) {

@@ -321,3 +321,43 @@ TEST(Cluster, NoCoordinatorMeansAClearErrorAfterTheTimeout) {
 
 }  // namespace
 }  // namespace galimo::testing
+
+namespace galimo::testing {
+namespace {
+
+TEST(Cluster, TaskPastItsTimeoutIsRetriedThenFinalAsFailedAndTheJobGoesOn) {
+  Cluster cluster("timeout");
+  cluster.StartCoordinator();
+  for (int i = 0; i < 4; ++i) cluster.StartWorker("slow" + std::to_string(i), 2000);
+  const std::string job = Submit(cluster.control(),
+                                 "name: t\ndataset: kitti\nsequences: ['04']\nga:\n  population: 2\n"
+                                 "  generations: 1\nevaluation:\n  task_timeout_s: 0.2\n  max_attempts: 2\n");
+  EXPECT_EQ(cluster.WaitDone(job, 20000)["state"], "done");
+  const json results = Results(cluster.control(), job);
+  EXPECT_GE(results["evaluations"]["failed"].get<int>(), 2);
+  EXPECT_GE(results["evaluations"]["retried"].get<int>(), 2);
+  EXPECT_EQ(results["history"][0]["best_fitness"].get<double>(), 0.0);
+  const std::string log = ReadText(cluster.Log("coordinator"));
+  EXPECT_NE(log.find("lease expired"), std::string::npos);
+  EXPECT_NE(log.find("failed after 2 attempts"), std::string::npos);
+}
+
+TEST(Cluster, SigtermHandsBackTheTaskSaysGoodbyeAndExitsZero) {
+  const ReferenceRun reference = InProcessRun(TestJobYaml());
+  Cluster cluster("sigterm");
+  cluster.StartCoordinator();
+  const pid_t leaving = cluster.StartWorker("leaving", 3000, kTestDataset, {"--stop-grace-s", "0.2"});
+  cluster.StartWorker("staying", 5);
+  const std::string job = Submit(cluster.control(), TestJobYaml());
+  ASSERT_TRUE(WaitFor([&] { return cluster.WorkerBusy("leaving"); }, 10000));
+  cluster.Signal(leaving, SIGTERM);
+  EXPECT_EQ(WaitExit(leaving, 3000), 0);
+  EXPECT_EQ(cluster.WaitDone(job)["state"], "done");
+  ExpectMatchesReference(Results(cluster.control(), job), reference);
+  const std::string log = ReadText(cluster.Log("coordinator"));
+  EXPECT_NE(log.find("handed back task"), std::string::npos);
+  EXPECT_NE(log.find("worker leaving removed: said goodbye"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace galimo::testing

@@ -54,6 +54,57 @@ void RunJobInProcess(const std::string& workers, const std::string& control, int
   std::filesystem::remove_all(state);
 }
 
+// Two jobs at once share the workers round robin: both finish with their own exact histories,
+// and neither waits for the other to end.
+TEST(Transport, TwoJobsShareTheWorkers) {
+  const auto state = std::filesystem::temp_directory_path() / ("galimo-fair-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(state);
+  zmq::context_t context(1);
+  CoordinatorOptions options;
+  options.worker_endpoint = "inproc://galimo-fair-w";
+  options.control_endpoint = "inproc://galimo-fair-c";
+  options.state_dir = state;
+  options.heartbeat_ms = 100;
+  StatusOr<std::unique_ptr<Coordinator>> coordinator = Coordinator::Create(options, &context);
+  ASSERT_TRUE(coordinator.ok()) << coordinator.message();
+  std::atomic<bool> stop{false};
+  std::thread loop([&] { EXPECT_TRUE((*coordinator)->Run(stop).ok()); });
+  std::vector<std::thread> threads;
+  for (int i = 0; i < 2; ++i) {
+    threads.emplace_back([&, i] {
+      WorkerOptions worker;
+      worker.coordinator_endpoint = options.worker_endpoint;
+      worker.worker_id = "f" + std::to_string(i);
+      WorkerService service(worker, {*LoadWorkerDataset(kTestDataset)},
+                            std::make_unique<AnalyticEvaluator>(AnalyticEvaluatorOptions{2}), &context);
+      EXPECT_TRUE(service.Run(stop).status.ok());
+    });
+  }
+  std::string yaml_b = TestJobYaml(5, "other");
+  yaml_b.replace(yaml_b.find("seed: 11"), 8, "seed: 12");
+  const std::string a = Submit(options.control_endpoint, TestJobYaml(), &context);
+  const std::string b = Submit(options.control_endpoint, yaml_b, &context);
+  json sa, sb;
+  ASSERT_TRUE(WaitFor([&] {
+    sa = Status(options.control_endpoint, a, &context);
+    sb = Status(options.control_endpoint, b, &context);
+    return IsFinished(sa) || IsFinished(sb);
+  }, 30000));
+  // When the first ends, the other is at most a couple of generations behind.
+  EXPECT_GE(std::min(sa["generation"].get<int>(), sb["generation"].get<int>()), 3);
+  ASSERT_TRUE(WaitFor([&] {
+    return IsFinished(Status(options.control_endpoint, a, &context)) &&
+           IsFinished(Status(options.control_endpoint, b, &context));
+  }, 30000));
+  EXPECT_EQ(Results(options.control_endpoint, a, &context)["history"],
+            HistoryJson(InProcessRun(TestJobYaml()).history));
+  EXPECT_EQ(Results(options.control_endpoint, b, &context)["history"], HistoryJson(InProcessRun(yaml_b).history));
+  stop = true;
+  for (std::thread& t : threads) t.join();
+  loop.join();
+  std::filesystem::remove_all(state);
+}
+
 TEST(Transport, JobOverInproc) { RunJobInProcess("inproc://galimo-w", "inproc://galimo-c", 3); }
 
 TEST(Transport, JobOverTcpWithEphemeralPorts) {

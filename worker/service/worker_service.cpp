@@ -56,7 +56,8 @@ class WorkerService::Impl {
         own_context_(context ? 0 : 1),
         context_(context ? context : &own_context_),
         signal_in_(*context_, zmq::socket_type::pair),
-        signal_out_(*context_, zmq::socket_type::pair) {
+        signal_out_(*context_, zmq::socket_type::pair),
+        dealer_context_(context ? nullptr : std::make_unique<zmq::context_t>(1)) {
     if (options_.worker_id.empty()) options_.worker_id = DefaultWorkerId();
     const std::string signal = "inproc://galimo-worker-" + std::to_string(reinterpret_cast<std::uintptr_t>(this));
     signal_in_.bind(signal);
@@ -83,6 +84,7 @@ class WorkerService::Impl {
   bool Backoff(const std::atomic<bool>& stop);
   void Send(const wire::Envelope& envelope);
   void SendHello();
+  void Flush();  // delivers what was sent, then closes the socket (end of Run)
   std::optional<Status> HandleMessage(std::vector<zmq::message_t>& frames, bool stopping);
   void StartTask(const wire::Task& task);
   void Refuse(const wire::Task& task, const std::string& why);
@@ -95,6 +97,9 @@ class WorkerService::Impl {
   zmq::context_t own_context_;
   zmq::context_t* context_;
   zmq::socket_t signal_in_, signal_out_;
+  // The coordinator socket lives in its own context when the service owns its contexts, so the
+  // stop path can flush Goodbye (zmq_ctx_term waits out the linger) before the process exits.
+  std::unique_ptr<zmq::context_t> dealer_context_;
   std::unique_ptr<zmq::socket_t> socket_;
 
   // Socket thread only.
@@ -130,6 +135,12 @@ void WorkerService::Impl::Send(const wire::Envelope& envelope) {
   }
 }
 
+void WorkerService::Impl::Flush() {
+  socket_->set(zmq::sockopt::linger, 2000);
+  socket_.reset();
+  if (dealer_context_) dealer_context_->close();  // blocks until sent or 2 s passed
+}
+
 void WorkerService::Impl::SendHello() {
   wire::Envelope envelope;
   wire::WorkerHello& hello = *envelope.mutable_hello();
@@ -153,7 +164,8 @@ void WorkerService::Impl::SendHello() {
 }
 
 void WorkerService::Impl::Connect() {
-  socket_ = std::make_unique<zmq::socket_t>(*context_, zmq::socket_type::dealer);
+  socket_ = std::make_unique<zmq::socket_t>(dealer_context_ ? *dealer_context_ : *context_,
+                                            zmq::socket_type::dealer);
   socket_->set(zmq::sockopt::linger, 0);
   socket_->set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(wire::kMaxMessageBytes));
   socket_->connect(options_.coordinator_endpoint);
@@ -310,6 +322,7 @@ WorkerOutcome WorkerService::Impl::Run(const std::atomic<bool>& stop) {
       wire::Envelope goodbye;
       goodbye.mutable_goodbye()->set_reason("worker stopping");
       Send(goodbye);
+      Flush();
       outcome.evaluations = evaluations_;
       return outcome;
     }
