@@ -65,6 +65,7 @@ void VehicleMotion::Simulate(double duration_s) {
   const int steps = static_cast<int>(std::ceil(duration_s / kDt)) + 2;
   double s = options_.start_s_m, v = options_.initial_speed_mps, a = 0.0, wait = 0.0;
   size_t next_stop = 0;
+  while (next_stop < options_.stops.size() && options_.stops[next_stop].s_m < s) ++next_stop;
   const double brake = 0.7 * options_.max_brake_mps2;
   for (int i = 0; i < steps; ++i) {
     s_.push_back(s);
@@ -72,13 +73,13 @@ void VehicleMotion::Simulate(double duration_s) {
     a_.push_back(a);
     const int cell = std::clamp(static_cast<int>(s / kLimitStepM), 0, int(curve_limit.size()) - 1);
     double target = std::min(CruiseSpeed(i * kDt), curve_limit[cell]);
-    while (next_stop < options_.stops.size() && options_.stops[next_stop].s_m < s - 1.0) ++next_stop;
     if (next_stop < options_.stops.size()) {
+      // Brake towards the stop line, stand there for wait_s, then drive on.
       const double gap = options_.stops[next_stop].s_m - s;
-      target = std::min(target, std::sqrt(2.0 * brake * std::max(0.0, gap - 0.3)));
-      if (gap < 0.6 && v < 0.4) {  // standing at the stop line
-        wait += kDt;
+      target = std::min(target, std::sqrt(2.0 * brake * std::max(0.0, gap - 1.0)));
+      if (gap < 1.0) {
         target = 0.0;
+        if (v < 0.05) wait += kDt;
         if (wait >= options_.stops[next_stop].wait_s) {
           ++next_stop;
           wait = 0.0;
@@ -86,7 +87,7 @@ void VehicleMotion::Simulate(double duration_s) {
       }
     }
     // First-order response of the acceleration (no jerk steps), bounded by the car's limits.
-    const double a_cmd = std::clamp((target - v) / 1.2, -options_.max_brake_mps2, options_.max_accel_mps2);
+    const double a_cmd = std::clamp((target - v) / 0.6, -options_.max_brake_mps2, options_.max_accel_mps2);
     a += (a_cmd - a) * kDt / 0.4;
     v = std::max(0.0, v + a * kDt);
     if (v == 0.0 && a < 0.0) a = 0.0;

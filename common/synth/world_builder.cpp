@@ -20,14 +20,15 @@ struct RouteDraft {
   std::vector<RoadSegment> segments;
   std::vector<StopPoint> stops;
   double length = 0.0;
+  int last_route = -1;  // index of the last route (road 0) segment
 };
 
 void Append(RouteDraft* r, double length, double curvature) {
   RoadSegment seg;
-  if (r->segments.empty()) {
+  if (r->last_route < 0) {
     seg.start = Eigen::Vector2d::Zero();
   } else {
-    const RoadSegment& last = r->segments.back();
+    const RoadSegment& last = r->segments[r->last_route];
     const RoadPose end = SegmentPointAt(last, last.length_m);
     seg.start = end.position;
     seg.heading_rad = end.heading_rad;
@@ -36,6 +37,7 @@ void Append(RouteDraft* r, double length, double curvature) {
   seg.curvature_per_m = curvature;
   seg.s0_m = r->length;
   r->length += length;
+  r->last_route = static_cast<int>(r->segments.size());
   r->segments.push_back(seg);
 }
 
@@ -54,7 +56,7 @@ RouteDraft UrbanRoute(Rng& rng, double needed) {
   int road = 1;
   while (r.length < needed) {
     Append(&r, rng.Uniform(150.0, 260.0), 0.0);
-    const RoadSegment& straight = r.segments.back();
+    const RoadSegment straight = r.segments.back();
     const double s_cross = rng.Uniform(40.0, straight.length_m - 40.0);
     const RoadPose cross = SegmentPointAt(straight, s_cross);
     const double side = rng.Bernoulli(0.5) ? 1.0 : -1.0;
@@ -81,12 +83,12 @@ RouteDraft SuburbanRoute(Rng& rng, double needed) {
   int road = 1;
   Append(&r, kEgoStartS + rng.Uniform(60.0, 120.0), 0.0);
   while (r.length < needed) {
-    const RoadSegment before = r.segments.back();
+    const RoadSegment before = r.segments[r.last_route];
     const RoadPose corner = SegmentPointAt(before, before.length_m);
     const double radius = 11.0, sign = rng.Bernoulli(0.5) ? 1.0 : -1.0;
     if (rng.Bernoulli(0.6)) r.stops.push_back({r.length - 6.0, rng.Uniform(1.0, 3.5)});
     Append(&r, radius * 90.0 * kDeg, sign / radius);
-    const RoadPose out = SegmentPointAt(r.segments.back(), r.segments.back().length_m);
+    const RoadPose out = SegmentPointAt(r.segments[r.last_route], r.segments[r.last_route].length_m);
     r.segments.push_back(SideStreet(corner.position, corner.heading_rad, 60.0, road++));
     r.segments.push_back(SideStreet(out.position, out.heading_rad + M_PI, 60.0, road++));
     Append(&r, rng.Uniform(90.0, 200.0), 0.0);

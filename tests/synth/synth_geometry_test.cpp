@@ -1,0 +1,192 @@
+// Pure building blocks of the generator: ray/primitive intersections, road projections, filtered
+// patterns, ring elevations, the drive.
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "common/synth/lidar_scanner.hpp"
+#include "common/synth/road_network.hpp"
+#include "common/synth/scene.hpp"
+#include "common/synth/textures.hpp"
+#include "common/synth/trajectory.hpp"
+#include "common/synth/world.hpp"
+
+namespace galimo::synth {
+namespace {
+
+Ray MakeRay(Eigen::Vector3d origin, Eigen::Vector3d dir) {
+  Ray r;
+  r.origin = origin;
+  r.dir = dir.normalized();
+  return r;
+}
+
+TEST(Intersect, RotatedBoxGivesDistanceNormalAndFaceCoordinates) {
+  Primitive box;
+  box.shape = Shape::kBox;
+  box.center = {10.0, 0.0, 1.0};
+  box.half = {1.0, 2.0, 1.0};
+  box.SetYaw(M_PI / 2);  // local x along world y: along world x the box extends half.y = 2
+  SurfaceHit hit;
+  ASSERT_TRUE(IntersectPrimitive(box, Eigen::Vector3d::Zero(), MakeRay({0, 0, 1.5}, {1, 0, 0}), 100.0, &hit));
+  EXPECT_NEAR(hit.t, 10.0 - 2.0, 1e-9);
+  EXPECT_NEAR(hit.normal.x(), -1.0, 1e-9);
+  EXPECT_NEAR(hit.uv.y(), 1.5, 1e-9);  // height above the box bottom
+  EXPECT_FALSE(IntersectPrimitive(box, Eigen::Vector3d::Zero(), MakeRay({0, 0, 1.5}, {1, 0, 0}), 7.5, &hit));
+  EXPECT_FALSE(IntersectPrimitive(box, Eigen::Vector3d::Zero(), MakeRay({0, 0, 1.5}, {-1, 0, 0}), 100.0, &hit));
+}
+
+TEST(Intersect, CylinderSideAndTopAndEllipsoid) {
+  Primitive pole;
+  pole.shape = Shape::kCylinder;
+  pole.center = {5.0, 0.0, 2.0};
+  pole.half = {0.5, 0.5, 2.0};
+  SurfaceHit hit;
+  ASSERT_TRUE(IntersectPrimitive(pole, Eigen::Vector3d::Zero(), MakeRay({0, 0, 1}, {1, 0, 0}), 100.0, &hit));
+  EXPECT_NEAR(hit.t, 4.5, 1e-9);
+  EXPECT_EQ(hit.face, 0);
+  ASSERT_TRUE(IntersectPrimitive(pole, Eigen::Vector3d::Zero(), MakeRay({5, 0, 10}, {0, 0, -1}), 100.0, &hit));
+  EXPECT_NEAR(hit.t, 6.0, 1e-9);
+  EXPECT_EQ(hit.face, 4);
+  Primitive crown;
+  crown.shape = Shape::kEllipsoid;
+  crown.center = {0.0, 8.0, 3.0};
+  crown.half = {2.0, 1.0, 1.5};
+  ASSERT_TRUE(IntersectPrimitive(crown, Eigen::Vector3d::Zero(), MakeRay({0, 0, 3}, {0, 1, 0}), 100.0, &hit));
+  EXPECT_NEAR(hit.t, 7.0, 1e-9);
+  // Displaced by a sway offset, the surface moves with it.
+  ASSERT_TRUE(IntersectPrimitive(crown, Eigen::Vector3d(0, 0.05, 0), MakeRay({0, 0, 3}, {0, 1, 0}), 100.0, &hit));
+  EXPECT_NEAR(hit.t, 7.05, 1e-9);
+}
+
+TEST(RoadNetwork, ProjectionInvertsPointAtOnLinesAndArcs) {
+  RoadSegment straight;
+  straight.length_m = 50.0;
+  RoadSegment arc;
+  arc.start = {50.0, 0.0};
+  arc.length_m = 30.0;
+  arc.curvature_per_m = -1.0 / 40.0;
+  arc.s0_m = 50.0;
+  RoadNetwork roads({straight, arc}, 30.0);
+  EXPECT_DOUBLE_EQ(roads.route_length_m(), 80.0);
+  for (double s : {3.0, 49.0, 52.0, 70.0, 79.0}) {
+    for (double d : {-6.0, -1.0, 2.5, 9.0}) {
+      const RoadPose pose = roads.RoutePose(s);
+      const Eigen::Vector2d p = pose.position + d * Eigen::Vector2d(-std::sin(pose.heading_rad), std::cos(pose.heading_rad));
+      const RoadProjection proj = roads.Nearest(p);
+      ASSERT_GE(proj.segment, 0);
+      EXPECT_NEAR(proj.s_m, s, 1e-6) << "s " << s << " d " << d;
+      EXPECT_NEAR(proj.d_m, d, 1e-6) << "s " << s << " d " << d;
+    }
+  }
+  EXPECT_LT(roads.RoutePose(80.0).heading_rad, -0.7);  // turned right by 30/40 rad
+  EXPECT_EQ(roads.Nearest({0.0, 500.0}).segment, -1);   // beyond reach
+}
+
+TEST(Textures, FilteredPatternsAverageToTheirDutyAndAreExactWhenSharp) {
+  EXPECT_EQ(FilteredPulse(0.1, 1.0, 0.25, 0.0), 1.0);
+  EXPECT_EQ(FilteredPulse(0.3, 1.0, 0.25, 0.0), 0.0);
+  EXPECT_NEAR(FilteredPulse(0.37, 1.0, 0.25, 1.0), 0.25, 1e-12);  // a whole period: the mean
+  EXPECT_NEAR(FilteredPulse(0.37, 1.0, 0.25, 7.0), 0.25, 1e-12);
+  EXPECT_NEAR(FilteredPulse(0.25, 1.0, 0.25, 0.1), 0.5, 1e-12);   // straddling an edge
+  EXPECT_NEAR(FilteredBox(1.0, 0.0, 1.0, 0.5), 0.5, 1e-12);
+  for (double x : {0.3, 7.7, -3.2}) {
+    const double n = ValueNoise2(x, 2 * x, 5);
+    EXPECT_GE(n, 0.0);
+    EXPECT_LE(n, 1.0);
+    EXPECT_EQ(n, ValueNoise2(x, 2 * x, 5));
+    EXPECT_NE(n, ValueNoise2(x, 2 * x, 6));
+  }
+}
+
+TEST(Textures, DistantTextureFadesToItsMeanInsteadOfAliasing) {
+  // Far away (footprint 2 m) neighbouring samples of an asphalt road give nearly the same albedo;
+  // close up (1 cm) they vary: the filter removes detail the pixel cannot resolve.
+  RoadProfile profile;
+  SurfacePoint p;
+  p.material = Material::kAsphalt;
+  p.tone = 0.3f;
+  double near_spread = 0.0, far_spread = 0.0;
+  double prev_near = -1, prev_far = -1;
+  for (int i = 0; i < 200; ++i) {
+    p.local = {0.37 * i, 0.11 * i, 0.0};
+    p.uv = {0.37 * i, 1.0};
+    const double a_near = Shade(p, profile, 0.01, 0.0).albedo, a_far = Shade(p, profile, 2.0, 0.0).albedo;
+    if (prev_near >= 0) {
+      near_spread += std::abs(a_near - prev_near);
+      far_spread += std::abs(a_far - prev_far);
+    }
+    prev_near = a_near, prev_far = a_far;
+  }
+  EXPECT_GT(near_spread, 5.0 * far_spread);
+}
+
+TEST(Lidar, RingElevationsFollowTheHdl64eLayout) {
+  const auto e = HdlRingElevationsDeg();
+  EXPECT_DOUBLE_EQ(e[0], 2.0);
+  for (int k = 1; k < 32; ++k) EXPECT_NEAR(e[k - 1] - e[k], 1.0 / 3.0, 1e-12);
+  for (int k = 33; k < 64; ++k) EXPECT_NEAR(e[k - 1] - e[k], 0.5, 0.03);
+  EXPECT_NEAR(e[63], -24.9, 1e-9);
+  EXPECT_GT(e[31] - e[32], 0.3);
+}
+
+TEST(Trajectory, UrbanDriveKeepsToItsSpeedRangeWithSmallPitchAndRoll) {
+  const auto world = World::Build(Scenario::kUrban, 3, 420.0);
+  const VehicleMotion motion(world->roads(), world->motion(), 9, 30.0);
+  Eigen::Isometry3d prev = motion.T_world_velo(0.0);
+  for (double t = 0.1; t <= 28.0; t += 0.1) {
+    const Eigen::Isometry3d T = motion.T_world_velo(t);
+    const double v = motion.Speed(t);
+    if (t > 5.0) {
+      EXPECT_GT(v, 9.0) << t;
+      EXPECT_LT(v, 15.0) << t;
+    }
+    const Eigen::Vector3d z = T.linear().col(2);
+    EXPECT_GT(z.z(), std::cos(2.0 * M_PI / 180.0)) << "tilt at t " << t;
+    EXPECT_NEAR(T.translation().z(), 1.73, 0.02);
+    const double step_rad = Eigen::AngleAxisd((prev.linear().transpose() * T.linear())).angle();
+    EXPECT_LT(step_rad, 1.5 * M_PI / 180.0) << t;
+    prev = T;
+  }
+}
+
+TEST(Trajectory, SuburbanDriveStopsAtSomeIntersections) {
+  const auto world = World::Build(Scenario::kSuburban, 4, 1100.0);
+  ASSERT_FALSE(world->motion().stops.empty());
+  const VehicleMotion motion(world->roads(), world->motion(), 9, 100.0);
+  double min_speed = 1e9, max_speed = 0.0;
+  for (double t = 0.0; t < 100.0; t += 0.1) {
+    min_speed = std::min(min_speed, motion.Speed(t));
+    max_speed = std::max(max_speed, motion.Speed(t));
+  }
+  EXPECT_LT(min_speed, 0.1);
+  EXPECT_GT(max_speed, 7.0);
+}
+
+TEST(World, DifferentSeedsBuildDifferentWorlds) {
+  const auto a = World::Build(Scenario::kUrban, 1, 300.0);
+  const auto b = World::Build(Scenario::kUrban, 1, 300.0);
+  const auto c = World::Build(Scenario::kUrban, 2, 300.0);
+  EXPECT_EQ(a->num_static(), b->num_static());
+  EXPECT_NE(a->num_static(), c->num_static());
+  EXPECT_NE(a->roads().segments()[0].length_m, c->roads().segments()[0].length_m);
+}
+
+TEST(World, VegetationSwaysByCentimetresBetweenFrames) {
+  const auto world = World::Build(Scenario::kUrban, 5, 300.0);
+  const SceneSnapshot s0 = world->Snapshot(0.0, 120.0, Eigen::Vector3d(0, 0, 0), 100.0);
+  const SceneSnapshot s1 = world->Snapshot(0.1037, 121.0, Eigen::Vector3d(0, 0, 0), 100.0);
+  ASSERT_GT(s0.sway.size(), 10u);
+  double moved = 0.0, largest = 0.0;
+  for (size_t i = 0; i < s0.sway.size(); ++i) {
+    const double d = (s1.sway[i] - s0.sway[i]).norm();
+    moved += d;
+    largest = std::max(largest, s0.sway[i].norm());
+  }
+  EXPECT_GT(moved / s0.sway.size(), 0.002);  // moves from frame to frame...
+  EXPECT_LT(largest, 0.06);                  // ...by a few centimetres at most
+}
+
+}  // namespace
+}  // namespace galimo::synth

@@ -1,0 +1,142 @@
+// Generated sequences on disk: the KITTI reader loads them unchanged, same seed gives the same
+// bytes, and `galimo synth` rejects bad options with the documented exit codes.
+
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <map>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "common/kitti/kitti_dataset.hpp"
+#include "common/synth/synth_writer.hpp"
+
+namespace galimo::synth {
+namespace {
+namespace fs = std::filesystem;
+
+fs::path TempRoot(const std::string& name) {
+  const fs::path root = fs::temp_directory_path() / ("galimo-synth-test-" + std::to_string(::getpid())) / name;
+  fs::remove_all(root);
+  return root;
+}
+
+std::string ReadBytes(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+StatusOr<WriteSummary> Write(const fs::path& root, std::uint64_t seed, int frames, int threads) {
+  SynthOptions options;
+  options.frames = frames;
+  options.seed = seed;
+  options.threads = threads;
+  const SequenceGenerator generator(options);
+  WriteOptions write;
+  write.root = root;
+  write.sequence = "04";
+  write.corner_samples = 0;
+  return WriteSequence(generator, write);
+}
+
+// Every file of a dataset root, as (relative path, bytes).
+std::map<std::string, std::string> Files(const fs::path& root) {
+  std::map<std::string, std::string> files;
+  for (const auto& entry : fs::recursive_directory_iterator(root)) {
+    if (entry.is_regular_file()) files[fs::relative(entry.path(), root).string()] = ReadBytes(entry.path());
+  }
+  return files;
+}
+
+class WrittenSequence : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    root_ = new fs::path(TempRoot("a"));
+    const auto summary = Write(*root_, 5, 3, 2);
+    ASSERT_TRUE(summary.ok()) << summary.message();
+    EXPECT_EQ(summary->frames, 3);
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(root_->parent_path());
+    delete root_;
+  }
+  static fs::path* root_;
+};
+
+fs::path* WrittenSequence::root_ = nullptr;
+
+TEST_F(WrittenSequence, KittiReaderLoadsItUnchanged) {
+  const auto seq = KittiSequence::Open(*root_, "04");
+  ASSERT_TRUE(seq.ok()) << seq.message();
+  EXPECT_EQ(seq->num_frames(), 3);
+  ASSERT_TRUE(seq->has_ground_truth());
+  ASSERT_TRUE(seq->has_labels());
+  EXPECT_TRUE(seq->ground_truth()[0].matrix().isApprox(Eigen::Matrix4d::Identity(), 1e-15));
+  EXPECT_GT(seq->ground_truth()[2].translation().z(), 1.5);  // drove forward (camera z)
+  const auto fixture = ReadCalibration(std::string(GALIMO_FIXTURES_DIR) + "/kitti/seq00_first5/sequences/00/calib.txt");
+  ASSERT_TRUE(fixture.ok()) << fixture.message();
+  for (int k = 0; k < 4; ++k) EXPECT_TRUE(seq->calibration().P[k].isApprox(fixture->P[k], 1e-9)) << "P" << k;
+  EXPECT_TRUE(seq->calibration().T_cam0_velo.matrix().isApprox(fixture->T_cam0_velo.matrix(), 1e-9));
+  const double dt = seq->times()[1] - seq->times()[0];
+  EXPECT_NEAR(dt, 0.1037, 0.001);
+  const auto image = seq->LoadImage(2);
+  ASSERT_TRUE(image.ok()) << image.message();
+  EXPECT_EQ(image->cols, 1241);
+  EXPECT_EQ(image->rows, 376);
+  const auto labels = seq->LoadLabels(2);
+  ASSERT_TRUE(labels.ok()) << labels.message();
+  const auto scan = seq->LoadScan(2);
+  ASSERT_TRUE(scan.ok()) << scan.message();
+  EXPECT_GT(scan->size(), 100000u);
+  const cv::Mat depth = cv::imread((*root_ / "sequences/04/depth_0/000002.png").string(), cv::IMREAD_UNCHANGED);
+  EXPECT_EQ(depth.type(), CV_16UC1);
+  EXPECT_EQ(depth.cols, 1241);
+}
+
+TEST_F(WrittenSequence, LeavesNoTemporaryFilesBehind) {
+  for (const auto& entry : fs::recursive_directory_iterator(*root_)) {
+    EXPECT_EQ(entry.path().filename().string().find(".partial"), std::string::npos) << entry.path();
+  }
+}
+
+TEST_F(WrittenSequence, SameSeedGivesTheSameBytesWhateverTheThreadCount) {
+  const fs::path again = TempRoot("b");
+  ASSERT_TRUE(Write(again, 5, 3, 1).ok());
+  const auto a = Files(*root_), b = Files(again);
+  EXPECT_EQ(a.size(), 3u * 4u + 3u);  // 4 files per frame + calib, times, poses
+  ASSERT_EQ(a.size(), b.size());
+  for (const auto& [name, bytes] : a) EXPECT_TRUE(b.count(name) && b.at(name) == bytes) << name;
+  const fs::path other = TempRoot("c");
+  ASSERT_TRUE(Write(other, 6, 2, 2).ok());
+  const auto c = Files(other);
+  EXPECT_NE(c.at("sequences/04/image_0/000000.png"), a.at("sequences/04/image_0/000000.png"));
+  EXPECT_NE(c.at("sequences/04/velodyne/000001.bin"), a.at("sequences/04/velodyne/000001.bin"));
+}
+
+int RunGalimo(const std::string& args) {
+  const std::string command = std::string(GALIMO_BINARY) + " " + args + " >/dev/null 2>&1";
+  const int status = std::system(command.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+TEST(SynthCommand, BadOptionsAreUsageErrorsAndUnwritableOutputIsAFailure) {
+  const fs::path root = TempRoot("cli");
+  EXPECT_EQ(RunGalimo("synth --scenario downtown --out " + root.string()), 2);
+  EXPECT_EQ(RunGalimo("synth --scenario urban --frames 1 --out " + root.string()), 2);
+  EXPECT_EQ(RunGalimo("synth --scenario urban --frames 2 --lidar-skew maybe --out " + root.string()), 2);
+  EXPECT_EQ(RunGalimo("synth --scenario urban --frames 2"), 2);  // --out missing
+  fs::create_directories(root);
+  std::ofstream(root / "file") << "x";
+  EXPECT_EQ(RunGalimo("synth --scenario urban --frames 2 --out " + (root / "file" / "sub").string()), 1);
+  EXPECT_FALSE(fs::exists(root / "file" / "sub"));
+  EXPECT_EQ(RunGalimo("bench synth --frames 1"), 2);
+  fs::remove_all(root.parent_path());
+}
+
+}  // namespace
+}  // namespace galimo::synth
