@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 
 #include "common/cli/cli.hpp"
+#include "worker/backend/backend_command.hpp"
 #include "worker/frontend/frontend_command.hpp"
 #include "coordinator/cli/service_commands.hpp"
 #include "common/synth/synth_command.hpp"
@@ -24,6 +25,8 @@ int main(int argc, char** argv) {
 
   // Subcommands, one line each (keep this marker: new commands go below it).
   galimo::cli::AddParamsCommand(app, exit_code);
+  galimo::cli::AddEvaluateCommand(app, exit_code);
+  galimo::cli::AddBackendBench(*bench, exit_code);
   galimo::cli::AddMetricCommand(app, exit_code);
   galimo::cli::AddMetricBench(*bench, exit_code);
   galimo::cli::AddFrontendCommand(app, exit_code);

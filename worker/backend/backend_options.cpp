@@ -1,5 +1,8 @@
 #include "worker/backend/backend_options.hpp"
 
+#include <cstdio>
+#include <initializer_list>
+
 namespace galimo {
 namespace {
 
@@ -74,6 +77,53 @@ bool BackendOptions::IsValid(std::string* why) const {
   return prior.IsValid(why) && keyframes.IsValid(why) && landmarks.IsValid(why) &&
          ba.IsValid(why) && Check(max_speed_mps > 0, "max_speed_mps must be > 0", why) &&
          Check(max_constant_velocity_frames >= 1, "max_constant_velocity_frames must be >= 1", why);
+}
+
+namespace {
+
+std::string Join(std::initializer_list<double> values) {
+  std::string out;
+  char buffer[32];
+  for (double v : values) {
+    std::snprintf(buffer, sizeof buffer, "%.17g,", v);
+    out += buffer;
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string BackendOptionsFingerprint(const BackendOptions& o) {
+  const MotionPriorOptions& p = o.prior;
+  const KeyframeOptions& k = o.keyframes;
+  const LandmarkOptions& l = o.landmarks;
+  const BundleAdjustmentOptions& b = o.ba;
+  return "prior:" +
+         Join({double(p.min_pnp_points), double(p.min_pnp_inliers), p.pnp_ransac_threshold_px,
+               double(p.pnp_ransac_iterations), p.pnp_ransac_confidence, p.reprojection_loss_px,
+               p.epipolar_loss_px, p.epipolar_weight, double(p.max_epipolar_points),
+               double(p.max_iterations), double(p.min_essential_points), p.essential_min_flow_px,
+               p.essential_threshold_px, p.essential_confidence, p.prior_speed_mps,
+               double(p.ransac_seed)}) +
+         "kf:" +
+         Join({k.min_mean_flow_px, k.critical_rotation_rad, k.time_between_keyframes_s,
+               double(k.max_window_size), double(k.min_window_size),
+               double(k.min_connecting_landmarks)}) +
+         "lm:" +
+         Join({double(l.forced_ground_per_keyframe), l.voxel_x_m, l.voxel_y_m, l.voxel_z_m,
+               l.near_max_m, l.far_min_m, l.min_height_m, l.max_height_m,
+               double(l.min_triangulation_rays), l.min_triangulation_angle_rad,
+               l.min_cheirality_z_m, double(l.middle_bin_seed)}) +
+         "ba:" +
+         Join({b.reprojection_loss_px, b.depth_loss_m, b.ground_huber_m, b.ground_weight,
+               b.ground_range_m, b.camera_height_m, b.scale_weight, double(b.scale_observed_count),
+               double(b.ground_count_no_scale), b.plane_regularization_weight,
+               double(b.min_depth_for_free_plane), double(b.trimming_rounds),
+               double(b.trimming_iterations), double(b.trimming_retry_iterations),
+               double(b.min_landmarks_for_trimming), double(b.min_groups_for_trimming),
+               double(b.max_iterations), b.function_tolerance, double(b.num_threads)}) +
+         "run:" +
+         Join({double(o.apply_rosif_clamps), o.max_speed_mps, double(o.max_constant_velocity_frames)});
 }
 
 }  // namespace galimo

@@ -111,4 +111,7 @@ struct BackendOptions {
   bool IsValid(std::string* why) const;
 };
 
+// Every field of the options as text (exact doubles): equal strings <=> equal options.
+std::string BackendOptionsFingerprint(const BackendOptions& options);
+
 }  // namespace galimo

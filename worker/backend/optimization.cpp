@@ -112,7 +112,9 @@ struct ReprojectionCost {
   CameraIntrinsics k_;
 };
 
-// Camera z of the landmark minus the measured depth.
+// Camera z of the landmark minus the measured depth. Two rows (the second is always 0) so that
+// every residual on a landmark has two rows: Ceres then uses its fixed-size Schur eliminator
+// <2, 3, dynamic> instead of the fully dynamic one (about twice as fast); the cost is unchanged.
 struct DepthCost {
   explicit DepthCost(double depth_m) : depth_m_(depth_m) {}
 
@@ -121,13 +123,14 @@ struct DepthCost {
     T p[3];
     WorldToCamera(pose, p_world, p);
     residual[0] = p[2] - T(depth_m_);
+    residual[1] = T(0.0);
     return true;
   }
 
   double depth_m_;
 };
 
-// Height of a ground landmark over the KF's local plane: n . p_cam + d.
+// Height of a ground landmark over the KF's local plane: n . p_cam + d (second row 0, see DepthCost).
 struct GroundPlaneCost {
   template <class T>
   bool operator()(const T* pose, const T* normal, const T* distance, const T* p_world,
@@ -135,6 +138,7 @@ struct GroundPlaneCost {
     T p[3];
     WorldToCamera(pose, p_world, p);
     residual[0] = ceres::DotProduct(normal, p) + distance[0];
+    residual[1] = T(0.0);
     return true;
   }
 };
@@ -353,17 +357,38 @@ class WindowProblem {
       : input_(input), options_(options), keyframes_(keyframes), landmarks_(landmarks),
         x_(parameters) {}
 
-  void Build(const std::set<std::uint64_t>& excluded) {
-    problem_ = std::make_unique<ceres::Problem>();
-    for (auto& blocks : blocks_) blocks.clear();
-    landmark_blocks_.clear();
-    for (std::uint64_t id : input_.selected) {
-      if (excluded.count(id) == 0) AddLandmark(landmarks_.at(id));
-    }
+  void Build() {
+    ceres::Problem::Options problem_options;
+    problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;  // losses_ owns them
+    problem_options.enable_fast_removal = true;  // trimming removes landmarks from this problem
+    problem_ = std::make_unique<ceres::Problem>(problem_options);
+    for (std::uint64_t id : input_.selected) AddLandmark(landmarks_.at(id));
     AddScaleTerm();
     if (!blocks_[kGround].empty()) AddPlaneRegularization();
     SetManifolds();
     FixGaugeAndPlanes();
+  }
+
+  // Original solveTrimmed step 3: all residual blocks of a trimmed landmark go (the scale term
+  // keeps the weight computed before trimming, as in the original).
+  void Remove(const std::set<std::uint64_t>& trimmed) {
+    // Residual blocks first, in our order: RemoveParameterBlock would walk an unordered set keyed
+    // by heap addresses, and Ceres' swap-with-last removal would make the residual order (and so
+    // the floating-point sums) differ from run to run.
+    auto gone = [&](const Block& b) { return trimmed.count(b.landmark) > 0; };
+    for (auto& blocks : blocks_) {
+      for (const Block& b : blocks) {
+        if (gone(b)) problem_->RemoveResidualBlock(b.id);
+      }
+      blocks.erase(std::remove_if(blocks.begin(), blocks.end(), gone), blocks.end());
+    }
+    for (std::uint64_t id : trimmed) {
+      double* p = x_.landmark(id);
+      if (problem_->HasParameterBlock(p)) problem_->RemoveParameterBlock(p);
+    }
+    landmark_blocks_.erase(std::remove_if(landmark_blocks_.begin(), landmark_blocks_.end(),
+                                          [&](double* p) { return !problem_->HasParameterBlock(p); }),
+                           landmark_blocks_.end());
   }
 
   // Solves with at most `iterations` (no time limit: determinism).
@@ -409,6 +434,21 @@ class WindowProblem {
     std::uint64_t landmark;
   };
 
+  // Cauchy losses of reprojection / depth, one object per (type, weight): thousands of blocks
+  // share two weights (1 and shrubbery_weight), so this saves thousands of allocations.
+  ceres::LossFunction* SharedLoss(ResidualType type, double weight) {
+    ceres::LossFunction*& loss = shared_[type][weight == 1.0 ? 0 : 1];
+    if (!loss) {
+      const double scale = type == kReprojection ? options_.reprojection_loss_px : options_.depth_loss_m;
+      loss = Owned(Weighted(new ceres::CauchyLoss(scale), weight));
+    }
+    return loss;
+  }
+  ceres::LossFunction* Owned(ceres::LossFunction* loss) {
+    losses_.emplace_back(loss);
+    return loss;
+  }
+
   void AddLandmark(const Landmark& landmark) {
     const double weight = landmark.shrubbery ? input_.shrubbery_weight : 1.0;
     // A landmark needs two active views or one depth; a single ray leaves it unconstrained.
@@ -434,13 +474,13 @@ class WindowProblem {
         {problem_->AddResidualBlock(
              new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 7, 3>(
                  new ReprojectionCost(obs.u, obs.v, input_.intrinsics)),
-             Weighted(new ceres::CauchyLoss(options_.reprojection_loss_px), weight), pose, p),
+             SharedLoss(kReprojection, weight), pose, p),
          id});
     if (obs.depth_kind == DepthKind::kNone || obs.depth_m <= 0.0f) return;
     blocks_[kDepth].push_back(
         {problem_->AddResidualBlock(
-             new ceres::AutoDiffCostFunction<DepthCost, 1, 7, 3>(new DepthCost(obs.depth_m)),
-             Weighted(new ceres::CauchyLoss(options_.depth_loss_m), weight), pose, p),
+             new ceres::AutoDiffCostFunction<DepthCost, 2, 7, 3>(new DepthCost(obs.depth_m)),
+             SharedLoss(kDepth, weight), pose, p),
          id});
   }
 
@@ -456,8 +496,8 @@ class WindowProblem {
     const double weight = options_.ground_weight * (1.0 - nearest_m / options_.ground_range_m);
     blocks_[kGround].push_back(
         {problem_->AddResidualBlock(
-             new ceres::AutoDiffCostFunction<GroundPlaneCost, 1, 7, 3, 1, 3>(new GroundPlaneCost),
-             Weighted(new ceres::HuberLoss(options_.ground_huber_m), weight), x_.pose(nearest),
+             new ceres::AutoDiffCostFunction<GroundPlaneCost, 2, 7, 3, 1, 3>(new GroundPlaneCost),
+             Owned(Weighted(new ceres::HuberLoss(options_.ground_huber_m), weight)), x_.pose(nearest),
              x_.normal(nearest), x_.distance(nearest), p),
          landmark.id});
   }
@@ -478,7 +518,7 @@ class WindowProblem {
     const double distance_m = (k1.position_world() - k0.position_world()).norm();
     problem_->AddResidualBlock(
         new ceres::AutoDiffCostFunction<ScaleCost, 1, 7, 7>(new ScaleCost(distance_m)),
-        Weighted(nullptr, weight), x_.pose(0), x_.pose(1));
+        Owned(Weighted(nullptr, weight)), x_.pose(0), x_.pose(1));
     scale_term_ = true;
   }
 
@@ -487,18 +527,18 @@ class WindowProblem {
     const int n = static_cast<int>(input_.active.size());
     for (int a = 0; a < n; ++a) {
       problem_->AddResidualBlock(new ceres::AutoDiffCostFunction<NormalUpCost, 3, 3>(new NormalUpCost),
-                                 Weighted(nullptr, w), x_.normal(a));
+                                 Owned(Weighted(nullptr, w)), x_.normal(a));
       if (a + 1 == n) break;
       const int b = a + 1;
       problem_->AddResidualBlock(
           new ceres::AutoDiffCostFunction<NormalDifferenceCost, 3, 3, 3>(new NormalDifferenceCost),
-          Weighted(nullptr, 3 * w), x_.normal(a), x_.normal(b));
+          Owned(Weighted(nullptr, 3 * w)), x_.normal(a), x_.normal(b));
       problem_->AddResidualBlock(
           new ceres::AutoDiffCostFunction<DistanceDifferenceCost, 1, 1, 1>(new DistanceDifferenceCost),
-          Weighted(nullptr, w), x_.distance(a), x_.distance(b));
+          Owned(Weighted(nullptr, w)), x_.distance(a), x_.distance(b));
       problem_->AddResidualBlock(
           new ceres::AutoDiffCostFunction<MotionInPlaneCost, 1, 7, 7, 3>(new MotionInPlaneCost),
-          Weighted(nullptr, 2 * w), x_.pose(a), x_.pose(b), x_.normal(a));
+          Owned(Weighted(nullptr, 2 * w)), x_.pose(a), x_.pose(b), x_.normal(a));
     }
   }
 
@@ -551,6 +591,8 @@ class WindowProblem {
   const std::vector<Keyframe>& keyframes_;
   const LandmarkMap& landmarks_;
   WindowParameters& x_;
+  std::vector<std::unique_ptr<ceres::LossFunction>> losses_;  // declared before problem_: outlives it
+  ceres::LossFunction* shared_[2][2] = {{nullptr, nullptr}, {nullptr, nullptr}};
   std::unique_ptr<ceres::Problem> problem_;
   std::vector<Block> blocks_[3];
   std::vector<double*> landmark_blocks_;
@@ -563,18 +605,18 @@ WindowSummary SolveWindow(const WindowInput& input, const BundleAdjustmentOption
                           std::vector<Keyframe>& keyframes, LandmarkMap& landmarks) {
   WindowParameters parameters(input, keyframes, landmarks);
   WindowProblem problem(input, options, keyframes, landmarks, parameters);
+  problem.Build();
   std::set<std::uint64_t> excluded;
   // Original solveTrimmed (limo-original.md 1.7): only with > 100 selected landmarks.
   const bool trim = static_cast<int>(input.selected.size()) > options.min_landmarks_for_trimming &&
                     input.quantile < 1.0;
   for (int round = 0; trim && round < options.trimming_rounds; ++round) {
-    problem.Build(excluded);
     const ceres::Solver::Summary first = problem.Solve(options.trimming_iterations);
     if (first.final_cost >= first.initial_cost) problem.Solve(options.trimming_retry_iterations);
     const std::set<std::uint64_t> trimmed = problem.TrimmedLandmarks(input.quantile);
+    problem.Remove(trimmed);
     excluded.insert(trimmed.begin(), trimmed.end());
   }
-  problem.Build(excluded);
   const ceres::Solver::Summary final_summary = problem.Solve(options.max_iterations);
   WindowSummary summary;
   summary.reprojection_residuals = problem.count(kReprojection);
