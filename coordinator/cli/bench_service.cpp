@@ -18,6 +18,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <sstream>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <thread>
@@ -140,6 +141,19 @@ class BenchCluster {
     return -1.0;
   }
 
+  // CPU time the coordinator process used so far [s] (utime + stime).
+  double CpuSeconds() const {
+    std::ifstream stat("/proc/" + std::to_string(pid_) + "/stat");
+    std::string text((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
+    std::istringstream fields(text.substr(text.rfind(')') + 2));
+    std::string field;
+    double ticks = 0.0;
+    for (int i = 3; i <= 15 && fields >> field; ++i) {
+      if (i == 14 || i == 15) ticks += std::stod(field);
+    }
+    return ticks / double(::sysconf(_SC_CLK_TCK));
+  }
+
  private:
   void StartCoordinator() {
     const std::string state = (dir_ / "state").string();
@@ -199,7 +213,9 @@ StatusOr<json> Throughput(const BenchOptions& opt) {
   if (!cluster.WaitWorkers(opt.workers)) return Status::Error("workers did not all join");
   std::string job;
   double elapsed_s = 0.0;
+  const double cpu_before_s = cluster.CpuSeconds();
   StatusOr<std::vector<double>> run = RunJob(cluster, JobYaml(population, kGenerations, kSequences), &job, &elapsed_s);
+  const double coordinator_cpu_s = cluster.CpuSeconds() - cpu_before_s;
   if (!run.ok()) return run.status();
   wire::ControlRequest results, status;
   results.mutable_results()->set_job_id(job);
@@ -219,7 +235,8 @@ StatusOr<json> Throughput(const BenchOptions& opt) {
               {"tasks_per_s", evaluations / elapsed_s},
               {"dispatch_latency_p50_ms", service["latency_p50_ms"]},
               {"dispatch_latency_p99_ms", service["latency_p99_ms"]},
-              {"coordinator_peak_rss_mb", cluster.PeakRssMb()}};
+              {"coordinator_peak_rss_mb", cluster.PeakRssMb()},
+              {"coordinator_cpu_s", coordinator_cpu_s}};
 }
 
 StatusOr<json> Scaling(const BenchOptions& opt) {
@@ -296,11 +313,11 @@ void PrintReport(const json& report) {
   if (report.contains("throughput")) {
     const json& t = report["throughput"];
     std::printf("throughput: %d evaluations, %d workers, delay %d ms: %.0f tasks/s end to end "
-                "(%.2f s); dispatch latency p50 %.3f ms p99 %.3f ms; coordinator peak RSS %.1f MB\n",
+                "(%.2f s); dispatch latency p50 %.3f ms p99 %.3f ms; coordinator peak RSS %.1f MB, CPU %.2f s\n",
                 t["evaluations"].get<int>(), t["workers"].get<int>(), t["delay_ms"].get<int>(),
                 t["tasks_per_s"].get<double>(), t["elapsed_s"].get<double>(),
                 t["dispatch_latency_p50_ms"].get<double>(), t["dispatch_latency_p99_ms"].get<double>(),
-                t["coordinator_peak_rss_mb"].get<double>());
+                t["coordinator_peak_rss_mb"].get<double>(), t["coordinator_cpu_s"].get<double>());
   }
   if (report.contains("scaling")) {
     const json& s = report["scaling"];

@@ -439,6 +439,13 @@ Job* Coordinator::Impl::NextJobFor(WorkerInfo& worker, Unit** unit) {
     Job& job = *start->second;
     if (!job.running() || !job.pins() || !job.has_queued() || !Eligible(worker, job)) continue;
     *unit = job.PopQueued();
+    // Another job may have evaluated the same parameters since this unit was built.
+    while (*unit) {
+      auto cached = cache_.find(KeyOf(job, **unit).ToString());
+      if (cached == cache_.end()) break;
+      job.MarkCached(**unit, cached->second);
+      *unit = job.PopQueued();
+    }
     if (!*unit) continue;
     rr_cursor_ = start->first;
     return &job;

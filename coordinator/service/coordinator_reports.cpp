@@ -113,7 +113,9 @@ json Coordinator::Impl::StatusJson(const Job& job) const {
           {"state", row.state},
           {"generation", done_generations},
           {"generations", row.generations},
-          {"phase", job.phase() == JobPhase::kFinal ? "final" : "ga"},
+          {"phase", job.phase() == JobPhase::kFinal ? "final"
+                    : job.phase() == JobPhase::kGa   ? "ga"
+                                                     : "stopped"},
           {"tasks", tasks},
           {"best_fitness", best ? json(best->best_fitness) : json(nullptr)},
           {"mean_fitness", best ? json(job.ga().history().back().mean_fitness) : json(nullptr)},

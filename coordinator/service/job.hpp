@@ -107,6 +107,11 @@ class Job {
 
   bool StepComplete() const { return final_units_ == units_.size() && !units_.empty(); }
   void MarkFinal(Unit& unit, StoredEvaluation evaluation);
+  // Final from the cache after it was queued (another job evaluated it meanwhile): a cache hit.
+  void MarkCached(Unit& unit, StoredEvaluation evaluation) {
+    ++step_cache_hits_;
+    MarkFinal(unit, std::move(evaluation));
+  }
 
   // Fitness of ga().pending() in index order, from the final units. Precondition: StepComplete().
   std::vector<double> GenerationFitness() const;
