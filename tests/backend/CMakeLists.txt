@@ -8,3 +8,8 @@ galimo_add_library(galimo_backend_testing
 galimo_add_test(backend_test
   SOURCES backend_test.cpp landmark_selection_test.cpp motion_prior_test.cpp
   DEPS galimo_backend galimo_backend_testing)
+
+galimo_add_test(limo_evaluator_test
+  SOURCES limo_evaluator_test.cpp
+  DEPS galimo_limo_evaluator
+  LABELS e2e)
