@@ -1,3 +1,5 @@
+#include <filesystem>
+
 #include <gtest/gtest.h>
 
 #include "worker/service/analytic_evaluator.hpp"
@@ -31,10 +33,11 @@ TEST(Analytic, DeterministicAndDelayed) {
   EXPECT_GE(a.backend_s, 0.015);
 }
 
-TEST(EvaluatorFactory, LimoIsNotBuiltYetAndSpecsAreChecked) {
-  auto limo = MakeEvaluator("limo", "/tmp");
-  ASSERT_FALSE(limo.ok());
-  EXPECT_NE(limo.message().find("the limo evaluator is not built yet"), std::string::npos);
+TEST(EvaluatorFactory, NamesAndSpecsAreChecked) {
+  auto limo = MakeEvaluator("limo", std::filesystem::temp_directory_path() / "galimo-factory-cache");
+  ASSERT_TRUE(limo.ok()) << limo.message();
+  EXPECT_EQ((*limo)->name(), "limo");
+  EXPECT_NE((*limo)->pipeline_hash(), AnalyticEvaluator({}).pipeline_hash());
   EXPECT_TRUE(MakeEvaluator("analytic", "").ok());
   EXPECT_TRUE(MakeEvaluator("analytic:5", "").ok());
   EXPECT_FALSE(MakeEvaluator("analytic:x", "").ok());

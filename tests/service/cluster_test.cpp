@@ -361,3 +361,37 @@ TEST(Cluster, SigtermHandsBackTheTaskSaysGoodbyeAndExitsZero) {
 
 }  // namespace
 }  // namespace galimo::testing
+
+namespace galimo::testing {
+namespace {
+
+// The real `limo` evaluator behind the service, on the 5-frame KITTI fixture.
+TEST(Cluster, LimoEvaluatorOnTheKittiFixture) {
+  Cluster cluster("limo");
+  cluster.StartCoordinator();
+  const std::string fixture = std::string(GALIMO_FIXTURES_DIR) + "/kitti/seq00_first5";
+  cluster.Start({GALIMO_BINARY, "worker", "--coordinator", cluster.workers(), "--dataset",
+                 "kitti=" + fixture, "--evaluator", "limo", "--cache-dir",
+                 (cluster.dir() / "cache").string(), "--id", "limo1", "--heartbeat-ms", "100"},
+                "limo1");
+  const std::string job = Submit(cluster.control(),
+                                 "name: limo\ndataset: kitti\nsequences: ['00']\nmetric: ape_rmse\n"
+                                 "ga:\n  population: 2\n  generations: 1\n  seeds: [stock]\n"
+                                 "evaluation:\n  task_timeout_s: 120\n  max_attempts: 1\n");
+  EXPECT_EQ(cluster.WaitDone(job, 90000)["state"], "done");
+  const json results = Results(cluster.control(), job);
+  ASSERT_TRUE(results.contains("stock")) << results.dump();
+  const json& stock = results["stock"]["errors"]["00"];
+  ASSERT_FALSE(stock.is_null());
+  EXPECT_EQ(stock["frames"], 5);
+  EXPECT_EQ(stock["worker"], "limo1");
+  EXPECT_GE(results["evaluations"]["unique"].get<int>(), 2);
+  wire::ControlRequest workers;
+  workers.mutable_workers();
+  const json listed = Control(cluster.control(), workers);
+  EXPECT_EQ(listed["workers"][0]["evaluator"], "limo");
+  EXPECT_EQ(listed["workers"][0]["datasets"]["kitti"]["00"]["frames"], 5);
+}
+
+}  // namespace
+}  // namespace galimo::testing

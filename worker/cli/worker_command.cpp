@@ -36,6 +36,12 @@ int RunWorker(WorkerCommandOptions& opt) {
     if (!dataset.ok()) return Fail("worker", dataset.message());
     datasets.push_back(std::move(*dataset));
   }
+  for (const WorkerDataset& dataset : datasets) {
+    if (dataset.is_virtual && opt.evaluator.rfind("analytic", 0) != 0) {
+      return Fail("worker", "--dataset " + dataset.name + " is virtual (no files): only "
+                            "--evaluator analytic can evaluate it", kExitUsage);
+    }
+  }
   StatusOr<std::unique_ptr<Evaluator>> evaluator = MakeEvaluator(opt.evaluator, opt.cache_dir);
   if (!evaluator.ok()) return Fail("worker", evaluator.message());
   std::signal(SIGTERM, OnSignal);

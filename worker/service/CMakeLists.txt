@@ -4,7 +4,7 @@
 
 galimo_add_library(galimo_worker_service
   SOURCES analytic_evaluator.cpp worker_dataset.cpp worker_service.cpp evaluator_factory.cpp
-  DEPS galimo_wire galimo_params galimo_kitti spdlog::spdlog cppzmq PkgConfig::ZMQ
+  DEPS galimo_wire galimo_params galimo_kitti galimo_limo_evaluator spdlog::spdlog cppzmq PkgConfig::ZMQ
        Threads::Threads)
 
 galimo_add_cli_library(galimo_cli_worker

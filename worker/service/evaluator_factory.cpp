@@ -1,5 +1,6 @@
 #include "worker/service/evaluator_factory.hpp"
 
+#include "worker/backend/limo_evaluator.hpp"
 #include "worker/service/analytic_evaluator.hpp"
 
 namespace galimo {
@@ -28,10 +29,9 @@ StatusOr<std::unique_ptr<Evaluator>> MakeEvaluator(const std::string& spec,
                                                    const std::filesystem::path& cache_dir) {
   if (spec.rfind("analytic", 0) == 0) return MakeAnalytic(spec);
   if (spec == "limo") {
-    // Wired in when worker/backend/limo_evaluator.hpp lands (one line):
-    //   return MakeLimoEvaluator(LimoEvaluatorOptions{.cache_dir = cache_dir});
-    return Status::Error("the limo evaluator is not built yet (use --evaluator analytic to test "
-                         "the service)");
+    LimoEvaluatorOptions options;
+    options.cache_dir = cache_dir;
+    return MakeLimoEvaluator(options);
   }
   return Status::Error("unknown --evaluator '" + spec + "' (expected limo or analytic[:DELAY_MS])");
 }
