@@ -7,7 +7,9 @@ galimo_add_library(galimo_synth
   SOURCES scene.cpp road_network.cpp textures.cpp trajectory.cpp world.cpp world_builder.cpp
           camera_renderer.cpp lidar_scanner.cpp synth_sequence.cpp
   DEPS Eigen3::Eigen Threads::Threads)
-target_compile_options(galimo_synth PRIVATE -O3)
+# The ray caster is the hot loop of `galimo synth`: optimise it even in Debug builds, and let
+# sqrt compile to one instruction (no errno; results are unchanged).
+target_compile_options(galimo_synth PRIVATE -O3 -fno-math-errno)
 
 galimo_add_library(galimo_synth_io
   SOURCES synth_writer.cpp

@@ -59,7 +59,9 @@ void LidarScanner::ScanRing(int ring, const std::vector<Eigen::Isometry3d>& pose
     const double noise = rng.Normal(), lost = rng.Uniform();
     if (hit.sky() || hit.t < options_.min_range_m || hit.t >= options_.max_range_m) continue;
     const double cos_incidence = std::max(std::abs(hit.normal.dot(ray.dir)), 0.05);
-    const ShadeSample shade = Shade(hit.point, world_->profile(), 0.002 * hit.t / std::sqrt(cos_incidence), snap.time_s);
+    // Reflectance needs no fine texture detail: shade with a footprint of at least 5 cm.
+    const double footprint = std::max(0.05, 0.002 * hit.t / std::sqrt(cos_incidence));
+    const ShadeSample shade = Shade(hit.point, world_->profile(), footprint, snap.time_s);
     // Weak, far, grazing returns get lost more often.
     const double p_lost = options_.dropout + 0.15 * std::clamp((hit.t - 50.0) / 70.0, 0.0, 1.0) * (1.0 - shade.reflectance);
     if (lost < p_lost) continue;

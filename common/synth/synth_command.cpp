@@ -159,7 +159,9 @@ int RunBench(const SynthCliOptions& cli) {
   synth::WriteOptions write;
   write.root = root;
   write.corner_samples = std::min(5, generator.num_frames());
+  const double cpu_start = synth::ProcessCpuSeconds();
   const StatusOr<synth::WriteSummary> summary = synth::WriteSequence(generator, write);
+  const double cpu_s = synth::ProcessCpuSeconds() - cpu_start;
   std::error_code ec;
   fs::remove_all(root, ec);
   if (!summary.ok()) return Fail("bench synth", summary.message(), kExitFailure);
@@ -171,6 +173,8 @@ int RunBench(const SynthCliOptions& cli) {
   j["camera_ms_per_frame"] = stages.camera_ms;
   j["lidar_ms_per_frame"] = stages.lidar_ms;
   j["peak_rss_mib"] = synth::PeakRssMiB();
+  // CPU seconds per frame: on a shared machine wall-clock frames/s understates the speed.
+  j["cpu_s_per_frame"] = summary->frames > 0 ? cpu_s / summary->frames : 0.0;
   if (cli.json) {
     PrintJson(j);
   } else {
@@ -178,7 +182,8 @@ int RunBench(const SynthCliOptions& cli) {
               << j["frames_per_s"].get<double>() << " frames/s, peak RSS " << j["peak_rss_mib"].get<double>()
               << " MiB, " << static_cast<int>(summary->points_mean) << " points per scan, corners per image "
               << j["corners_per_image"]["mean"].get<double>() << " (camera " << stages.camera_ms
-              << " ms, lidar " << stages.lidar_ms << " ms per frame)\n";
+              << " ms, lidar " << stages.lidar_ms << " ms per frame; " << j["cpu_s_per_frame"].get<double>()
+              << " CPU s per frame)\n";
   }
   return kExitOk;
 }

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <future>
 #include <system_error>
 
 #include <opencv2/core.hpp>
@@ -49,15 +50,22 @@ LidarScan ToScan(const LidarSweep& sweep) {
   return scan;
 }
 
+// The four files of a frame are encoded and written concurrently (PNG encoding is single-threaded).
 Status WriteFrame(const fs::path& dir, int frame, const SynthFrame& f) {
   const CameraFrame& c = f.camera;
+  auto labels = std::async(std::launch::async, [&] {
+    return WritePng(dir / "labels_0" / FrameName(frame, "png"), ImageMat(c, c.labels));
+  });
+  auto depth = std::async(std::launch::async, [&] {
+    const cv::Mat mat(c.height, c.width, CV_16UC1, const_cast<std::uint16_t*>(c.depth.data()));
+    return WritePng(dir / "depth_0" / FrameName(frame, "png"), mat);
+  });
   Status s = WritePng(dir / "image_0" / FrameName(frame, "png"), ImageMat(c, c.image));
-  if (s.ok()) s = WritePng(dir / "labels_0" / FrameName(frame, "png"), ImageMat(c, c.labels));
-  if (s.ok()) {
-    const cv::Mat depth(c.height, c.width, CV_16UC1, const_cast<std::uint16_t*>(c.depth.data()));
-    s = WritePng(dir / "depth_0" / FrameName(frame, "png"), depth);
+  const Status s_scan = WriteScan(dir / "velodyne" / FrameName(frame, "bin"), ToScan(f.lidar));
+  const Status s_labels = labels.get(), s_depth = depth.get();
+  for (const Status* other : {&s_scan, &s_labels, &s_depth}) {
+    if (s.ok() && !other->ok()) s = *other;
   }
-  if (s.ok()) s = WriteScan(dir / "velodyne" / FrameName(frame, "bin"), ToScan(f.lidar));
   return s;
 }
 
@@ -152,6 +160,13 @@ double PeakRssMiB() {
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
   return usage.ru_maxrss / 1024.0;  // Linux reports KiB
+}
+
+double ProcessCpuSeconds() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  auto seconds = [](const timeval& t) { return t.tv_sec + 1e-6 * t.tv_usec; };
+  return seconds(usage.ru_utime) + seconds(usage.ru_stime);
 }
 
 StatusOr<WriteSummary> WriteSequence(const SequenceGenerator& g, const WriteOptions& options) {

@@ -43,5 +43,7 @@ int CountCorners(const CameraFrame& frame);
 
 // Peak resident set size of this process [MiB] (getrusage ru_maxrss).
 double PeakRssMiB();
+// CPU time (user + system, all threads) this process has used so far [s].
+double ProcessCpuSeconds();
 
 }  // namespace galimo::synth

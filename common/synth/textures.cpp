@@ -7,6 +7,12 @@ namespace galimo::synth {
 namespace {
 
 double Clamp01(double x) { return std::clamp(x, 0.0, 1.0); }
+
+// floor() without the libm call (baseline x86-64 has no rounding instruction); |x| < 2^62.
+inline double FastFloor(double x) {
+  const double t = static_cast<double>(static_cast<std::int64_t>(x));
+  return t > x ? t - 1.0 : t;
+}
 double Mix(double a, double b, double t) { return a + (b - a) * t; }
 double Smooth(double t) { return t * t * (3.0 - 2.0 * t); }
 
@@ -19,12 +25,12 @@ std::uint32_t Mix32(std::uint32_t h) {
   return h;
 }
 
+// Lattice hash: the coordinates are spread by odd multipliers and mixed once (good enough for
+// value noise; no visible lattice artefacts).
 double Hash3(std::int64_t x, std::int64_t y, std::int64_t z, std::uint32_t seed) {
-  std::uint32_t h = seed * 0x9E3779B1U;
-  h = Mix32(h ^ static_cast<std::uint32_t>(x) * 0x8da6b343U);
-  h = Mix32(h ^ static_cast<std::uint32_t>(y) * 0xd8163841U);
-  h = Mix32(h ^ static_cast<std::uint32_t>(z) * 0xcb1ab31fU);
-  return h * (1.0 / 4294967296.0);
+  const std::uint32_t h = seed * 0x9E3779B1U + static_cast<std::uint32_t>(x) * 0x8da6b343U +
+                          static_cast<std::uint32_t>(y) * 0xd8163841U + static_cast<std::uint32_t>(z) * 0xcb1ab31fU;
+  return Mix32(h ^ (seed >> 7)) * (1.0 / 4294967296.0);
 }
 
 // Weight of a noise octave of frequency f [1/m] under footprint w [m]: 1 while the lattice is
@@ -96,23 +102,23 @@ WindowGrid Windows(const SurfacePoint& p, double fp) {
   const double fv = FilteredPulse(v - sill + frame, floor_h, (win_h + 2 * frame) / floor_h, fp) *
                     FilteredBox(v, 0.0, floors * floor_h, fp);
   // Mullion and transom split each window into panes (frame colour inside the glass).
-  const double u_in = u - gap - std::floor((u - gap) / spacing) * spacing;
-  const double v_in = v - sill - std::floor((v - sill) / floor_h) * floor_h;
+  const double u_in = u - gap - FastFloor((u - gap) / spacing) * spacing;
+  const double v_in = v - sill - FastFloor((v - sill) / floor_h) * floor_h;
   const double bars = std::max(FilteredBox(u_in, 0.5 * win_w - 0.04, 0.5 * win_w + 0.04, fp),
                                FilteredBox(v_in, 0.62 * win_h - 0.04, 0.62 * win_h + 0.04, fp));
   g.glass = cu * cv * (1.0 - bars);
   g.frame = std::max(0.0, fu * fv - g.glass);
-  g.column = static_cast<std::int64_t>(std::floor(u / spacing));
-  g.row = static_cast<std::int64_t>(std::floor(v / floor_h));
+  g.column = static_cast<std::int64_t>(FastFloor(u / spacing));
+  g.row = static_cast<std::int64_t>(FastFloor(v / floor_h));
   return g;
 }
 
 double BrickWall(const SurfacePoint& p, double fp) {
   const double brick_w = 0.25, brick_h = 0.075, mortar = 0.012;
   const double u = p.uv.x(), v = p.uv.y();
-  const std::int64_t row = static_cast<std::int64_t>(std::floor(v / brick_h));
+  const std::int64_t row = static_cast<std::int64_t>(FastFloor(v / brick_h));
   const double shift = (row & 1) ? 0.5 * brick_w : 0.0;
-  const std::int64_t col = static_cast<std::int64_t>(std::floor((u + shift) / brick_w));
+  const std::int64_t col = static_cast<std::int64_t>(FastFloor((u + shift) / brick_w));
   const double detail = Clamp01(2.0 - 4.0 * fp / brick_h);  // per-brick tones fade out
   const double brick = p.tone * (1.0 + detail * 0.35 * (Hash01(col, row, p.seed) - 0.5));
   const double joints_h = FilteredPulse(v, brick_h, mortar / brick_h, fp);
@@ -125,7 +131,7 @@ double BrickWall(const SurfacePoint& p, double fp) {
 // Plaster with weathering stains (soft-thresholded noise) and a cornice band at every floor.
 double Plaster(const SurfacePoint& p, double fp) {
   const double u = p.uv.x(), v = p.uv.y();
-  double wall = p.tone * (1.0 + 0.35 * Fbm2(u, v, p.seed, 0.4, 8, fp));
+  double wall = p.tone * (1.0 + 0.35 * Fbm2(u, v, p.seed, 0.4, 5, fp));
   for (double f : {2.5, 9.0}) {
     const double stains = Threshold(ValueNoise2(u * f, v * f * 0.6, p.seed + 3 + static_cast<std::uint32_t>(f)), 0.74, f, fp);
     wall *= 1.0 - 0.4 * (OctaveFade(f, fp) * stains + (1.0 - OctaveFade(f, fp)) * 0.2);
@@ -142,7 +148,7 @@ double Facade(const SurfacePoint& p, double fp) {
   const WindowGrid g = Windows(p, fp);
   // Each window its own darkness; some have light blinds drawn down part of the way.
   const double blind = Hash01(g.column, g.row, p.seed + 98) < 0.3 ? 0.55 : 0.0;
-  const double v_in = p.uv.y() - 0.9 - std::floor((p.uv.y() - 0.9) / 3.0) * 3.0;
+  const double v_in = p.uv.y() - 0.9 - FastFloor((p.uv.y() - 0.9) / 3.0) * 3.0;
   const double per_window = Mix(0.04 + 0.25 * Hash01(g.column, g.row, p.seed + 99), blind,
                                 blind > 0.0 ? FilteredBox(v_in, 0.9, 1.6, fp) : 0.0);
   const double glass = Mix(per_window, 0.16, Clamp01(fp / 1.5));
@@ -174,9 +180,9 @@ double Cracks(const SurfacePoint& p, double fp) {
 
 double Asphalt(const SurfacePoint& p, const RoadProfile& profile, double fp) {
   const double x = p.local.x(), y = p.local.y();
-  double a = p.tone * (1.0 + 0.3 * Fbm2(x, y, p.seed, 0.08, 3, fp) + 0.9 * Fbm2(x, y, p.seed + 1, 1.5, 6, fp));
+  double a = p.tone * (1.0 + 0.3 * Fbm2(x, y, p.seed, 0.08, 2, fp) + 0.9 * Fbm2(x, y, p.seed + 1, 1.5, 4, fp));
   // Repair patches: darker rectangles of fresh asphalt.
-  const double px = std::floor(x / 7.0), py = std::floor(y / 5.0);
+  const double px = FastFloor(x / 7.0), py = FastFloor(y / 5.0);
   if (Hash01(static_cast<std::int64_t>(px), static_cast<std::int64_t>(py), p.seed + 6) < 0.12) {
     a *= 1.0 - 0.3 * FilteredBox(x - 7.0 * px, 1.0, 5.5, fp) * FilteredBox(y - 5.0 * py, 1.0, 3.5, fp);
   }
@@ -196,11 +202,11 @@ double Sidewalk(const SurfacePoint& p, const RoadProfile& profile, double fp) {
   const double curb = FilteredBox(d, profile.road_half_width_m,
                                   profile.road_half_width_m + profile.curb_width_m, fp);
   const double slab = 0.5;
-  const std::int64_t i = static_cast<std::int64_t>(std::floor(s / slab));
-  const std::int64_t j = static_cast<std::int64_t>(std::floor(d / slab));
+  const std::int64_t i = static_cast<std::int64_t>(FastFloor(s / slab));
+  const std::int64_t j = static_cast<std::int64_t>(FastFloor(d / slab));
   const double detail = Clamp01(2.0 - 4.0 * fp / slab);
   double tone = p.tone * (1.0 + detail * 0.5 * (Hash01(i, j, p.seed) - 0.5));
-  tone *= 1.0 + 0.3 * Fbm2(p.local.x(), p.local.y(), p.seed + 2, 0.5, 6, fp);
+  tone *= 1.0 + 0.3 * Fbm2(p.local.x(), p.local.y(), p.seed + 2, 1.0, 4, fp);
   const double joints = Clamp01(FilteredPulse(s, slab, 0.02 / slab, fp) + FilteredPulse(d, slab, 0.02 / slab, fp));
   tone = Mix(tone, 0.12, 0.7 * joints);
   const double curb_tone = 0.6 * (1.0 + 0.2 * Fbm2(s, d, p.seed + 3, 2.0, 3, fp));
@@ -211,7 +217,7 @@ double Sidewalk(const SurfacePoint& p, const RoadProfile& profile, double fp) {
 double Grass(const SurfacePoint& p, double fp) {
   const double x = p.local.x(), y = p.local.y();
   const double dirt = Smooth(Clamp01((ValueNoise2(x * 0.1, y * 0.1, p.seed + 8) - 0.6) * 5.0));
-  const double g = p.tone * (1.0 + 0.6 * Fbm2(x, y, p.seed, 0.25, 8, fp));
+  const double g = p.tone * (1.0 + 0.6 * Fbm2(x, y, p.seed, 0.5, 6, fp));
   return Mix(g, 0.35 * (1.0 + 0.4 * Fbm2(x, y, p.seed + 9, 1.0, 5, fp)), dirt);
 }
 
@@ -219,7 +225,7 @@ double Foliage(const SurfacePoint& p, double fp, double time_s) {
   // Clusters of leaves (thresholded noise, bright) with dark gaps; the leaf pattern drifts a
   // little with time (flutter), so vegetation corners are less stable than those on facades.
   const Eigen::Vector3d& q = p.local;
-  const double clusters = Fbm3(q, p.seed, 1.2, 3, fp);
+  const double clusters = Fbm3(q, p.seed, 1.2, 2, fp);
   double leaves = 1.0;
   for (double f : {5.0, 14.0}) {
     const double n = ValueNoise3(q.x() * f, q.y() * f, q.z() * f + 0.6 * time_s, p.seed + 7 + static_cast<std::uint32_t>(f));
@@ -314,7 +320,7 @@ double BaseReflectance(Material m) {
 double Hash01(std::int64_t x, std::int64_t y, std::uint32_t seed) { return Hash3(x, y, 0, seed); }
 
 double ValueNoise2(double x, double y, std::uint32_t seed) {
-  const double fx = std::floor(x), fy = std::floor(y);
+  const double fx = FastFloor(x), fy = FastFloor(y);
   const auto ix = static_cast<std::int64_t>(fx), iy = static_cast<std::int64_t>(fy);
   const double tx = Smooth(x - fx), ty = Smooth(y - fy);
   const double a = Hash3(ix, iy, 0, seed), b = Hash3(ix + 1, iy, 0, seed);
@@ -323,7 +329,7 @@ double ValueNoise2(double x, double y, std::uint32_t seed) {
 }
 
 double ValueNoise3(double x, double y, double z, std::uint32_t seed) {
-  const double fx = std::floor(x), fy = std::floor(y), fz = std::floor(z);
+  const double fx = FastFloor(x), fy = FastFloor(y), fz = FastFloor(z);
   const auto ix = static_cast<std::int64_t>(fx), iy = static_cast<std::int64_t>(fy),
              iz = static_cast<std::int64_t>(fz);
   const double tx = Smooth(x - fx), ty = Smooth(y - fy), tz = Smooth(z - fz);
@@ -339,12 +345,12 @@ double ValueNoise3(double x, double y, double z, std::uint32_t seed) {
 double FilteredPulse(double x, double period, double duty, double w) {
   const double on = duty * period;
   if (w < 1e-6 * period) {
-    const double f = x - std::floor(x / period) * period;
+    const double f = x - FastFloor(x / period) * period;
     return f < on ? 1.0 : 0.0;
   }
   // Integral of the pulse train from 0 to x (exact box filter = difference of integrals).
   auto integral = [&](double t) {
-    const double k = std::floor(t / period);
+    const double k = FastFloor(t / period);
     return k * on + std::min(t - k * period, on);
   };
   return Clamp01((integral(x + 0.5 * w) - integral(x - 0.5 * w)) / w);

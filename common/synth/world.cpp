@@ -99,6 +99,10 @@ void World::Finalize() {
     cell_items_.insert(cell_items_.end(), cell.begin(), cell.end());
     cell_begin_.push_back(static_cast<std::uint32_t>(cell_items_.size()));
   }
+  static_bounds_.clear();
+  for (const Primitive& p : statics_) {
+    static_bounds_.emplace_back(p.center.x(), p.center.y(), p.center.z(), p.half.norm() + (p.sways ? 0.1 : 0.0));
+  }
 }
 
 RayScratch World::MakeScratch() const {
@@ -183,6 +187,7 @@ bool World::TestCell(int cell, const Ray& ray, const SceneSnapshot& snap, RayScr
     const std::uint32_t id = cell_items_[k];
     if (scratch->stamp[id] == scratch->ray_id) continue;
     scratch->stamp[id] = scratch->ray_id;
+    if (MissesSphere(ray, static_bounds_[id], best->t)) continue;
     const Primitive& p = statics_[id];
     const Eigen::Vector3d offset = p.sways ? snap.sway[p.sway_slot] : Eigen::Vector3d::Zero();
     if (IntersectPrimitive(p, offset, ray, best->t, &hit)) {

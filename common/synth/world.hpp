@@ -111,6 +111,7 @@ class World {
   Eigen::Vector3d sun_dir_ = Eigen::Vector3d(0.3, 0.3, 0.9).normalized();
   std::vector<Primitive> statics_;
   std::vector<std::uint32_t> swaying_;  // indices of swaying statics, by sway_slot
+  std::vector<Eigen::Vector4d> static_bounds_;  // bounding sphere per static (sway included)
   std::vector<Mover> movers_;
   // Grid over the ground plane.
   static constexpr double kCellM = 4.0;
