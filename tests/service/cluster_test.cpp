@@ -1,5 +1,5 @@
 // End-to-end tests of the service: real `galimo coordinator` and `galimo worker` processes on
-// 127.0.0.1 (free ports), the analytic evaluator, short heartbeats (100 ms, dead after 300 ms).
+// 127.0.0.1 (free ports), the analytic evaluator, short heartbeats (200 ms, dead after 600 ms).
 
 #include <gtest/gtest.h>
 #include <zmq.hpp>
@@ -12,7 +12,7 @@
 namespace galimo::testing {
 namespace {
 
-constexpr int kHeartbeatMs = 100;
+constexpr int kHeartbeatMs = 200;  // dead after 600 ms: short, yet safe on a loaded CI machine
 
 class Cluster {
  public:

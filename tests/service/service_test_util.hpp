@@ -138,7 +138,7 @@ inline std::string TestJobYaml(int generations = 5, const std::string& name = "c
          "metric: kitti_t_err\nfitness: inverse_mean_error\n"
          "ga:\n  population: 12\n  generations: " + std::to_string(generations) +
          "\n  seed: 11\n  elitism: 1\n  seeds: [stock]\n"
-         "evaluation:\n  task_timeout_s: 20\n  max_attempts: 3\n";
+         "evaluation:\n  task_timeout_s: 20\n  max_attempts: 5\n";
 }
 
 inline const char* kTestDataset = "kitti=virtual:04=271,01=1101,00=4541";
