@@ -85,6 +85,11 @@ class WorkerService::Impl {
   void Send(const wire::Envelope& envelope);
   void SendHello();
   void Flush();  // delivers what was sent, then closes the socket (end of Run)
+  Clock::time_point BeginStop();                   // the deadline of the stop grace period
+  std::optional<Status> PollOnce(bool stopping);   // a fatal Status: the coordinator rejected us
+  void SendPendingResult();
+  bool SayGoodbye();                               // true if a running task was handed back
+  void SendHeartbeatIfDue(Clock::time_point now);
   std::optional<Status> HandleMessage(std::vector<zmq::message_t>& frames, bool stopping);
   void StartTask(const wire::Task& task);
   void Refuse(const wire::Task& task, const std::string& why);
@@ -277,71 +282,87 @@ std::optional<Status> WorkerService::Impl::HandleMessage(std::vector<zmq::messag
   return std::nullopt;
 }
 
+Clock::time_point WorkerService::Impl::BeginStop() {
+  spdlog::info("stopping: {}", busy_ ? "finishing the task in hand" : "idle");
+  return Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                            std::chrono::duration<double>(options_.stop_grace_s));
+}
+
+std::optional<Status> WorkerService::Impl::PollOnce(bool stopping) {
+  zmq::pollitem_t items[] = {{socket_->handle(), 0, ZMQ_POLLIN, 0},
+                             {signal_in_.handle(), 0, ZMQ_POLLIN, 0}};
+  try {
+    zmq::poll(items, 2, std::chrono::milliseconds(std::min(heartbeat_ms_, 100)));
+  } catch (const zmq::error_t& e) {
+    if (e.num() != EINTR) spdlog::warn("poll: {}", e.what());
+    return std::nullopt;
+  }
+  if (items[1].revents & ZMQ_POLLIN) CollectDone();
+  for (int i = 0; (items[0].revents & ZMQ_POLLIN) && i < 1000; ++i) {
+    std::vector<zmq::message_t> frames;
+    if (!zmq::recv_multipart(*socket_, std::back_inserter(frames), zmq::recv_flags::dontwait)) break;
+    if (std::optional<Status> fatal = HandleMessage(frames, stopping)) return fatal;
+  }
+  return std::nullopt;
+}
+
+void WorkerService::Impl::SendPendingResult() {
+  if (!welcomed_ || !unsent_result_) return;
+  Send(*unsent_result_);
+  unsent_result_.reset();
+  busy_ = false;
+  task_in_hand_ = 0;
+  current_task_.reset();
+  ++evaluations_;
+}
+
+bool WorkerService::Impl::SayGoodbye() {
+  const bool handed_back = busy_ && current_task_;
+  if (handed_back) Refuse(*current_task_, "worker stopping: task handed back");
+  wire::Envelope goodbye;
+  goodbye.mutable_goodbye()->set_reason("worker stopping");
+  Send(goodbye);
+  Flush();
+  return handed_back;
+}
+
+void WorkerService::Impl::SendHeartbeatIfDue(Clock::time_point now) {
+  if (now < next_heartbeat_) return;
+  wire::Envelope heartbeat;
+  heartbeat.mutable_heartbeat()->set_task_id(task_in_hand_);
+  heartbeat.mutable_heartbeat()->set_progress(busy_ ? progress_.load() : 0.0);
+  Send(heartbeat);
+  next_heartbeat_ = now + std::chrono::milliseconds(heartbeat_ms_);
+}
+
+// The socket thread: read, send the finished result, stop, reconnect or heartbeat.
 WorkerOutcome WorkerService::Impl::Run(const std::atomic<bool>& stop) {
   WorkerOutcome outcome;
   Connect();
   std::optional<Clock::time_point> stop_deadline;
   while (true) {
-    if (stop.load() && !stop_deadline) {
-      stop_deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                         std::chrono::duration<double>(options_.stop_grace_s));
-      spdlog::info("stopping: {}", busy_ ? "finishing the task in hand" : "idle");
+    if (stop.load() && !stop_deadline) stop_deadline = BeginStop();
+    if (std::optional<Status> fatal = PollOnce(stop_deadline.has_value())) {
+      outcome.status = *fatal;
+      break;
     }
-    zmq::pollitem_t items[] = {{socket_->handle(), 0, ZMQ_POLLIN, 0},
-                               {signal_in_.handle(), 0, ZMQ_POLLIN, 0}};
-    try {
-      zmq::poll(items, 2, std::chrono::milliseconds(std::min(heartbeat_ms_, 100)));
-    } catch (const zmq::error_t& e) {
-      if (e.num() != EINTR) spdlog::warn("poll: {}", e.what());
-      continue;
-    }
-    if (items[1].revents & ZMQ_POLLIN) CollectDone();
-    for (int i = 0; (items[0].revents & ZMQ_POLLIN) && i < 1000; ++i) {
-      std::vector<zmq::message_t> frames;
-      if (!zmq::recv_multipart(*socket_, std::back_inserter(frames), zmq::recv_flags::dontwait)) break;
-      if (std::optional<Status> fatal = HandleMessage(frames, stop_deadline.has_value())) {
-        outcome.status = *fatal;
-        outcome.evaluations = evaluations_;
-        return outcome;
-      }
-    }
-    if (welcomed_ && unsent_result_) {
-      Send(*unsent_result_);
-      unsent_result_.reset();
-      busy_ = false;
-      task_in_hand_ = 0;
-      current_task_.reset();
-      ++evaluations_;
-    }
+    SendPendingResult();
     const auto now = Clock::now();
     if (stop_deadline && (!busy_ || now >= *stop_deadline)) {
-      if (busy_ && current_task_) {
-        Refuse(*current_task_, "worker stopping: task handed back");
-        outcome.evaluation_running = true;
-      }
-      wire::Envelope goodbye;
-      goodbye.mutable_goodbye()->set_reason("worker stopping");
-      Send(goodbye);
-      Flush();
-      outcome.evaluations = evaluations_;
-      return outcome;
+      outcome.evaluation_running = SayGoodbye();
+      break;
     }
     if (now - last_heard_ > std::chrono::milliseconds(heartbeat_ms_ * options_.liveness)) {
       if (!Backoff(stop)) {
         outcome.evaluation_running = busy_;
-        outcome.evaluations = evaluations_;
-        return outcome;
+        break;
       }
       continue;
     }
-    if (now >= next_heartbeat_) {
-      wire::Envelope heartbeat;
-      heartbeat.mutable_heartbeat()->set_task_id(task_in_hand_);
-      heartbeat.mutable_heartbeat()->set_progress(busy_ ? progress_.load() : 0.0);
-      Send(heartbeat);
-      next_heartbeat_ = now + std::chrono::milliseconds(heartbeat_ms_);
-    }
+    SendHeartbeatIfDue(now);
   }
+  outcome.evaluations = evaluations_;
+  return outcome;
 }
 
 wire::Envelope WorkerService::Impl::Evaluate(const wire::Task& task) {
