@@ -140,8 +140,8 @@ TEST_F(FrontendSynth, TracksFollowTheTrueProjectionOfStaticPoints) {
                 Quantile(drifts, 0.5), Quantile(drifts, 0.9));
   }
   // Regression bounds, NOT the target (median < 0.5 px after 10 frames), which this
-  // tracker does not reach on generated sequences: measured about 0.42 px after 1 frame and
-  // 1.6 px after 5 (few static tracks live 10 frames here).
+  // tracker does not reach on generated sequences: measured about 0.4 px after 1 frame and
+  // 1.1-1.6 px after 5 (few static tracks live 10 frames here).
   ASSERT_GE(drift_by_age[5].size(), 50u);
   EXPECT_LT(Quantile(drift_by_age[1], 0.5), 0.6);
   EXPECT_LT(Quantile(drift_by_age[5], 0.5), 2.5);

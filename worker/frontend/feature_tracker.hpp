@@ -24,10 +24,10 @@ struct TrackerOptions {
   int border_px = 10;                  // no feature closer than this to the image border [px], 1..100
   double min_corner_response = 3e-4;   // Shi-Tomasi min eigenvalue, OpenCV-normalised, > 0
   int corner_block_size = 3;           // Shi-Tomasi averaging window [px], odd, 3..7
-  int lk_window_px = 11;               // Lucas-Kanade window side [px], odd, 5..41
+  int lk_window_px = 9;                // Lucas-Kanade window side [px], odd, 5..41
   int lk_pyramid_levels = 3;           // pyramid levels incl. full resolution, 1..6
   int lk_max_iterations = 10;          // LK iterations per level, 1..100
-  double lk_epsilon_px = 0.01;         // LK convergence step [px], > 0
+  double lk_epsilon_px = 0.03;         // LK convergence step [px], > 0
   double lk_min_eigen = 1e-4;          // LK rejects windows whose min eigenvalue is below, >= 0
   double fb_max_error_px = 0.5;        // forward-backward closure (circular match) [px], > 0
   double flow_tolerance_l1_px = 4.0;   // Delaunay edge support when |du|+|dv| < this [px], > 0

@@ -45,15 +45,28 @@ std::uint8_t VoteLabel(const cv::Mat& labels, float u, float v, int window_px) {
   const int half = window_px / 2;
   const int col = static_cast<int>(std::lround(u));
   const int row = static_cast<int>(std::lround(v));
-  std::array<int, 256> counts{};
+  std::array<std::uint8_t, 15 * 15> values;
+  int n = 0;
   for (int r = std::max(0, row - half); r <= std::min(labels.rows - 1, row + half); ++r) {
     const std::uint8_t* line = labels.ptr<std::uint8_t>(r);
     for (int c = std::max(0, col - half); c <= std::min(labels.cols - 1, col + half); ++c) {
-      ++counts[line[c]];
+      values[n++] = line[c];
     }
   }
-  // max_element returns the first maximum: the smallest id among ties.
-  return static_cast<std::uint8_t>(std::max_element(counts.begin(), counts.end()) - counts.begin());
+  // The longest run of equal values in sorted order; the first such run (the smaller id) wins ties.
+  std::sort(values.begin(), values.begin() + n);
+  std::uint8_t best = values[0];
+  int best_count = 0;
+  for (int i = 0; i < n;) {
+    int j = i;
+    while (j < n && values[j] == values[i]) ++j;
+    if (j - i > best_count) {
+      best = values[i];
+      best_count = j - i;
+    }
+    i = j;
+  }
+  return best;
 }
 
 }  // namespace galimo
