@@ -96,12 +96,13 @@ void World::Finalize() {
   }
   cell_begin_.assign(1, 0);
   for (const auto& cell : cells) {
-    cell_items_.insert(cell_items_.end(), cell.begin(), cell.end());
+    for (std::uint32_t id : cell) {
+      const Primitive& p = statics_[id];
+      const float radius = static_cast<float>(p.half.norm() + (p.sways ? 0.1 : 0.0) + 0.01);
+      cell_items_.push_back({static_cast<float>(p.center.x()), static_cast<float>(p.center.y()),
+                             static_cast<float>(p.center.z()), radius, id});
+    }
     cell_begin_.push_back(static_cast<std::uint32_t>(cell_items_.size()));
-  }
-  static_bounds_.clear();
-  for (const Primitive& p : statics_) {
-    static_bounds_.emplace_back(p.center.x(), p.center.y(), p.center.z(), p.half.norm() + (p.sways ? 0.1 : 0.0));
   }
 }
 
@@ -184,10 +185,11 @@ bool World::TestCell(int cell, const Ray& ray, const SceneSnapshot& snap, RayScr
   bool found = false;
   SurfaceHit hit;
   for (std::uint32_t k = cell_begin_[cell]; k < cell_begin_[cell + 1]; ++k) {
-    const std::uint32_t id = cell_items_[k];
+    const CellItem& item = cell_items_[k];
+    if (MissesSphere(ray, Eigen::Vector4d(item.x, item.y, item.z, item.radius), best->t)) continue;
+    const std::uint32_t id = item.id;
     if (scratch->stamp[id] == scratch->ray_id) continue;
     scratch->stamp[id] = scratch->ray_id;
-    if (MissesSphere(ray, static_bounds_[id], best->t)) continue;
     const Primitive& p = statics_[id];
     const Eigen::Vector3d offset = p.sways ? snap.sway[p.sway_slot] : Eigen::Vector3d::Zero();
     if (IntersectPrimitive(p, offset, ray, best->t, &hit)) {

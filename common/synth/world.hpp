@@ -111,7 +111,6 @@ class World {
   Eigen::Vector3d sun_dir_ = Eigen::Vector3d(0.3, 0.3, 0.9).normalized();
   std::vector<Primitive> statics_;
   std::vector<std::uint32_t> swaying_;  // indices of swaying statics, by sway_slot
-  std::vector<Eigen::Vector4d> static_bounds_;  // bounding sphere per static (sway included)
   std::vector<Mover> movers_;
   // Grid over the ground plane.
   static constexpr double kCellM = 4.0;
@@ -119,7 +118,13 @@ class World {
   int nx_ = 0, ny_ = 0;
   double z_max_ = 0.0;  // highest object top [m]
   std::vector<std::uint32_t> cell_begin_;
-  std::vector<std::uint32_t> cell_items_;
+  // A cell's objects with their bounding spheres inline (sway included), so the cheap sphere
+  // rejection reads contiguous memory.
+  struct CellItem {
+    float x, y, z, radius;
+    std::uint32_t id;
+  };
+  std::vector<CellItem> cell_items_;
   std::vector<float> cell_z_max_;
 };
 
