@@ -65,5 +65,23 @@ TEST(FrontendCommand, MissingDatasetFailsWithExitCode1AndUsageWith2) {
   EXPECT_EQ(code, 2);
 }
 
+TEST(FrontendBench, ReportsSpeedCacheLoadAndMemory) {
+  int code = -1;
+  const std::string out = RunGalimo("bench frontend --dataset " + FixtureRoot() +
+                                        " --sequence 00 --frames 6 --cache-frames 20 --cache-tracks 300 --json",
+                                    &code);
+  ASSERT_EQ(code, 0) << out;
+  const nlohmann::json j = nlohmann::json::parse(out);
+  EXPECT_EQ(j["pipeline"]["frames"], 6);
+  EXPECT_GT(j["pipeline"]["frames_per_second"].get<double>(), 0.0);
+  EXPECT_GT(j["pipeline"]["tracks_per_frame"].get<double>(), 500.0);
+  EXPECT_EQ(j["cache"]["frames"], 20);
+  EXPECT_GT(j["cache"]["megabytes"].get<double>(), 20 * 300 * 22 / 1e6);
+  EXPECT_GT(j["peak_rss_mb"].get<double>(), 1.0);
+  EXPECT_EQ(j["opencv_threads"], 1);
+  RunGalimo("bench frontend --frames 0", &code);
+  EXPECT_EQ(code, 2);
+}
+
 }  // namespace
 }  // namespace galimo
