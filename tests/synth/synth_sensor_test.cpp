@@ -155,6 +155,22 @@ TEST_F(UrbanFrame, ScanHasHdl64ePointCountRangesAndRingAngles) {
   for (int r = 8; r < 64; ++r) EXPECT_GT(rings_seen[r], 500) << "ring " << r;
 }
 
+TEST(Exposure, ChangesByAFewPercentFromFrameToFrame) {
+  SynthOptions options;
+  options.frames = 200;
+  const SequenceGenerator generator(options);
+  double mean_step = 0.0;
+  for (int i = 1; i < generator.num_frames(); ++i) {
+    const double step = std::abs(generator.exposure(i) - generator.exposure(i - 1));
+    EXPECT_LT(step, 0.15) << i;
+    EXPECT_NEAR(generator.exposure(i), 1.0, 0.2) << i;
+    mean_step += step / (generator.num_frames() - 1);
+  }
+  EXPECT_GT(mean_step, 0.01);
+  EXPECT_LT(mean_step, 0.06);
+  EXPECT_NEAR(generator.times_s()[199] / 199.0, 0.1037, 0.0005);
+}
+
 TEST_F(UrbanFrame, ImageHasEnoughTrackableCorners) {
   const int corners = CountCorners(camera());
   std::cout << "corners: " << corners << "\n";
