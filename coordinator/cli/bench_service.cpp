@@ -179,8 +179,8 @@ class BenchCluster {
 };
 
 // Submits, then polls status; returns the generation-completion times (index = generations done).
-StatusOr<std::vector<double>> RunJob(BenchCluster& cluster, const std::string& yaml, std::string* job,
-                                     double* elapsed_s) {
+StatusOr<std::vector<double>> RunJob(BenchCluster& cluster, const std::string& yaml, int poll_ms,
+                                     std::string* job, double* elapsed_s) {
   wire::ControlRequest submit;
   submit.mutable_submit()->set_yaml(yaml);
   const auto start = BenchClock::now();
@@ -202,7 +202,7 @@ StatusOr<std::vector<double>> RunJob(BenchCluster& cluster, const std::string& y
     if ((*s)["state"] != "running" && (*s)["state"] != "queued") {
       return Status::Error("bench job ended " + (*s)["state"].get<std::string>());
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    std::this_thread::sleep_for(std::chrono::milliseconds(poll_ms));
   }
 }
 
@@ -214,7 +214,7 @@ StatusOr<json> Throughput(const BenchOptions& opt) {
   std::string job;
   double elapsed_s = 0.0;
   const double cpu_before_s = cluster.CpuSeconds();
-  StatusOr<std::vector<double>> run = RunJob(cluster, JobYaml(population, kGenerations, kSequences), &job, &elapsed_s);
+  StatusOr<std::vector<double>> run = RunJob(cluster, JobYaml(population, kGenerations, kSequences), 20, &job, &elapsed_s);
   const double coordinator_cpu_s = cluster.CpuSeconds() - cpu_before_s;
   if (!run.ok()) return run.status();
   wire::ControlRequest results, status;
@@ -247,7 +247,7 @@ StatusOr<json> Scaling(const BenchOptions& opt) {
   std::string job;
   double elapsed_s = 0.0;
   StatusOr<std::vector<double>> times =
-      RunJob(cluster, JobYaml(population, opt.scaling_generations, 1), &job, &elapsed_s);
+      RunJob(cluster, JobYaml(population, opt.scaling_generations, 1), 5, &job, &elapsed_s);
   if (!times.ok()) return times.status();
   wire::ControlRequest results;
   results.mutable_results()->set_job_id(job);

@@ -69,6 +69,7 @@ void Job::AddCandidate(const Candidate& candidate, const std::string& sequence,
     return;
   }
   unit.queued = true;
+  ++queued_units_;
   queue_.push_back(key);
 }
 
@@ -86,6 +87,7 @@ void Job::BuildGenerationUnits(const Lookup& lookup) {
   queue_.clear();
   individual_params_.clear();
   final_units_ = 0;
+  queued_units_ = 0;
   step_cache_hits_ = 0;
   const std::vector<Chromosome>& pending = ga_.pending();
   for (std::size_t i = 0; i < pending.size(); ++i) {
@@ -103,6 +105,7 @@ void Job::BuildFinalUnits(const Lookup& lookup) {
   queue_.clear();
   individual_params_.clear();
   final_units_ = 0;
+  queued_units_ = 0;
   step_cache_hits_ = 0;
   std::vector<Candidate> candidates;
   if (const std::optional<GenerationSummary> best = BestEver()) {
@@ -122,6 +125,7 @@ Unit* Job::PopQueued() {
     queue_.pop_front();
     if (it == units_.end() || it->second.final || !it->second.queued) continue;
     it->second.queued = false;
+    --queued_units_;
     return &it->second;
   }
   return nullptr;
@@ -129,6 +133,7 @@ Unit* Job::PopQueued() {
 
 void Job::Requeue(Unit& unit) {
   unit.worker.clear();
+  if (!unit.queued) ++queued_units_;
   unit.queued = true;
   queue_.push_front(unit.key);
 }
@@ -141,6 +146,7 @@ Unit* Job::FindUnit(const std::string& key) {
 void Job::MarkFinal(Unit& unit, StoredEvaluation evaluation) {
   if (unit.final) return;
   unit.final = true;
+  if (unit.queued) --queued_units_;
   unit.queued = false;
   unit.worker.clear();
   unit.evaluation = std::move(evaluation);
@@ -170,10 +176,6 @@ std::vector<double> Job::GenerationFitness() const {
   return fitness;
 }
 
-int Job::queued_count() const {
-  return static_cast<int>(std::count_if(units_.begin(), units_.end(),
-                                        [](const auto& u) { return u.second.queued; }));
-}
 
 int Job::running_count() const {
   return static_cast<int>(units_.size() - final_units_) - queued_count();

@@ -95,6 +95,7 @@ class Job {
     units_.clear();
     queue_.clear();
     final_units_ = 0;
+    queued_units_ = 0;
   }
 
   // The next queued unit (skipping ones finalised meanwhile), or nullptr.
@@ -120,7 +121,7 @@ class Job {
   std::optional<double> MetricOf(const StoredEvaluation& evaluation) const;
 
   std::int64_t step_cache_hits() const { return step_cache_hits_; }
-  int queued_count() const;
+  int queued_count() const { return static_cast<int>(queued_units_); }
   int running_count() const;
   int done_count() const { return static_cast<int>(final_units_); }
 
@@ -143,6 +144,7 @@ class Job {
   std::vector<std::string> individual_params_;  // params key per pending individual
   std::deque<std::string> queue_;
   std::size_t final_units_ = 0;
+  std::size_t queued_units_ = 0;  // units with queued == true
   std::int64_t step_cache_hits_ = 0;
   std::deque<Clock::time_point> recent_completions_;
 };
