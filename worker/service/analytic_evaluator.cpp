@@ -70,8 +70,10 @@ EvaluationResult AnalyticEvaluator::Evaluate(const EvaluationRequest& request,
                                              const ProgressCallback& progress) {
   const auto start = std::chrono::steady_clock::now();
   constexpr int kSteps = 10;
+  // Sleep to absolute times, so scheduler overshoot of one step does not add up over ten.
   for (int step = 0; options_.delay_ms > 0 && step < kSteps; ++step) {
-    std::this_thread::sleep_for(std::chrono::microseconds(options_.delay_ms * 1000 / kSteps));
+    std::this_thread::sleep_until(start + std::chrono::microseconds(
+                                              std::int64_t(options_.delay_ms) * 1000 * (step + 1) / kSteps));
     if (progress) progress(double(step + 1) / kSteps);
   }
   EvaluationResult result = AnalyticErrors(request.params, request.sequence);
