@@ -438,19 +438,43 @@ Job* Coordinator::Impl::NextJobFor(WorkerInfo& worker, Unit** unit) {
     if (start == jobs_.end()) start = jobs_.begin();
     Job& job = *start->second;
     if (!job.running() || !job.pins() || !job.has_queued() || !Eligible(worker, job)) continue;
-    *unit = job.PopQueued();
-    // Another job may have evaluated the same parameters since this unit was built.
-    while (*unit) {
-      auto cached = cache_.find(KeyOf(job, **unit).ToString());
-      if (cached == cache_.end()) break;
-      job.MarkCached(**unit, cached->second);
-      *unit = job.PopQueued();
-    }
+    *unit = NextDispatchable(job);
     if (!*unit) continue;
     rr_cursor_ = start->first;
     return &job;
   }
   return nullptr;
+}
+
+// The job's next queued unit that needs a worker. Another job may have evaluated the same
+// evaluation key since the unit was built (take it from the cache), or may be evaluating it right
+// now (defer it: identical evaluations across jobs run once).
+Unit* Coordinator::Impl::NextDispatchable(Job& job) {
+  constexpr int kMaxDeferred = 64;  // bounds the scan of a queue that is all deferred
+  for (int deferred = 0; deferred < kMaxDeferred;) {
+    Unit* unit = job.PopQueued();
+    if (!unit) return nullptr;
+    const std::string key = KeyOf(job, *unit).ToString();
+    if (auto cached = cache_.find(key); cached != cache_.end()) {
+      job.MarkCached(*unit, cached->second);
+      continue;
+    }
+    if (!LeasedByAnotherJob(key, job)) return unit;
+    job.Defer(*unit);
+    ++deferred;
+  }
+  return nullptr;
+}
+
+bool Coordinator::Impl::LeasedByAnotherJob(const std::string& key, const Job& job) {
+  auto lease = leased_keys_.find(key);
+  if (lease == leased_keys_.end()) return false;
+  if (lease->second.job_id == job.row().id) return false;
+  auto other = jobs_.find(lease->second.job_id);
+  const Unit* unit = other == jobs_.end() ? nullptr : other->second->FindUnit(lease->second.unit_key);
+  if (unit && !unit->final && !unit->worker.empty()) return true;
+  leased_keys_.erase(lease);  // the lease ended (result, requeue, cancel): forget it
+  return false;
 }
 
 void Coordinator::Impl::Dispatch() {
@@ -496,7 +520,9 @@ void Coordinator::Impl::SendTask(WorkerInfo& worker, Job& job, Unit& unit) {
     worker.ready = false;
     --unit.attempt;
     job.Requeue(unit);
+    return;
   }
+  leased_keys_[KeyOf(job, unit).ToString()] = {job.row().id, unit.key};
 }
 
 bool Coordinator::Impl::SendToWorker(const std::string& rid, const wire::Envelope& envelope) {

@@ -77,6 +77,8 @@ class Coordinator::Impl {
   void ExpireWorkersAndLeases();
   void Dispatch();
   Job* NextJobFor(WorkerInfo& worker, Unit** unit);
+  Unit* NextDispatchable(Job& job);
+  bool LeasedByAnotherJob(const std::string& key, const Job& job);
   bool Eligible(WorkerInfo& worker, const Job& job);
   void SendTask(WorkerInfo& worker, Job& job, Unit& unit);
   bool SendToWorker(const std::string& rid, const wire::Envelope& envelope);  // false: not sent
@@ -122,6 +124,7 @@ class Coordinator::Impl {
   std::map<std::string, WorkerInfo> workers_;  // by routing id
   std::map<std::int64_t, std::unique_ptr<Job>> jobs_;
   std::map<std::uint64_t, TaskRef> tasks_;
+  std::map<std::string, TaskRef> leased_keys_;  // EvaluationKey string -> unit holding a lease
   std::map<std::string, StoredEvaluation> cache_;                     // EvaluationKey string ->
   std::map<std::int64_t, std::map<std::string, OwnEntry>> own_;        // job -> unit key ->
   std::vector<std::pair<std::string, std::string>> pending_replies_;  // control client, payload

@@ -138,6 +138,12 @@ void Job::Requeue(Unit& unit) {
   queue_.push_front(unit.key);
 }
 
+void Job::Defer(Unit& unit) {
+  if (!unit.queued) ++queued_units_;
+  unit.queued = true;
+  queue_.push_back(unit.key);
+}
+
 Unit* Job::FindUnit(const std::string& key) {
   auto it = units_.find(key);
   return it == units_.end() ? nullptr : &it->second;

@@ -101,6 +101,7 @@ class Job {
   // The next queued unit (skipping ones finalised meanwhile), or nullptr.
   Unit* PopQueued();
   void Requeue(Unit& unit);  // at the front: a lost task is redone first
+  void Defer(Unit& unit);    // at the back: another job is evaluating the same thing
   bool has_queued() const { return !queue_.empty(); }
   Unit* FindUnit(const std::string& key);
   std::map<std::string, Unit>& units() { return units_; }

@@ -105,6 +105,50 @@ TEST(Transport, TwoJobsShareTheWorkers) {
   std::filesystem::remove_all(state);
 }
 
+// Two identical jobs at once: every evaluation runs once, in one job or the other.
+TEST(Transport, IdenticalJobsAtOnceEvaluateEachThingOnce) {
+  const auto state = std::filesystem::temp_directory_path() / ("galimo-twin-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(state);
+  zmq::context_t context(1);
+  CoordinatorOptions options;
+  options.worker_endpoint = "inproc://galimo-twin-w";
+  options.control_endpoint = "inproc://galimo-twin-c";
+  options.state_dir = state;
+  options.heartbeat_ms = 100;
+  StatusOr<std::unique_ptr<Coordinator>> coordinator = Coordinator::Create(options, &context);
+  ASSERT_TRUE(coordinator.ok()) << coordinator.message();
+  std::atomic<bool> stop{false};
+  std::thread loop([&] { EXPECT_TRUE((*coordinator)->Run(stop).ok()); });
+  std::vector<std::thread> threads;
+  for (int i = 0; i < 3; ++i) {
+    threads.emplace_back([&, i] {
+      WorkerOptions worker;
+      worker.coordinator_endpoint = options.worker_endpoint;
+      worker.worker_id = "twin" + std::to_string(i);
+      WorkerService service(worker, {*LoadWorkerDataset(kTestDataset)},
+                            std::make_unique<AnalyticEvaluator>(AnalyticEvaluatorOptions{3}), &context);
+      EXPECT_TRUE(service.Run(stop).status.ok());
+    });
+  }
+  const std::string a = Submit(options.control_endpoint, TestJobYaml(5, "twin-a"), &context);
+  const std::string b = Submit(options.control_endpoint, TestJobYaml(5, "twin-b"), &context);
+  ASSERT_TRUE(WaitFor([&] {
+    return IsFinished(Status(options.control_endpoint, a, &context)) &&
+           IsFinished(Status(options.control_endpoint, b, &context));
+  }, 40000));
+  const json ra = Results(options.control_endpoint, a, &context);
+  const json rb = Results(options.control_endpoint, b, &context);
+  stop = true;
+  for (std::thread& t : threads) t.join();
+  loop.join();
+  const ReferenceRun reference = InProcessRun(TestJobYaml());
+  EXPECT_EQ(ra["history"], HistoryJson(reference.history));
+  EXPECT_EQ(rb["history"], HistoryJson(reference.history));
+  EXPECT_EQ(ra["evaluations"]["unique"].get<int>() + rb["evaluations"]["unique"].get<int>(),
+            int(reference.distinct_evaluations));
+  std::filesystem::remove_all(state);
+}
+
 TEST(Transport, JobOverInproc) { RunJobInProcess("inproc://galimo-w", "inproc://galimo-c", 3); }
 
 TEST(Transport, JobOverTcpWithEphemeralPorts) {
