@@ -14,7 +14,7 @@ double Smoothstep(double a, double b, double x) {
   return t * t * (3.0 - 2.0 * t);
 }
 
-constexpr double kSunIrradiance = 0.95;
+constexpr double kSunIrradiance = 0.7;
 
 }  // namespace
 
@@ -79,7 +79,7 @@ double CameraRenderer::PixelRadiance(const RayHit& hit, const Ray& ray, const Sc
       if (world_->Occluded(shadow, 120.0, snapshot, scratch)) sun = 0.0;
     }
   }
-  const double sky_light = 0.38 + 0.12 * hit.normal.z();
+  const double sky_light = 0.6 + 0.1 * hit.normal.z();
   const double radiance = shade.albedo * (sky_light + sun);
   const double fog = Smoothstep(options_.fog_start_m, options_.max_range_m, hit.t);
   return radiance + (SkyRadiance(ray.dir) - radiance) * fog;

@@ -32,7 +32,7 @@ struct CameraOptions {
   double vignetting = 0.22;      // relative fall-off at the image corners, [0, 0.8]
   double read_noise_dn = 1.0;    // sensor noise sigma at black [grey levels], [0, 10]
   double shot_noise = 0.015;     // variance per grey level (photon noise), [0, 0.2]
-  double blur = 0.3;             // weight of the 3x3 binomial blur (0 = sharp), [0, 1]
+  double blur = 0.5;             // weight of the 3x3 binomial blur (0 = sharp), [0, 1]
   bool shadows = true;           // cast shadow rays to the sun
   int threads = 2;               // [1, 64]; the output does not depend on it
 

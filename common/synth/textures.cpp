@@ -134,7 +134,7 @@ double Plaster(const SurfacePoint& p, double fp) {
   double wall = p.tone * (1.0 + 0.35 * Fbm2(u, v, p.seed, 0.4, 5, fp));
   for (double f : {2.5, 9.0}) {
     const double stains = Threshold(ValueNoise2(u * f, v * f * 0.6, p.seed + 3 + static_cast<std::uint32_t>(f)), 0.74, f, fp);
-    wall *= 1.0 - 0.4 * (OctaveFade(f, fp) * stains + (1.0 - OctaveFade(f, fp)) * 0.2);
+    wall *= 1.0 - 0.5 * (OctaveFade(f, fp) * stains + (1.0 - OctaveFade(f, fp)) * 0.2);
   }
   const double floor_h = 2.8 + 0.6 * Hash01(p.seed, 1, 7);
   const double cornice = FilteredPulse(v + 0.1, floor_h, 0.18 / floor_h, fp) * FilteredBox(v, 1.0, p.extent.y() - 0.5, fp);
@@ -180,18 +180,18 @@ double Cracks(const SurfacePoint& p, double fp) {
 
 double Asphalt(const SurfacePoint& p, const RoadProfile& profile, double fp) {
   const double x = p.local.x(), y = p.local.y();
-  double a = p.tone * (1.0 + 0.3 * Fbm2(x, y, p.seed, 0.08, 2, fp) + 0.9 * Fbm2(x, y, p.seed + 1, 1.5, 4, fp));
+  double a = p.tone * (1.0 + 0.3 * Fbm2(x, y, p.seed, 0.08, 2, fp) + 1.2 * Fbm2(x, y, p.seed + 1, 3.0, 4, fp));
   // Repair patches: darker rectangles of fresh asphalt.
   const double px = FastFloor(x / 7.0), py = FastFloor(y / 5.0);
   if (Hash01(static_cast<std::int64_t>(px), static_cast<std::int64_t>(py), p.seed + 6) < 0.12) {
     a *= 1.0 - 0.3 * FilteredBox(x - 7.0 * px, 1.0, 5.5, fp) * FilteredBox(y - 5.0 * py, 1.0, 3.5, fp);
   }
   // Aggregate: sparse dark and bright stones of a few centimetres.
-  for (double f : {5.0, 16.0}) {
+  for (double f : {5.0, 16.0, 40.0}) {
     const double stones = ValueNoise2(x * f, y * f, p.seed + 2 + static_cast<std::uint32_t>(f));
     const double fade = OctaveFade(f, fp);
     if (fade <= 0.0) break;
-    a *= 1.0 - 0.6 * fade * Threshold(stones, 0.72, f, fp) + 0.8 * fade * Threshold(1.0 - stones, 0.74, f, fp);
+    a *= 1.0 - 0.7 * fade * Threshold(stones, 0.7, f, fp) + 1.0 * fade * Threshold(1.0 - stones, 0.72, f, fp);
   }
   a = Mix(a, 0.06, 0.85 * Cracks(p, fp));
   return Mix(a, 0.75, PaintCoverage(p, profile, fp));
@@ -205,10 +205,10 @@ double Sidewalk(const SurfacePoint& p, const RoadProfile& profile, double fp) {
   const std::int64_t i = static_cast<std::int64_t>(FastFloor(s / slab));
   const std::int64_t j = static_cast<std::int64_t>(FastFloor(d / slab));
   const double detail = Clamp01(2.0 - 4.0 * fp / slab);
-  double tone = p.tone * (1.0 + detail * 0.5 * (Hash01(i, j, p.seed) - 0.5));
+  double tone = p.tone * (1.0 + detail * 0.8 * (Hash01(i, j, p.seed) - 0.5));
   tone *= 1.0 + 0.3 * Fbm2(p.local.x(), p.local.y(), p.seed + 2, 1.0, 4, fp);
   const double joints = Clamp01(FilteredPulse(s, slab, 0.02 / slab, fp) + FilteredPulse(d, slab, 0.02 / slab, fp));
-  tone = Mix(tone, 0.12, 0.7 * joints);
+  tone = Mix(tone, 0.08, 0.9 * joints);
   const double curb_tone = 0.6 * (1.0 + 0.2 * Fbm2(s, d, p.seed + 3, 2.0, 3, fp));
   const double curb_edge = LineCoverage(std::abs(d - profile.road_half_width_m), 0.03, fp);
   return Mix(Mix(tone, curb_tone, curb), 0.1, 0.8 * curb_edge);
