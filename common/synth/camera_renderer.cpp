@@ -72,7 +72,7 @@ double CameraRenderer::PixelRadiance(const RayHit& hit, const Ray& ray, const Sc
   double sun = 0.0;
   if (sun_cos > 0.0) {
     sun = kSunIrradiance * sun_cos;
-    if (options_.shadows) {
+    if (options_.shadows && hit.t < options_.fog_start_m) {  // farther shadows drown in the haze
       Ray shadow;
       shadow.origin = ray.origin + hit.t * ray.dir + 0.03 * hit.normal;
       shadow.dir = world_->sun_dir();

@@ -185,11 +185,13 @@ bool World::TestCell(int cell, const Ray& ray, const SceneSnapshot& snap, RayScr
   bool found = false;
   SurfaceHit hit;
   for (std::uint32_t k = cell_begin_[cell]; k < cell_begin_[cell + 1]; ++k) {
+    // Mailbox first: an object met in an earlier cell was tested (or rejected) for good, since
+    // best->t only shrinks.
     const CellItem& item = cell_items_[k];
-    if (MissesSphere(ray, Eigen::Vector4d(item.x, item.y, item.z, item.radius), best->t)) continue;
     const std::uint32_t id = item.id;
     if (scratch->stamp[id] == scratch->ray_id) continue;
     scratch->stamp[id] = scratch->ray_id;
+    if (MissesSphere(ray, Eigen::Vector4d(item.x, item.y, item.z, item.radius), best->t)) continue;
     const Primitive& p = statics_[id];
     const Eigen::Vector3d offset = p.sways ? snap.sway[p.sway_slot] : Eigen::Vector3d::Zero();
     if (IntersectPrimitive(p, offset, ray, best->t, &hit)) {
