@@ -146,11 +146,31 @@ void FeatureTracker::BuildPyramid(const cv::Mat& image, std::vector<cv::Mat>* py
   cv::buildOpticalFlowPyramid(image, *pyramid, window, options_.lk_pyramid_levels - 1, true);
 }
 
-// Forward LK, backward LK (circular check), then the Delaunay flow-consistency vote.
+// Circular match, then the Delaunay flow-consistency vote over the circular matches.
 std::vector<bool> FeatureTracker::MatchFeatures(const std::vector<cv::Mat>& pyramid,
                                                 std::vector<cv::Point2f>* matched) const {
   std::vector<cv::Point2f> prev(features_.size());
   for (std::size_t i = 0; i < features_.size(); ++i) prev[i] = features_[i].point;
+  const std::vector<int> candidates = CircularMatches(pyramid, prev, matched);
+  const cv::Size size = pyramid[0].size();
+  std::vector<cv::Point2f> prev_kept, cur_kept;
+  for (const int i : candidates) {
+    prev_kept.push_back(prev[i]);
+    cur_kept.push_back((*matched)[i]);
+  }
+  const std::vector<bool> consistent =
+      FilterByFlowConsistency(prev_kept, cur_kept, size.width, size.height,
+                              options_.flow_tolerance_l1_px, options_.min_flow_supports);
+  std::vector<bool> keep(prev.size(), false);
+  for (std::size_t k = 0; k < candidates.size(); ++k) keep[candidates[k]] = consistent[k];
+  return keep;
+}
+
+// Forward LK, backward LK: indices of the matches whose backward track returns within
+// fb_max_error_px (the circular check) and that stay border_px inside the image.
+std::vector<int> FeatureTracker::CircularMatches(const std::vector<cv::Mat>& pyramid,
+                                                 const std::vector<cv::Point2f>& prev,
+                                                 std::vector<cv::Point2f>* matched) const {
   const cv::Size window(options_.lk_window_px, options_.lk_window_px);
   const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
                                   options_.lk_max_iterations, options_.lk_epsilon_px);
@@ -175,17 +195,7 @@ std::vector<bool> FeatureTracker::MatchFeatures(const std::vector<cv::Mat>& pyra
       candidates.push_back(static_cast<int>(i));
     }
   }
-  std::vector<cv::Point2f> prev_kept, cur_kept;
-  for (const int i : candidates) {
-    prev_kept.push_back(prev[i]);
-    cur_kept.push_back((*matched)[i]);
-  }
-  const std::vector<bool> consistent =
-      FilterByFlowConsistency(prev_kept, cur_kept, size.width, size.height,
-                              options_.flow_tolerance_l1_px, options_.min_flow_supports);
-  std::vector<bool> keep(prev.size(), false);
-  for (std::size_t k = 0; k < candidates.size(); ++k) keep[candidates[k]] = consistent[k];
-  return keep;
+  return candidates;
 }
 
 // Surviving tracks keep their ids; surviving candidates become tracks with fresh ids, in

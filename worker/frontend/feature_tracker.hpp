@@ -76,6 +76,9 @@ class FeatureTracker {
 
   std::vector<bool> MatchFeatures(const std::vector<cv::Mat>& pyramid,
                                   std::vector<cv::Point2f>* matched) const;
+  std::vector<int> CircularMatches(const std::vector<cv::Mat>& pyramid,
+                                   const std::vector<cv::Point2f>& prev,
+                                   std::vector<cv::Point2f>* matched) const;
   TrackerStep Advance(const std::vector<bool>& keep, const std::vector<cv::Point2f>& matched);
   void Replenish(const cv::Mat& image);
   void BuildPyramid(const cv::Mat& image, std::vector<cv::Mat>* pyramid) const;
