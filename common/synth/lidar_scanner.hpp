@@ -25,7 +25,7 @@ struct LidarOptions {
   double min_range_m = 0.9;       // > 0
   double range_sigma_m = 0.02;    // Gaussian range noise [m], [0, 0.5]
   double period_s = 0.1;          // sweep time [s], > 0
-  double dropout = 0.015;         // base probability of a lost return, [0, 0.5]
+  double dropout = 0.06;          // base probability of a lost return, [0, 0.5] (KITTI ~120k points)
   bool skew = true;               // false: every firing at the frame time
   int snapshots = 16;             // moving-object poses per sweep when skewed, [1, 256]
   int threads = 2;                // [1, 64]; the output does not depend on it

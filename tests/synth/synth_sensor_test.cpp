@@ -138,7 +138,7 @@ TEST_F(UrbanFrame, LidarPointsLandOnTheirOwnSurfaceInImageAndDepth) {
 TEST_F(UrbanFrame, ScanHasHdl64ePointCountRangesAndRingAngles) {
   const LidarSweep& scan = frame_->lidar;
   EXPECT_GE(scan.points.size(), 100000u);
-  EXPECT_LE(scan.points.size(), 133000u);
+  EXPECT_LE(scan.points.size(), 130000u);
   const auto elevations = HdlRingElevationsDeg();
   int rings_seen[64] = {};
   for (size_t i = 0; i < scan.points.size(); ++i) {
