@@ -1,5 +1,22 @@
 // The backend driver: per frame prior -> keyframe decision -> landmark creation -> (timed) window
 // solve -> output (limo-original.md 1.5-1.6, with the choices of limo-decisions.md).
+//
+// Where the notes are silent or we deviate on purpose (each is also commented at its code):
+//  - Everything lives in camera-0 coordinates; the ground plane is n . p_cam + d with n up (-y),
+//    d starting at the KITTI camera height 1.65 m, and a new KF inherits the newest KF's plane.
+//  - Prior: the paper's estimator between consecutive frames (not vs the last KF); RANSAC PnP
+//    (EPnP kernel, 2 px) gives the inliers whose reprojection errors enter the refinement;
+//    epipolar errors are Sampson distances in px (capped at 1000 evenly strided features);
+//    semantic outliers are left out; there is no pose-only BA (that was the public Limo2 prior).
+//  - Window solve: triggered as in the original (> 2 KFs and 0.98 x 0.3 s since the last solve);
+//    the newest (min_window - 1) KFs always stay active; a landmark with one active view and no
+//    depth is left out of the problem (unconstrained along its ray).
+//  - Triangulation also needs 0.002 rad of parallax and the point in front of every ray.
+//  - Voxel representative = the oldest id; it is binned near / middle by its own distance to the
+//    KF path; the [-20, 100] m window applies to the height (-y) in the newest KF.
+//  - Stop rule: Ceres function tolerance 1e-4 and iteration caps, no wall-clock limit.
+//  - A frame with no track in common with the last KF is not "standstill" (it may become a KF).
+//  - Divergence: a non-finite pose, a motion above 80 m/s, or 30 constant-velocity priors in a row.
 
 #include "worker/backend/backend.hpp"
 

@@ -3,6 +3,7 @@
 // full experiment (50 x 50 evaluations on sequences 01 + 04) on one 16-core machine.
 
 #include <sys/resource.h>
+#include <time.h>
 
 #include <algorithm>
 #include <chrono>
@@ -38,6 +39,13 @@ double Seconds(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
+// CPU time of the calling thread [s]: the per-core cost, unaffected by other load on the machine.
+double ThreadCpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+
 int RunBench(const BenchOptions& opt) {
   if (opt.dataset.empty() || opt.sequence.empty()) {
     return Fail("bench backend", "give --dataset and --sequence (e.g. one made by galimo synth)",
@@ -58,21 +66,27 @@ int RunBench(const BenchOptions& opt) {
   auto start = std::chrono::steady_clock::now();
   const LimoEvaluation first = evaluator.EvaluateDetailed(request, {});
   const double first_evaluation_s = Seconds(start);
-  std::vector<double> evaluation_s, backend_s;
+  std::vector<double> evaluation_s, backend_s, cpu_s;
   for (int run = 0; run < opt.runs; ++run) {  // later tasks on the same sequence (in memory)
     start = std::chrono::steady_clock::now();
+    const double cpu_start = ThreadCpuSeconds();
     const LimoEvaluation e = evaluator.EvaluateDetailed(request, {});
+    cpu_s.push_back(ThreadCpuSeconds() - cpu_start);
     evaluation_s.push_back(Seconds(start));
     backend_s.push_back(e.result.backend_s);
   }
   std::sort(evaluation_s.begin(), evaluation_s.end());
   std::sort(backend_s.begin(), backend_s.end());
+  std::sort(cpu_s.begin(), cpu_s.end());
+  const double median_cpu_s = cpu_s[cpu_s.size() / 2];
+  const double cpu_fps = frames / median_cpu_s;
   const double median_backend_s = backend_s[backend_s.size() / 2];
   const double median_evaluation_s = evaluation_s[evaluation_s.size() / 2];
   const double fps = frames / median_backend_s;
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
-  const double per_evaluation_s = kPaperFrames / fps * (median_evaluation_s / median_backend_s);
+  // Projected from the CPU time per evaluation (one evaluation per core, 16 at a time).
+  const double per_evaluation_s = kPaperFrames / cpu_fps;
   const double projected_h = kPaperEvaluations * per_evaluation_s / kMachineCores / 3600.0;
 
   nlohmann::json out;
@@ -83,7 +97,9 @@ int RunBench(const BenchOptions& opt) {
   out["t_err_pct"] = first.result.t_err_pct ? nlohmann::json(*first.result.t_err_pct) : nlohmann::json(nullptr);
   out["runs"] = opt.runs;
   out["backend_s"] = median_backend_s;
-  out["backend_fps_per_core"] = fps;
+  out["backend_fps_wall"] = fps;
+  out["evaluation_cpu_s"] = median_cpu_s;
+  out["evaluation_fps_per_core"] = cpu_fps;
   out["first_evaluation_s"] = first_evaluation_s;
   out["evaluation_s"] = median_evaluation_s;
   out["evaluation_s_per_271_frames"] = median_evaluation_s * 271.0 / frames;
@@ -99,8 +115,10 @@ int RunBench(const BenchOptions& opt) {
   std::printf("sequence %s, %d frames, stock parameters (%s, t_err %s %%)\n", opt.sequence.c_str(),
               frames, out["status"].get<std::string>().c_str(),
               out["t_err_pct"].is_null() ? "-" : std::to_string(*first.result.t_err_pct).c_str());
-  std::printf("backend             %.3f s  (%.1f frames/s per core, median of %d)\n",
-              median_backend_s, fps, opt.runs);
+  std::printf("backend             %.3f s wall (%.1f frames/s, median of %d)\n", median_backend_s,
+              fps, opt.runs);
+  std::printf("evaluation CPU      %.3f s  (%.1f frames/s per core: backend + metrics)\n",
+              median_cpu_s, cpu_fps);
   std::printf("evaluation          %.3f s  (%.3f s per 271 frames; first, with cache load: %.3f s)\n",
               median_evaluation_s, median_evaluation_s * 271.0 / frames, first_evaluation_s);
   std::printf("peak RSS            %.1f MB\n", usage.ru_maxrss / 1024.0);

@@ -26,6 +26,7 @@ bool MotionPriorOptions::IsValid(std::string* why) const {
          Check(epipolar_weight >= 0, "prior.epipolar_weight must be >= 0", why) &&
          Check(max_epipolar_points >= 0, "prior.max_epipolar_points must be >= 0", why) &&
          Check(max_iterations >= 1, "prior.max_iterations must be >= 1", why) &&
+         Check(min_refine_depth_points >= 1, "prior.min_refine_depth_points must be >= 1", why) &&
          Check(min_essential_points >= 5, "prior.min_essential_points must be >= 5", why) &&
          Check(essential_min_flow_px >= 0, "prior.essential_min_flow_px must be >= 0", why) &&
          Check(essential_threshold_px > 0, "prior.essential_threshold_px must be > 0", why) &&
@@ -102,7 +103,7 @@ std::string BackendOptionsFingerprint(const BackendOptions& o) {
          Join({double(p.min_pnp_points), double(p.min_pnp_inliers), p.pnp_ransac_threshold_px,
                double(p.pnp_ransac_iterations), p.pnp_ransac_confidence, p.reprojection_loss_px,
                p.epipolar_loss_px, p.epipolar_weight, double(p.max_epipolar_points),
-               double(p.max_iterations), double(p.min_essential_points), p.essential_min_flow_px,
+               double(p.max_iterations), double(p.min_refine_depth_points), double(p.min_essential_points), p.essential_min_flow_px,
                p.essential_threshold_px, p.essential_confidence, p.prior_speed_mps,
                double(p.ransac_seed)}) +
          "kf:" +

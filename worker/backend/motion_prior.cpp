@@ -90,6 +90,14 @@ std::optional<MotionPriorResult> EssentialPrior(
   result.T_cur_prev = ToIsometry(R, t);
   result.T_cur_prev.translation() *= speed * context.dt_s;
   if (!result.T_cur_prev.matrix().allFinite()) return std::nullopt;
+  // Our addition: with a few features with depth (too few for RANSAC PnP), the paper's estimator
+  // still applies, started from the scaled 5-point motion; their reprojection errors fix the scale.
+  int with_depth = 0;
+  for (const PriorCorrespondence& c : correspondences) with_depth += c.depth_prev_m > 0.0;
+  if (with_depth >= options.min_refine_depth_points) {
+    const Eigen::Isometry3d refined = RefineMotion(correspondences, {}, k, options, result.T_cur_prev);
+    if (refined.matrix().allFinite()) result.T_cur_prev = refined;
+  }
   return result;
 }
 
