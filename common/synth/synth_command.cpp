@@ -117,7 +117,9 @@ const char* kSynthFooter =
     "times.txt and ROOT/poses/NN.txt in the KITTI odometry layout (1241x376 grey, KITTI 00 calib).\n"
     "labels_0: Cityscapes label ids; depth_0: camera z in metres x 256 (uint16), 0 = sky.\n"
     "Scenarios: urban (like KITTI 04, 271 frames), highway (01, 1101), suburban (00, 1000).\n"
-    "Same seed and options give byte-identical files. Exit: 0 ok, 1 I/O failure, 2 bad options.\n";
+    "Same seed and options give byte-identical files. Files are written under hidden\n"
+    "sequences/.NN.partial-<pid> and renamed at the end (an existing sequence NN is replaced), so an\n"
+    "interrupted run leaves no sequences/NN behind. Exit: 0 ok, 1 I/O failure, 2 bad options.\n";
 
 void AddCommonOptions(CLI::App* cmd, SynthCliOptions* opt) {
   cmd->add_option("--scenario", opt->scenario, "urban | highway | suburban (default urban)");
