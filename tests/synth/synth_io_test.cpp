@@ -138,5 +138,16 @@ TEST(SynthCommand, BadOptionsAreUsageErrorsAndUnwritableOutputIsAFailure) {
   fs::remove_all(root.parent_path());
 }
 
+TEST(SynthCommand, AnInterruptedRunLeavesNoSequenceThatLooksComplete) {
+  const fs::path root = TempRoot("killed");
+  // SIGKILL after 3 s, long before 60 frames are done.
+  const int status = std::system(("timeout -s KILL 3 " + std::string(GALIMO_BINARY) +
+                                  " synth --frames 60 --sequence 04 --out " + root.string() + " >/dev/null 2>&1").c_str());
+  EXPECT_FALSE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+  EXPECT_FALSE(fs::exists(root / "sequences" / "04"));
+  EXPECT_FALSE(KittiSequence::Open(root, "04").ok());
+  fs::remove_all(root.parent_path());
+}
+
 }  // namespace
 }  // namespace galimo::synth
