@@ -15,8 +15,4 @@ galimo_add_cli_library(galimo_cli_common
   SOURCES cli/cli.cpp cli/params_command.cpp cli/metric_command.cpp cli/metric_bench.cpp
   DEPS galimo_params galimo_metrics galimo_kitti CLI11::CLI11 nlohmann_json::nlohmann_json)
 
-foreach(part synth)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
-    add_subdirectory(${part})
-  endif()
-endforeach()
+add_subdirectory(synth)

@@ -3,8 +3,4 @@
 
 galimo_add_library(galimo_ga SOURCES ga/ga_engine.cpp ga/ga_operators.cpp ga/ga_state.cpp DEPS galimo_params)
 
-foreach(part service)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
-    add_subdirectory(${part})
-  endif()
-endforeach()
+add_subdirectory(service)
