@@ -22,6 +22,9 @@ enum ExitCode : int {
 // Prints "galimo <command>: error: <message>" to stderr and returns `code`.
 int Fail(std::string_view command, std::string_view message, int code = kExitFailure);
 
+// Peak resident set size of this process [MiB] (getrusage ru_maxrss), for the benchmarks.
+double PeakRssMiB();
+
 // Prints a JSON document on stdout (two-space indentation, trailing newline).
 void PrintJson(const nlohmann::json& document);
 

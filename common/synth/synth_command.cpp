@@ -174,7 +174,7 @@ int RunBench(const SynthCliOptions& cli) {
   j["world_build_s"] = build_s;
   j["camera_ms_per_frame"] = stages.camera_ms;
   j["lidar_ms_per_frame"] = stages.lidar_ms;
-  j["peak_rss_mib"] = synth::PeakRssMiB();
+  j["peak_rss_mib"] = PeakRssMiB();
   // CPU seconds per frame: on a shared machine wall-clock frames/s understates the speed.
   j["cpu_s_per_frame"] = summary->frames > 0 ? cpu_s / summary->frames : 0.0;
   if (cli.json) {

@@ -41,8 +41,6 @@ StatusOr<WriteSummary> WriteSequence(const SequenceGenerator& generator, const W
 // level 0.01 and minimum distance 5 px, no cap on the count.
 int CountCorners(const CameraFrame& frame);
 
-// Peak resident set size of this process [MiB] (getrusage ru_maxrss).
-double PeakRssMiB();
 // CPU time (user + system, all threads) this process has used so far [s].
 double ProcessCpuSeconds();
 

@@ -83,8 +83,6 @@ int RunBench(const BenchOptions& opt) {
   const double median_backend_s = backend_s[backend_s.size() / 2];
   const double median_evaluation_s = evaluation_s[evaluation_s.size() / 2];
   const double fps = frames / median_backend_s;
-  rusage usage{};
-  getrusage(RUSAGE_SELF, &usage);
   // Projected from the CPU time per evaluation (one evaluation per core, 16 at a time).
   const double per_evaluation_s = kPaperFrames / cpu_fps;
   const double projected_h = kPaperEvaluations * per_evaluation_s / kMachineCores / 3600.0;
@@ -103,7 +101,7 @@ int RunBench(const BenchOptions& opt) {
   out["first_evaluation_s"] = first_evaluation_s;
   out["evaluation_s"] = median_evaluation_s;
   out["evaluation_s_per_271_frames"] = median_evaluation_s * 271.0 / frames;
-  out["peak_rss_mb"] = usage.ru_maxrss / 1024.0;
+  out["peak_rss_mb"] = PeakRssMiB();
   out["paper_experiment_evaluations"] = kPaperEvaluations;
   out["paper_experiment_frames_per_evaluation"] = kPaperFrames;
   out["paper_experiment_cores"] = kMachineCores;
@@ -121,7 +119,7 @@ int RunBench(const BenchOptions& opt) {
               median_cpu_s, cpu_fps);
   std::printf("evaluation          %.3f s  (%.3f s per 271 frames; first, with cache load: %.3f s)\n",
               median_evaluation_s, median_evaluation_s * 271.0 / frames, first_evaluation_s);
-  std::printf("peak RSS            %.1f MB\n", usage.ru_maxrss / 1024.0);
+  std::printf("peak RSS            %.1f MB\n", PeakRssMiB());
   std::printf("paper experiment    %d evaluations x %d frames on %d cores: %.2f h projected\n",
               kPaperEvaluations, kPaperFrames, kMachineCores, projected_h);
   return kExitOk;

@@ -189,9 +189,7 @@ int RunBench(const BenchOptions& opt) {
   StatusOr<nlohmann::json> cache = BenchCache(opt.cache_frames, opt.cache_tracks);
   if (!cache.ok()) return Fail("bench frontend", cache.message());
   out["cache"] = *cache;
-  rusage usage{};
-  getrusage(RUSAGE_SELF, &usage);
-  out["peak_rss_mb"] = usage.ru_maxrss / 1024.0;
+  out["peak_rss_mb"] = PeakRssMiB();
   if (opt.json) {
     PrintJson(out);
     return kExitOk;
