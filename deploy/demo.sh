@@ -33,15 +33,15 @@ cmake --build "$root/build" --target galimo --parallel "$(nproc)"
 
 step "generated sequences in $data"
 generate() {  # scenario sequence frames seed
-  if [[ -f "$data/poses/$2.txt" ]]; then
-    echo "sequence $2 exists (delete $data to regenerate)"
+  if [[ -f "$data/poses/$2.txt" && $(wc -l <"$data/poses/$2.txt") -eq $3 ]]; then
+    echo "sequence $2 ($3 frames) exists (delete $data to regenerate)"
   else
     "$galimo" synth --scenario "$1" --sequence "$2" --frames "$3" --seed "$4" --out "$data"
   fi
 }
 generate urban 04 271 4
 generate highway 01 "$highway_frames" 1
-generate suburban 00 200 0
+generate suburban 00 300 0
 
 step "frontend caches"
 for seq in 04 01 00; do

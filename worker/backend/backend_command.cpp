@@ -141,13 +141,17 @@ int RunEvaluate(const EvaluateOptions& opt) {
   doc["params_text"] = FormatValues(*params);
   doc["output"] = opt.output;
   doc["sequences"] = nlohmann::json::array();
+  // Means over the sequences that define the error: a sequence with no 100 m segment has no KITTI
+  // error (it still has an APE) and is not a failure; a failed sequence is.
   double t_sum = 0.0, ape_sum = 0.0;
+  int t_count = 0, ape_count = 0;
   bool all_ok = true;
   for (const std::string& name : names) {
     const LimoEvaluation e = evaluator.EvaluateDetailed({"", opt.dataset, name, *params}, {});
-    const bool ok = e.result.status == EvaluationStatus::kOk && e.result.t_err_pct && e.result.ape_rmse_m;
+    const bool ok = e.result.status == EvaluationStatus::kOk;
     all_ok = all_ok && ok;
-    if (ok) t_sum += *e.result.t_err_pct, ape_sum += *e.result.ape_rmse_m;
+    if (ok && e.result.t_err_pct) t_sum += *e.result.t_err_pct, ++t_count;
+    if (ok && e.result.ape_rmse_m) ape_sum += *e.result.ape_rmse_m, ++ape_count;
     if (!opt.poses_out.empty() && !e.poses.empty()) {
       std::error_code ec;
       std::filesystem::create_directories(opt.poses_out, ec);
@@ -156,11 +160,13 @@ int RunEvaluate(const EvaluateOptions& opt) {
     }
     doc["sequences"].push_back(SequenceJson(name, e));
   }
-  const double n = static_cast<double>(names.size());
-  doc["mean_t_err_pct"] = all_ok ? nlohmann::json(t_sum / n) : nlohmann::json(nullptr);
-  doc["mean_ape_rmse_m"] = all_ok ? nlohmann::json(ape_sum / n) : nlohmann::json(nullptr);
+  const auto mean = [&](double sum, int count) {
+    return all_ok && count > 0 ? nlohmann::json(sum / count) : nlohmann::json(nullptr);
+  };
+  doc["mean_t_err_pct"] = mean(t_sum, t_count);
+  doc["mean_ape_rmse_m"] = mean(ape_sum, ape_count);
   // The seed paper's fitness shape: 1 / mean error; a failed sequence makes it 0.
-  doc["fitness"] = all_ok && t_sum > 0 ? n / t_sum : 0.0;
+  doc["fitness"] = all_ok && t_sum > 0 ? t_count / t_sum : 0.0;
   if (opt.json) {
     PrintJson(doc);
   } else {
@@ -195,7 +201,8 @@ void AddEvaluateCommand(CLI::App& app, int& exit_code) {
                 "print JSON: params, sequences[] (frames, status, t_err_pct, r_err_deg_per_m, "
                 "ape_rmse_m, keyframes, prior_fallbacks, frontend_s, backend_s, backend_fps), "
                 "mean_t_err_pct, mean_ape_rmse_m, fitness");
-  cmd->footer("Exit code 1 when any sequence fails (a diverged run is a failure, fitness 0).");
+  cmd->footer("Exit code 1 when any sequence fails (a diverged run is a failure, fitness 0). A sequence\n"
+              "shorter than 100 m has no KITTI error and is left out of mean_t_err_pct; it is no failure.");
   cmd->callback([opt, &exit_code] { exit_code = RunEvaluate(*opt); });
 }
 
