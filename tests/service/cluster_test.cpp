@@ -395,3 +395,43 @@ TEST(Cluster, LimoEvaluatorOnTheKittiFixture) {
 
 }  // namespace
 }  // namespace galimo::testing
+
+namespace galimo::testing {
+namespace {
+
+// Issue 6: a two-worker cluster with the `limo` evaluator on a short generated sequence runs a
+// tiny job to completion, and both the tuned and the stock parameters get real errors.
+TEST(Cluster, TwoLimoWorkersTuneOnAGeneratedSequence) {
+  Cluster cluster("limo-synth");
+  const std::string data = (cluster.dir() / "data").string();
+  const std::string synth = std::string(GALIMO_BINARY) +
+                            " synth --scenario urban --sequence 04 --frames 20 --seed 3 --out " +
+                            data + " > /dev/null 2>&1";
+  ASSERT_EQ(std::system(synth.c_str()), 0) << synth;
+  cluster.StartCoordinator();
+  for (const std::string id : {"limo1", "limo2"}) {
+    cluster.Start({GALIMO_BINARY, "worker", "--coordinator", cluster.workers(), "--dataset",
+                   "synth=" + data, "--evaluator", "limo", "--cache-dir",
+                   (cluster.dir() / ("cache-" + id)).string(), "--id", id, "--heartbeat-ms", "100"},
+                  id);
+  }
+  const std::string job = Submit(cluster.control(),
+                                 "name: limo-synth\ndataset: synth\nsequences: ['04']\n"
+                                 "metric: ape_rmse\n"
+                                 "ga:\n  population: 4\n  generations: 2\n  seeds: [stock]\n"
+                                 "evaluation:\n  task_timeout_s: 120\n  max_attempts: 2\n");
+  EXPECT_EQ(cluster.WaitDone(job, 150000)["state"], "done");
+  const json results = Results(cluster.control(), job);
+  ASSERT_TRUE(results.contains("stock") && results.contains("best")) << results.dump();
+  const json& stock = results["stock"]["errors"]["04"];
+  ASSERT_FALSE(stock.is_null()) << results.dump();
+  EXPECT_EQ(stock["frames"], 20);
+  EXPECT_GT(stock["ape_rmse_m"].get<double>(), 0.0);
+  EXPECT_LT(stock["ape_rmse_m"].get<double>(), 2.0);  // 20 frames of urban driving, about 25 m
+  EXPECT_GE(results["best"]["fitness"].get<double>(), results["stock"]["fitness"].get<double>());
+  EXPECT_EQ(results["generations_done"], 2);
+  EXPECT_EQ(results["evaluations"]["failed"], 0);
+}
+
+}  // namespace
+}  // namespace galimo::testing
