@@ -6,10 +6,10 @@
 #include <CLI/CLI.hpp>
 
 #include "common/cli/cli.hpp"
+#include "common/synth/synth_command.hpp"
+#include "coordinator/cli/service_commands.hpp"
 #include "worker/backend/backend_command.hpp"
 #include "worker/frontend/frontend_command.hpp"
-#include "coordinator/cli/service_commands.hpp"
-#include "common/synth/synth_command.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{
@@ -19,24 +19,25 @@ int main(int argc, char** argv) {
   app.set_help_all_flag("--help-all", "Print help for every subcommand");
   int exit_code = galimo::cli::kExitOk;
 
+  // Subcommands in the order of --help: data and pipeline, the cluster, then helpers.
+  galimo::cli::AddSynthCommand(app, exit_code);
+  galimo::cli::AddFrontendCommand(app, exit_code);
+  galimo::cli::AddEvaluateCommand(app, exit_code);
+  galimo::cli::AddMetricCommand(app, exit_code);
+  galimo::cli::AddCoordinatorCommand(app, exit_code);
+  galimo::cli::AddWorkerCommand(app, exit_code);
+  galimo::cli::AddControlCommands(app, exit_code);
+  galimo::cli::AddParamsCommand(app, exit_code);
+
   CLI::App* bench = app.add_subcommand(
       "bench", "Benchmarks that measure the speed and memory figures galimo promises");
   bench->require_subcommand(1);
 
-  // Subcommands, one line each (keep this marker: new commands go below it).
-  galimo::cli::AddParamsCommand(app, exit_code);
-  galimo::cli::AddEvaluateCommand(app, exit_code);
-  galimo::cli::AddBackendBench(*bench, exit_code);
-  galimo::cli::AddMetricCommand(app, exit_code);
   galimo::cli::AddMetricBench(*bench, exit_code);
-  galimo::cli::AddFrontendCommand(app, exit_code);
-  galimo::cli::AddFrontendBench(*bench, exit_code);
-  galimo::cli::AddCoordinatorCommand(app, exit_code);
-  galimo::cli::AddWorkerCommand(app, exit_code);
-  galimo::cli::AddControlCommands(app, exit_code);
-  galimo::cli::AddServiceBench(*bench, exit_code);
-  galimo::cli::AddSynthCommand(app, exit_code);
   galimo::cli::AddSynthBench(*bench, exit_code);
+  galimo::cli::AddFrontendBench(*bench, exit_code);
+  galimo::cli::AddBackendBench(*bench, exit_code);
+  galimo::cli::AddServiceBench(*bench, exit_code);
 
   try {
     app.parse(argc, argv);
