@@ -81,14 +81,19 @@ void Job::SortQueue() {
   });
 }
 
-void Job::BuildGenerationUnits(const Lookup& lookup) {
-  phase_ = JobPhase::kGa;
+// Forgets the previous step's units before a generation or the final evaluation is cut.
+void Job::StartStep(JobPhase phase) {
+  phase_ = phase;
   units_.clear();
   queue_.clear();
   individual_params_.clear();
   final_units_ = 0;
   queued_units_ = 0;
   step_cache_hits_ = 0;
+}
+
+void Job::BuildGenerationUnits(const Lookup& lookup) {
+  StartStep(JobPhase::kGa);
   const std::vector<Chromosome>& pending = ga_.pending();
   for (std::size_t i = 0; i < pending.size(); ++i) {
     const Candidate candidate{Decode(pending[i], spec_.decoding), pending[i].ToString(),
@@ -100,13 +105,7 @@ void Job::BuildGenerationUnits(const Lookup& lookup) {
 }
 
 void Job::BuildFinalUnits(const Lookup& lookup) {
-  phase_ = JobPhase::kFinal;
-  units_.clear();
-  queue_.clear();
-  individual_params_.clear();
-  final_units_ = 0;
-  queued_units_ = 0;
-  step_cache_hits_ = 0;
+  StartStep(JobPhase::kFinal);
   std::vector<Candidate> candidates;
   if (const std::optional<GenerationSummary> best = BestEver()) {
     candidates.push_back({Decode(best->best_chromosome, spec_.decoding),

@@ -134,6 +134,7 @@ class Job {
 
  private:
   void AddCandidate(const Candidate& candidate, const std::string& sequence, const Lookup& lookup);
+  void StartStep(JobPhase phase);
   void SortQueue();
 
   JobRow row_;
