@@ -1,9 +1,11 @@
 # worker/backend/: the LIMO backend (pure: motion prior, keyframes, landmark selection, window
 # bundle adjustment), the `limo` evaluator (glue) and the `galimo evaluate` / `bench backend`
-# commands. All Ceres autodiff functors live in optimization.cpp (compile time on 2 cores).
+# commands. All Ceres autodiff functors live in optimization.cpp (compile time on 2 cores); the
+# analytic window residuals in window_costs.cpp.
 
 galimo_add_library(galimo_backend
   SOURCES backend.cpp backend_options.cpp landmark_selection.cpp motion_prior.cpp optimization.cpp
+          window_costs.cpp
   DEPS galimo_params Eigen3::Eigen Ceres::ceres opencv_core opencv_calib3d)
 
 # Glue: the `limo` evaluator (KITTI reader, frontend cache, metrics, timing, logging).

@@ -1,5 +1,6 @@
-// Every Ceres cost functor of the backend (autodiff), the per-frame motion refinement and the
-// trimmed window bundle adjustment. Kept in one translation unit: autodiff instantiation is the
+// The Ceres cost functors of the backend (autodiff; the two most frequent window residuals are
+// analytic, window_costs.hpp), the per-frame motion refinement and the trimmed window bundle
+// adjustment. Kept in one translation unit: autodiff instantiation is the
 // slowest part of the build.
 
 #include "worker/backend/optimization.hpp"
@@ -13,6 +14,8 @@
 #include <ceres/ceres.h>
 #include <ceres/product_manifold.h>
 #include <ceres/rotation.h>
+
+#include "worker/backend/window_costs.hpp"
 
 namespace galimo::backend {
 namespace {
@@ -93,42 +96,6 @@ void CameraCenter(const T* pose, T* center) {
   ceres::UnitQuaternionRotatePoint(q_inverse, pose + 4, center);
   for (int i = 0; i < 3; ++i) center[i] = -center[i];
 }
-
-// limo-original.md 1.6 d: pinhole reprojection; fails when |z| < 0.01 as in the original.
-struct ReprojectionCost {
-  ReprojectionCost(double u, double v, const CameraIntrinsics& k) : u_(u), v_(v), k_(k) {}
-
-  template <class T>
-  bool operator()(const T* pose, const T* p_world, T* residual) const {
-    T p[3];
-    WorldToCamera(pose, p_world, p);
-    if (ceres::abs(p[2]) < T(0.01)) return false;
-    residual[0] = T(k_.fx) * p[0] / p[2] + T(k_.cx) - T(u_);
-    residual[1] = T(k_.fy) * p[1] / p[2] + T(k_.cy) - T(v_);
-    return true;
-  }
-
-  double u_, v_;
-  CameraIntrinsics k_;
-};
-
-// Camera z of the landmark minus the measured depth. Two rows (the second is always 0) so that
-// every residual on a landmark has two rows: Ceres then uses its fixed-size Schur eliminator
-// <2, 3, dynamic> instead of the fully dynamic one (about twice as fast); the cost is unchanged.
-struct DepthCost {
-  explicit DepthCost(double depth_m) : depth_m_(depth_m) {}
-
-  template <class T>
-  bool operator()(const T* pose, const T* p_world, T* residual) const {
-    T p[3];
-    WorldToCamera(pose, p_world, p);
-    residual[0] = p[2] - T(depth_m_);
-    residual[1] = T(0.0);
-    return true;
-  }
-
-  double depth_m_;
-};
 
 // Height of a ground landmark over the KF's local plane: n . p_cam + d (second row 0, see DepthCost).
 struct GroundPlaneCost {
@@ -472,14 +439,13 @@ class WindowProblem {
     double* pose = x_.pose(x_.slot(kf));
     blocks_[kReprojection].push_back(
         {problem_->AddResidualBlock(
-             new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 7, 3>(
-                 new ReprojectionCost(obs.u, obs.v, input_.intrinsics)),
+             new ReprojectionCost(obs.u, obs.v, input_.intrinsics),
              SharedLoss(kReprojection, weight), pose, p),
          id});
     if (obs.depth_kind == DepthKind::kNone || obs.depth_m <= 0.0f) return;
     blocks_[kDepth].push_back(
         {problem_->AddResidualBlock(
-             new ceres::AutoDiffCostFunction<DepthCost, 2, 7, 3>(new DepthCost(obs.depth_m)),
+             new DepthCost(obs.depth_m),
              SharedLoss(kDepth, weight), pose, p),
          id});
   }

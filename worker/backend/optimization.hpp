@@ -1,7 +1,8 @@
 #pragma once
 // The two Ceres problems of the backend (pure, internal): the per-frame motion refinement of the
-// paper's estimator and the trimmed window bundle adjustment. All cost functors are autodiff and
-// live in optimization.cpp only (compile time).
+// paper's estimator and the trimmed window bundle adjustment. The cost functors are autodiff in
+// optimization.cpp (compile time), except the reprojection and depth residuals of the window
+// (analytic, window_costs.hpp: they are almost every residual block).
 
 #include <cstdint>
 #include <vector>
