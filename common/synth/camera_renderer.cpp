@@ -62,7 +62,7 @@ double CameraRenderer::SkyRadiance(const Eigen::Vector3d& dir) const {
 }
 
 double CameraRenderer::PixelRadiance(const RayHit& hit, const Ray& ray, const SceneSnapshot& snapshot,
-                                     RayScratch* scratch) const {
+                                     RayHints* hints) const {
   const double cos_incidence = std::max(std::abs(hit.normal.dot(ray.dir)), 0.02);
   // Footprint of the pixel on the surface: distance x pixel angle, widened by the obliquity
   // (geometric mean of the two footprint axes).
@@ -76,7 +76,7 @@ double CameraRenderer::PixelRadiance(const RayHit& hit, const Ray& ray, const Sc
       Ray shadow;
       shadow.origin = ray.origin + hit.t * ray.dir + 0.03 * hit.normal;
       shadow.dir = world_->sun_dir();
-      if (world_->Occluded(shadow, 120.0, snapshot, scratch)) sun = 0.0;
+      if (world_->Occluded(shadow, 120.0, snapshot, hints)) sun = 0.0;
     }
   }
   const double sky_light = 0.6 + 0.1 * hit.normal.z();
@@ -86,7 +86,8 @@ double CameraRenderer::PixelRadiance(const RayHit& hit, const Ray& ray, const Sc
 }
 
 void CameraRenderer::RenderRow(int row, const Eigen::Isometry3d& T_world_cam, const SceneSnapshot& snapshot,
-                               RayScratch* scratch, std::vector<float>* radiance, CameraFrame* frame) const {
+                               std::vector<float>* radiance, CameraFrame* frame) const {
+  RayHints hints;
   Ray ray;
   ray.origin = T_world_cam.translation();
   const Eigen::Matrix3d R = T_world_cam.linear();
@@ -94,7 +95,7 @@ void CameraRenderer::RenderRow(int row, const Eigen::Isometry3d& T_world_cam, co
     const size_t i = static_cast<size_t>(row) * camera_.width + u;
     const Eigen::Vector3d dir_cam = PixelRay(u, row);
     ray.dir = (R * dir_cam).normalized();
-    const RayHit hit = world_->Raycast(ray, options_.max_range_m, snapshot, scratch);
+    const RayHit hit = world_->Raycast(ray, options_.max_range_m, snapshot, &hints);
     if (hit.sky() || hit.t >= options_.max_range_m) {
       frame->labels[i] = kLabelSky;
       frame->depth[i] = 0;
@@ -104,7 +105,7 @@ void CameraRenderer::RenderRow(int row, const Eigen::Isometry3d& T_world_cam, co
     frame->labels[i] = hit.label;
     const double z = hit.t * dir_cam.z();
     frame->depth[i] = static_cast<std::uint16_t>(std::clamp(std::lround(z * 256.0), 1L, 65535L));
-    (*radiance)[i] = static_cast<float>(PixelRadiance(hit, ray, snapshot, scratch));
+    (*radiance)[i] = static_cast<float>(PixelRadiance(hit, ray, snapshot, &hints));
   }
 }
 
@@ -142,10 +143,8 @@ CameraFrame CameraRenderer::Render(const Eigen::Isometry3d& T_world_cam, const S
   frame.labels.resize(n);
   frame.depth.resize(n);
   std::vector<float> radiance(n);
-  std::vector<RayScratch> scratch(options_.threads);
-  for (RayScratch& s : scratch) s = world_->MakeScratch();
-  ParallelFor(camera_.height, options_.threads, 4, [&](int row, int k) {
-    RenderRow(row, T_world_cam, snapshot, &scratch[k], &radiance, &frame);
+  ParallelFor(camera_.height, options_.threads, 4, [&](int row, int) {
+    RenderRow(row, T_world_cam, snapshot, &radiance, &frame);
   });
   ParallelFor(camera_.height, options_.threads, 16, [&](int row, int) {
     FinishRow(row, radiance, exposure, noise_seed, &frame);

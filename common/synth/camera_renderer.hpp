@@ -60,10 +60,10 @@ class CameraRenderer {
 
  private:
   double PixelRadiance(const RayHit& hit, const Ray& ray, const SceneSnapshot& snapshot,
-                       RayScratch* scratch) const;
+                       RayHints* hints) const;
   double SkyRadiance(const Eigen::Vector3d& dir_world) const;
   void RenderRow(int row, const Eigen::Isometry3d& T_world_cam, const SceneSnapshot& snapshot,
-                 RayScratch* scratch, std::vector<float>* radiance, CameraFrame* frame) const;
+                 std::vector<float>* radiance, CameraFrame* frame) const;
   void FinishRow(int row, const std::vector<float>& radiance, double exposure,
                  std::uint64_t noise_seed, CameraFrame* frame) const;
 

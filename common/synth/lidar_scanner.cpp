@@ -44,7 +44,8 @@ LidarScanner::LidarScanner(const World& world, const LidarOptions& options)
 
 void LidarScanner::ScanRing(int ring, const std::vector<Eigen::Isometry3d>& poses,
                             const std::vector<SceneSnapshot>& snapshots, std::uint64_t noise_seed,
-                            RayScratch* scratch, LidarSweep* out) const {
+                            LidarSweep* out) const {
+  RayHints hints;
   Rng rng(Rng::DeriveSeed(noise_seed, 5000 + ring));
   const double ce = std::cos(elevations_rad_[ring]), se = std::sin(elevations_rad_[ring]);
   const int n = options_.azimuth_steps;
@@ -55,7 +56,7 @@ void LidarScanner::ScanRing(int ring, const std::vector<Eigen::Isometry3d>& pose
     Ray ray;
     ray.origin = T.translation();
     ray.dir = T.linear() * dir_velo;
-    const RayHit hit = world_->Raycast(ray, options_.max_range_m, snap, scratch);
+    const RayHit hit = world_->Raycast(ray, options_.max_range_m, snap, &hints);
     const double noise = rng.Normal(), lost = rng.Uniform();
     if (hit.sky() || hit.t < options_.min_range_m || hit.t >= options_.max_range_m) continue;
     const double cos_incidence = std::max(std::abs(hit.normal.dot(ray.dir)), 0.05);
@@ -92,10 +93,8 @@ LidarSweep LidarScanner::Scan(const VehicleMotion& motion, double t_s, std::uint
     snapshots.push_back(world_->Snapshot(t_s, motion.RouteS(t_s), center, options_.max_range_m));
   }
   std::vector<LidarSweep> rings(64);
-  std::vector<RayScratch> scratch(options_.threads);
-  for (RayScratch& s : scratch) s = world_->MakeScratch();
-  ParallelFor(64, options_.threads, 1, [&](int ring, int k) {
-    ScanRing(ring, poses, snapshots, noise_seed, &scratch[k], &rings[ring]);
+  ParallelFor(64, options_.threads, 1, [&](int ring, int) {
+    ScanRing(ring, poses, snapshots, noise_seed, &rings[ring]);
   });
   LidarSweep sweep;
   for (const LidarSweep& r : rings) {

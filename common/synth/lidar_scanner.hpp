@@ -49,7 +49,7 @@ class LidarScanner {
  private:
   void ScanRing(int ring, const std::vector<Eigen::Isometry3d>& poses,
                 const std::vector<SceneSnapshot>& snapshots, std::uint64_t noise_seed,
-                RayScratch* scratch, LidarSweep* out) const;
+                LidarSweep* out) const;
 
   const World* world_;
   LidarOptions options_;

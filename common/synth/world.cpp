@@ -6,15 +6,8 @@
 namespace galimo::synth {
 namespace {
 
-// Clips the parametric interval [t0, t1] of o + t d to the slab [0, n] (grid units).
-bool ClipSlab(double o, double d, int n, double* t0, double* t1) {
-  if (std::abs(d) < 1e-15) return o >= 0.0 && o <= n;
-  double a = (0.0 - o) / d, b = (n - o) / d;
-  if (a > b) std::swap(a, b);
-  *t0 = std::max(*t0, a);
-  *t1 = std::min(*t1, b);
-  return *t0 < *t1;
-}
+// Bound of Sway() along x and y [m].
+constexpr double kMaxSwayM = 0.05;
 
 // Cheap rejection against a bounding sphere before the exact test.
 bool MissesSphere(const Ray& ray, const Eigen::Vector4d& sphere, double t_max) {
@@ -59,57 +52,18 @@ World::World(RoadNetwork roads, RoadProfile profile, MotionOptions motion, std::
 }
 
 void World::Finalize() {
-  Eigen::Vector2d lo(1e18, 1e18), hi(-1e18, -1e18);
-  z_max_ = 0.0;
   swaying_.clear();
+  std::vector<Aabb> boxes;
+  boxes.reserve(statics_.size());
   for (size_t i = 0; i < statics_.size(); ++i) {
     Primitive& p = statics_[i];
     if (p.sways) {
       p.sway_slot = static_cast<std::uint32_t>(swaying_.size());
       swaying_.push_back(static_cast<std::uint32_t>(i));
     }
-    const double r = p.BoundingRadiusXY() + (p.sways ? 0.1 : 0.0);
-    lo = lo.cwiseMin(p.center.head<2>() - Eigen::Vector2d::Constant(r));
-    hi = hi.cwiseMax(p.center.head<2>() + Eigen::Vector2d::Constant(r));
-    z_max_ = std::max(z_max_, p.center.z() + p.half.z() + 0.1);
+    boxes.push_back(BoundingBox(p, p.sways ? kMaxSwayM : 0.0));
   }
-  if (statics_.empty()) lo = hi = Eigen::Vector2d::Zero();
-  grid_min_ = lo - Eigen::Vector2d::Constant(1.0);
-  nx_ = static_cast<int>((hi.x() - grid_min_.x()) / kCellM) + 2;
-  ny_ = static_cast<int>((hi.y() - grid_min_.y()) / kCellM) + 2;
-  std::vector<std::vector<std::uint32_t>> cells(static_cast<size_t>(nx_) * ny_);
-  cell_z_max_.assign(cells.size(), -1e9f);
-  for (size_t i = 0; i < statics_.size(); ++i) {
-    const Primitive& p = statics_[i];
-    const double r = p.BoundingRadiusXY() + (p.sways ? 0.1 : 0.0);
-    const int x0 = static_cast<int>((p.center.x() - r - grid_min_.x()) / kCellM);
-    const int x1 = static_cast<int>((p.center.x() + r - grid_min_.x()) / kCellM);
-    const int y0 = static_cast<int>((p.center.y() - r - grid_min_.y()) / kCellM);
-    const int y1 = static_cast<int>((p.center.y() + r - grid_min_.y()) / kCellM);
-    for (int y = y0; y <= y1; ++y) {
-      for (int x = x0; x <= x1; ++x) {
-        const size_t c = static_cast<size_t>(y) * nx_ + x;
-        cells[c].push_back(static_cast<std::uint32_t>(i));
-        cell_z_max_[c] = std::max(cell_z_max_[c], static_cast<float>(p.center.z() + p.half.z() + 0.1));
-      }
-    }
-  }
-  cell_begin_.assign(1, 0);
-  for (const auto& cell : cells) {
-    for (std::uint32_t id : cell) {
-      const Primitive& p = statics_[id];
-      const float radius = static_cast<float>(p.half.norm() + (p.sways ? 0.1 : 0.0) + 0.01);
-      cell_items_.push_back({static_cast<float>(p.center.x()), static_cast<float>(p.center.y()),
-                             static_cast<float>(p.center.z()), radius, id});
-    }
-    cell_begin_.push_back(static_cast<std::uint32_t>(cell_items_.size()));
-  }
-}
-
-RayScratch World::MakeScratch() const {
-  RayScratch scratch;
-  scratch.stamp.assign(statics_.size(), 0);
-  return scratch;
+  bvh_ = Bvh(boxes);
 }
 
 Eigen::Vector3d World::Sway(const Primitive& p, double t) const {
@@ -180,70 +134,22 @@ bool World::TestDynamic(const Ray& ray, const SceneSnapshot& snap, bool any_hit,
   return found;
 }
 
-bool World::TestCell(int cell, const Ray& ray, const SceneSnapshot& snap, RayScratch* scratch,
-                     bool any_hit, RayHit* best) const {
-  bool found = false;
+std::uint32_t World::TestStatic(const Ray& ray, const SceneSnapshot& snap, bool any_hit,
+                               std::uint32_t hint, RayHit* best) const {
+  std::uint32_t found = RayHints::kNone;
   SurfaceHit hit;
-  for (std::uint32_t k = cell_begin_[cell]; k < cell_begin_[cell + 1]; ++k) {
-    // Mailbox first: an object met in an earlier cell was tested (or rejected) for good, since
-    // best->t only shrinks.
-    const CellItem& item = cell_items_[k];
-    const std::uint32_t id = item.id;
-    if (scratch->stamp[id] == scratch->ray_id) continue;
-    scratch->stamp[id] = scratch->ray_id;
-    if (MissesSphere(ray, Eigen::Vector4d(item.x, item.y, item.z, item.radius), best->t)) continue;
+  double t_max = best->t;
+  auto test = [&](std::uint32_t id, double* t) {
     const Primitive& p = statics_[id];
     const Eigen::Vector3d offset = p.sways ? snap.sway[p.sway_slot] : Eigen::Vector3d::Zero();
-    if (IntersectPrimitive(p, offset, ray, best->t, &hit)) {
-      SetHit(p, hit, best);
-      found = true;
-      if (any_hit) return true;
-    }
-  }
-  return found;
-}
-
-// Amanatides-Woo walk through the grid cells the ray crosses, nearest first.
-bool World::Walk(const Ray& ray, double t_end, const SceneSnapshot& snap, RayScratch* scratch,
-                 bool any_hit, RayHit* best) const {
-  if (++scratch->ray_id == 0) {
-    std::fill(scratch->stamp.begin(), scratch->stamp.end(), 0);
-    scratch->ray_id = 1;
-  }
-  const double ox = (ray.origin.x() - grid_min_.x()) / kCellM, oy = (ray.origin.y() - grid_min_.y()) / kCellM;
-  const double dx = ray.dir.x() / kCellM, dy = ray.dir.y() / kCellM;
-  double t0 = 0.0, t1 = t_end;
-  if (!ClipSlab(ox, dx, nx_, &t0, &t1) || !ClipSlab(oy, dy, ny_, &t0, &t1)) return false;
-  int cx = std::clamp(static_cast<int>(std::floor(ox + t0 * dx)), 0, nx_ - 1);
-  int cy = std::clamp(static_cast<int>(std::floor(oy + t0 * dy)), 0, ny_ - 1);
-  const int sx = dx > 0.0 ? 1 : -1, sy = dy > 0.0 ? 1 : -1;
-  const double tdx = dx != 0.0 ? 1.0 / std::abs(dx) : kNoHit, tdy = dy != 0.0 ? 1.0 / std::abs(dy) : kNoHit;
-  double tmx = dx != 0.0 ? ((cx + (dx > 0.0 ? 1 : 0)) - ox) / dx : kNoHit;
-  double tmy = dy != 0.0 ? ((cy + (dy > 0.0 ? 1 : 0)) - oy) / dy : kNoHit;
-  double t_cell = t0;
-  bool found = false;
-  while (t_cell < t1 && t_cell < best->t) {
-    const int cell = cy * nx_ + cx;
-    const double t_exit = std::min({tmx, tmy, t1});
-    const double z_low = ray.origin.z() + ray.dir.z() * (ray.dir.z() > 0.0 ? t_cell : t_exit);
-    if (z_low <= cell_z_max_[cell] && cell_begin_[cell] != cell_begin_[cell + 1]) {
-      if (TestCell(cell, ray, snap, scratch, any_hit, best)) {
-        found = true;
-        if (any_hit) return true;
-      }
-    }
-    if (tmx < tmy) {
-      cx += sx;
-      t_cell = tmx;
-      tmx += tdx;
-      if (cx < 0 || cx >= nx_) break;
-    } else {
-      cy += sy;
-      t_cell = tmy;
-      tmy += tdy;
-      if (cy < 0 || cy >= ny_) break;
-    }
-  }
+    if (!IntersectPrimitive(p, offset, ray, *t, &hit)) return false;
+    SetHit(p, hit, best);
+    *t = hit.t;
+    found = id;
+    return any_hit;
+  };
+  if (hint != RayHints::kNone && test(hint, &t_max)) return found;
+  bvh_.Traverse(ray, &t_max, test);
   return found;
 }
 
@@ -272,15 +178,14 @@ RayHit World::GroundAt(const Eigen::Vector3d& p) const {
   return g;
 }
 
-RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap,
-                      RayScratch* scratch) const {
+RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap, RayHints* hints) const {
   const double t_ground = ray.dir.z() < -1e-12 ? -ray.origin.z() / ray.dir.z() : kNoHit;
   RayHit best;
   best.t = std::min(t_max, t_ground);
   bool found = TestDynamic(ray, snap, false, &best);
-  double t_walk = best.t;
-  if (ray.dir.z() > 1e-12) t_walk = std::min(t_walk, (z_max_ - ray.origin.z()) / ray.dir.z());
-  found = Walk(ray, t_walk, snap, scratch, false, &best) || found;
+  const std::uint32_t nearest = TestStatic(ray, snap, false, hints->nearest, &best);
+  if (nearest != RayHints::kNone) hints->nearest = nearest;
+  found = found || nearest != RayHints::kNone;
   if (found) return best;
   if (t_ground < t_max) {
     RayHit g = GroundAt(ray.origin + t_ground * ray.dir);
@@ -290,14 +195,14 @@ RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap,
   return RayHit{};
 }
 
-bool World::Occluded(const Ray& ray, double t_max, const SceneSnapshot& snap,
-                     RayScratch* scratch) const {
+bool World::Occluded(const Ray& ray, double t_max, const SceneSnapshot& snap, RayHints* hints) const {
   RayHit best;
   best.t = t_max;
   if (TestDynamic(ray, snap, true, &best)) return true;
-  double t_walk = t_max;
-  if (ray.dir.z() > 1e-12) t_walk = std::min(t_walk, (z_max_ - ray.origin.z()) / ray.dir.z());
-  return Walk(ray, t_walk, snap, scratch, true, &best);
+  const std::uint32_t occluder = TestStatic(ray, snap, true, hints->occluder, &best);
+  if (occluder == RayHints::kNone) return false;
+  hints->occluder = occluder;
+  return true;
 }
 
 }  // namespace galimo::synth

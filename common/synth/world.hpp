@@ -2,10 +2,9 @@
 // A synthetic street world (pure): a road network, static objects along it, vehicles that drive
 // on their own and a sun; plus the ray caster the camera and the LIDAR share.
 //
-// Acceleration: static primitives sit in a uniform 2D grid over the ground plane (CSR cells with
-// the highest object top per cell); a ray walks the grid cells it crosses (Amanatides-Woo) and
-// stops at the first cell beyond its nearest hit, at the ground, or once it is above every object.
-// Moving vehicles are posed per time into a SceneSnapshot, culled to the sensor's surroundings.
+// Acceleration: static primitives sit in a bounding volume hierarchy (bvh.hpp), traversed nearest
+// first; the ground (z = 0) bounds every downward ray before the traversal starts. Moving vehicles
+// are posed per time into a SceneSnapshot, culled to the sensor's surroundings.
 
 #include <cstdint>
 #include <memory>
@@ -14,6 +13,7 @@
 
 #include <Eigen/Core>
 
+#include "common/synth/bvh.hpp"
 #include "common/synth/road_network.hpp"
 #include "common/synth/scene.hpp"
 #include "common/synth/textures.hpp"
@@ -56,10 +56,14 @@ struct RayHit {
   bool sky() const { return t == kNoHit; }
 };
 
-// Per-thread scratch memory of the ray caster (mailboxes against testing an object twice).
-struct RayScratch {
-  std::vector<std::uint32_t> stamp;
-  std::uint32_t ray_id = 0;
+// What the previous ray of a sweep (an image row, a LIDAR ring) met. Neighbouring rays mostly meet
+// the same object, and testing it first bounds the traversal at once. Results do not depend on the
+// hints (but for exact ties between two surfaces); start new hints for every row or ring anyway, so
+// not even a tie depends on how rows are dealt to threads.
+struct RayHints {
+  static constexpr std::uint32_t kNone = ~0u;
+  std::uint32_t nearest = kNone;   // static primitive of the previous nearest hit
+  std::uint32_t occluder = kNone;  // static primitive that blocked the previous shadow ray
 };
 
 class World {
@@ -76,13 +80,10 @@ class World {
 
   SceneSnapshot Snapshot(double t_s, double ego_s_m, const Eigen::Vector3d& center,
                          double radius_m) const;
-  RayScratch MakeScratch() const;
   // Nearest hit for t in (0, t_max); the ground (z = 0) is hit if nothing is nearer.
-  RayHit Raycast(const Ray& ray, double t_max, const SceneSnapshot& snapshot,
-                 RayScratch* scratch) const;
+  RayHit Raycast(const Ray& ray, double t_max, const SceneSnapshot& snapshot, RayHints* hints) const;
   // True if anything blocks the ray before t_max (shadow rays; the ground does not count).
-  bool Occluded(const Ray& ray, double t_max, const SceneSnapshot& snapshot,
-                RayScratch* scratch) const;
+  bool Occluded(const Ray& ray, double t_max, const SceneSnapshot& snapshot, RayHints* hints) const;
   // Ground label and surface point at a world position on z = 0.
   RayHit GroundAt(const Eigen::Vector3d& p) const;
 
@@ -93,12 +94,10 @@ class World {
   void Finalize();  // builds the grid; call once after the last AddStatic
 
  private:
-  struct Traversal;
-  bool Walk(const Ray& ray, double t_end, const SceneSnapshot& snapshot, RayScratch* scratch,
-            bool any_hit, RayHit* best) const;
   bool TestDynamic(const Ray& ray, const SceneSnapshot& snapshot, bool any_hit, RayHit* best) const;
-  bool TestCell(int cell, const Ray& ray, const SceneSnapshot& snapshot, RayScratch* scratch,
-                bool any_hit, RayHit* best) const;
+  // Tests `hint` (a static primitive or RayHints::kNone) first; returns the primitive hit or kNone.
+  std::uint32_t TestStatic(const Ray& ray, const SceneSnapshot& snapshot, bool any_hit,
+                           std::uint32_t hint, RayHit* best) const;
   void SetHit(const Primitive& p, const SurfaceHit& hit, RayHit* best) const;
   Eigen::Vector3d Sway(const Primitive& p, double time_s) const;
   Primitive PoseMoverPart(const Primitive& part, const Eigen::Vector2d& xy, double heading) const;
@@ -112,20 +111,7 @@ class World {
   std::vector<Primitive> statics_;
   std::vector<std::uint32_t> swaying_;  // indices of swaying statics, by sway_slot
   std::vector<Mover> movers_;
-  // Grid over the ground plane.
-  static constexpr double kCellM = 4.0;
-  Eigen::Vector2d grid_min_ = Eigen::Vector2d::Zero();
-  int nx_ = 0, ny_ = 0;
-  double z_max_ = 0.0;  // highest object top [m]
-  std::vector<std::uint32_t> cell_begin_;
-  // A cell's objects with their bounding spheres inline (sway included), so the cheap sphere
-  // rejection reads contiguous memory.
-  struct CellItem {
-    float x, y, z, radius;
-    std::uint32_t id;
-  };
-  std::vector<CellItem> cell_items_;
-  std::vector<float> cell_z_max_;
+  Bvh bvh_;
 };
 
 }  // namespace galimo::synth

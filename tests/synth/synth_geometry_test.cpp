@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include "common/random.hpp"
+#include "common/synth/bvh.hpp"
 #include "common/synth/lidar_scanner.hpp"
 #include "common/synth/road_network.hpp"
 #include "common/synth/scene.hpp"
@@ -58,6 +60,74 @@ TEST(Intersect, CylinderSideAndTopAndEllipsoid) {
   // Displaced by a sway offset, the surface moves with it.
   ASSERT_TRUE(IntersectPrimitive(crown, Eigen::Vector3d(0, 0.05, 0), MakeRay({0, 0, 3}, {0, 1, 0}), 100.0, &hit));
   EXPECT_NEAR(hit.t, 7.05, 1e-9);
+}
+
+// A random street-sized scene of boxes, cylinders and ellipsoids with random yaws, 1 km from the
+// origin (where float slab tests lose precision).
+std::vector<Primitive> RandomPrimitives(Rng& rng, int n) {
+  std::vector<Primitive> primitives(n);
+  for (Primitive& p : primitives) {
+    p.shape = static_cast<Shape>(rng.UniformIndex(3));
+    p.center = {1000.0 + rng.Uniform(-40.0, 40.0), rng.Uniform(-40.0, 40.0), rng.Uniform(0.0, 10.0)};
+    p.half = {rng.Uniform(0.05, 4.0), rng.Uniform(0.05, 4.0), rng.Uniform(0.05, 5.0)};
+    if (p.shape == Shape::kCylinder) p.half.y() = p.half.x();
+    p.SetYaw(rng.Uniform(-M_PI, M_PI));
+  }
+  return primitives;
+}
+
+TEST(Bvh, FindsTheSameNearestAndAnyHitAsTestingEveryPrimitive) {
+  Rng rng(11);
+  const std::vector<Primitive> primitives = RandomPrimitives(rng, 300);
+  std::vector<Aabb> boxes;
+  for (const Primitive& p : primitives) boxes.push_back(BoundingBox(p, 0.0));
+  const Bvh bvh(boxes);
+  EXPECT_LT(bvh.num_nodes(), 2 * primitives.size());
+  int hits = 0;
+  for (int k = 0; k < 3000; ++k) {
+    Ray ray;
+    ray.origin = {1000.0 + rng.Uniform(-50.0, 50.0), rng.Uniform(-50.0, 50.0), rng.Uniform(0.0, 12.0)};
+    ray.dir = Eigen::Vector3d(rng.Normal(), rng.Normal(), 0.3 * rng.Normal()).normalized();
+    if (k % 10 == 0) ray.dir = Eigen::Vector3d(1.0, 0.0, 0.0);  // axis-parallel rays too
+    double brute_t = kNoHit;
+    SurfaceHit hit;
+    for (const Primitive& p : primitives) {
+      if (IntersectPrimitive(p, Eigen::Vector3d::Zero(), ray, brute_t, &hit)) brute_t = hit.t;
+    }
+    double bvh_t = kNoHit;
+    bvh.Traverse(ray, &bvh_t, [&](std::uint32_t id, double* t) {
+      if (IntersectPrimitive(primitives[id], Eigen::Vector3d::Zero(), ray, *t, &hit)) *t = hit.t;
+      return false;
+    });
+    ASSERT_EQ(bvh_t, brute_t) << "ray " << k;
+    bool any = false;
+    double t_any = 30.0;
+    bvh.Traverse(ray, &t_any, [&](std::uint32_t id, double* t) {
+      return any = IntersectPrimitive(primitives[id], Eigen::Vector3d::Zero(), ray, *t, &hit);
+    });
+    ASSERT_EQ(any, brute_t < 30.0) << "ray " << k;
+    hits += brute_t < kNoHit;
+  }
+  EXPECT_GT(hits, 1000);  // the test sees hits and misses
+  EXPECT_LT(hits, 2900);
+}
+
+TEST(World, RaycastDoesNotDependOnTheHints) {
+  const auto world = World::Build(Scenario::kUrban, 3, 300.0);
+  const SceneSnapshot snap = world->Snapshot(1.0, 130.0, Eigen::Vector3d(130, 0, 0), 250.0);
+  Rng rng(5);
+  RayHints carried;
+  for (int k = 0; k < 2000; ++k) {
+    Ray ray;
+    ray.origin = {rng.Uniform(100.0, 200.0), rng.Uniform(-3.0, 3.0), 1.65};
+    ray.dir = Eigen::Vector3d(rng.Normal(), rng.Normal(), 0.3 * rng.Normal()).normalized();
+    RayHints fresh;
+    const RayHit a = world->Raycast(ray, 250.0, snap, &carried), b = world->Raycast(ray, 250.0, snap, &fresh);
+    ASSERT_EQ(a.t, b.t) << "ray " << k;
+    ASSERT_EQ(a.label, b.label) << "ray " << k;
+    ray.dir = world->sun_dir();
+    ASSERT_EQ(world->Occluded(ray, 120.0, snap, &carried), world->Occluded(ray, 120.0, snap, &fresh)) << "ray " << k;
+  }
 }
 
 TEST(RoadNetwork, ProjectionInvertsPointAtOnLinesAndArcs) {

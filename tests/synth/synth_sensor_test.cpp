@@ -73,7 +73,7 @@ TEST_F(UrbanFrame, DepthEqualsTheRayDistanceToTheScene) {
   const double t = generator_->times_s()[kFrame];
   const World& world = generator_->world();
   const SceneSnapshot snap = world.Snapshot(t, generator_->motion().RouteS(t), T.translation(), 250.0);
-  RayScratch scratch = world.MakeScratch();
+  RayHints hints;
   const PinholeCamera& cam = generator_->camera();
   int checked = 0;
   for (int v = 3; v < cam.height; v += 37) {
@@ -82,7 +82,7 @@ TEST_F(UrbanFrame, DepthEqualsTheRayDistanceToTheScene) {
       Ray ray;
       ray.origin = T.translation();
       ray.dir = (T.linear() * d_cam).normalized();
-      const RayHit hit = world.Raycast(ray, 250.0, snap, &scratch);
+      const RayHit hit = world.Raycast(ray, 250.0, snap, &hints);
       if (hit.sky() || hit.t >= 250.0) {
         EXPECT_EQ(DepthAt(u, v), 0.0);
         continue;
