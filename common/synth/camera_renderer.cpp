@@ -29,7 +29,6 @@ bool CameraOptions::IsValid(std::string* why) const {
   if (!(read_noise_dn >= 0.0 && read_noise_dn <= 10.0)) return fail("read_noise_dn not in [0, 10]");
   if (!(shot_noise >= 0.0 && shot_noise <= 0.2)) return fail("shot_noise not in [0, 0.2]");
   if (!(blur >= 0.0 && blur <= 1.0)) return fail("blur not in [0, 1]");
-  if (threads < 1 || threads > 64) return fail("threads not in [1, 64]");
   return true;
 }
 
@@ -134,7 +133,7 @@ void CameraRenderer::FinishRow(int row, const std::vector<float>& radiance, doub
 }
 
 CameraFrame CameraRenderer::Render(const Eigen::Isometry3d& T_world_cam, const SceneSnapshot& snapshot,
-                                   double exposure, std::uint64_t noise_seed) const {
+                                   double exposure, std::uint64_t noise_seed, int threads) const {
   CameraFrame frame;
   frame.width = camera_.width;
   frame.height = camera_.height;
@@ -143,10 +142,10 @@ CameraFrame CameraRenderer::Render(const Eigen::Isometry3d& T_world_cam, const S
   frame.labels.resize(n);
   frame.depth.resize(n);
   std::vector<float> radiance(n);
-  ParallelFor(camera_.height, options_.threads, 4, [&](int row, int) {
+  ParallelFor(camera_.height, threads, 4, [&](int row) {
     RenderRow(row, T_world_cam, snapshot, &radiance, &frame);
   });
-  ParallelFor(camera_.height, options_.threads, 16, [&](int row, int) {
+  ParallelFor(camera_.height, threads, 16, [&](int row) {
     FinishRow(row, radiance, exposure, noise_seed, &frame);
   });
   return frame;

@@ -34,7 +34,6 @@ struct CameraOptions {
   double shot_noise = 0.015;     // variance per grey level (photon noise), [0, 0.2]
   double blur = 0.5;             // weight of the 3x3 binomial blur (0 = sharp), [0, 1]
   bool shadows = true;           // cast shadow rays to the sun
-  int threads = 2;               // [1, 64]; the output does not depend on it
 
   bool IsValid(std::string* why) const;
 };
@@ -51,9 +50,10 @@ class CameraRenderer {
  public:
   CameraRenderer(const World& world, const PinholeCamera& camera, const CameraOptions& options);
 
-  // exposure: the frame's gain (1 = nominal); noise_seed: the frame's sensor-noise stream.
+  // exposure: the frame's gain (1 = nominal); noise_seed: the frame's sensor-noise stream;
+  // threads >= 1 render rows in parallel (the frame does not depend on it).
   CameraFrame Render(const Eigen::Isometry3d& T_world_cam, const SceneSnapshot& snapshot,
-                     double exposure, std::uint64_t noise_seed) const;
+                     double exposure, std::uint64_t noise_seed, int threads) const;
 
   // Unit ray of pixel (u, v) in the camera frame (x right, y down, z forward).
   Eigen::Vector3d PixelRay(double u, double v) const;

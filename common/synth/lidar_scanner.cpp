@@ -27,7 +27,6 @@ bool LidarOptions::IsValid(std::string* why) const {
   if (!(period_s > 0.0)) return fail("period_s must be > 0");
   if (!(dropout >= 0.0 && dropout <= 0.5)) return fail("dropout not in [0, 0.5]");
   if (snapshots < 1 || snapshots > 256) return fail("snapshots not in [1, 256]");
-  if (threads < 1 || threads > 64) return fail("threads not in [1, 64]");
   return true;
 }
 
@@ -75,7 +74,8 @@ void LidarScanner::ScanRing(int ring, const std::vector<Eigen::Isometry3d>& pose
   }
 }
 
-LidarSweep LidarScanner::Scan(const VehicleMotion& motion, double t_s, std::uint64_t noise_seed) const {
+LidarSweep LidarScanner::Scan(const VehicleMotion& motion, double t_s, std::uint64_t noise_seed,
+                              int threads) const {
   const int n = options_.azimuth_steps;
   std::vector<Eigen::Isometry3d> poses;
   std::vector<SceneSnapshot> snapshots;
@@ -93,7 +93,7 @@ LidarSweep LidarScanner::Scan(const VehicleMotion& motion, double t_s, std::uint
     snapshots.push_back(world_->Snapshot(t_s, motion.RouteS(t_s), center, options_.max_range_m));
   }
   std::vector<LidarSweep> rings(64);
-  ParallelFor(64, options_.threads, 1, [&](int ring, int) {
+  ParallelFor(64, threads, 1, [&](int ring) {
     ScanRing(ring, poses, snapshots, noise_seed, &rings[ring]);
   });
   LidarSweep sweep;

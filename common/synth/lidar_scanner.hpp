@@ -28,7 +28,6 @@ struct LidarOptions {
   double dropout = 0.06;          // base probability of a lost return, [0, 0.5] (KITTI ~120k points)
   bool skew = true;               // false: every firing at the frame time
   int snapshots = 16;             // moving-object poses per sweep when skewed, [1, 256]
-  int threads = 2;                // [1, 64]; the output does not depend on it
 
   bool IsValid(std::string* why) const;
 };
@@ -43,8 +42,9 @@ class LidarScanner {
  public:
   LidarScanner(const World& world, const LidarOptions& options);
 
-  // The sweep centred on frame time t_s; noise_seed: the frame's noise stream.
-  LidarSweep Scan(const VehicleMotion& motion, double t_s, std::uint64_t noise_seed) const;
+  // The sweep centred on frame time t_s; noise_seed: the frame's noise stream. threads >= 1 scan
+  // rings in parallel; the sweep does not depend on it.
+  LidarSweep Scan(const VehicleMotion& motion, double t_s, std::uint64_t noise_seed, int threads) const;
 
  private:
   void ScanRing(int ring, const std::vector<Eigen::Isometry3d>& poses,

@@ -1,7 +1,6 @@
 #pragma once
 // Fixed-partition parallel loop (pure): item i always runs the same code whatever the thread
-// count, so results do not depend on it. Items are dealt round-robin in blocks for load balance;
-// fn(item, thread_index) may use per-thread scratch memory indexed by thread_index.
+// count, so results do not depend on it. Items are dealt round-robin in blocks for load balance.
 
 #include <algorithm>
 #include <thread>
@@ -14,7 +13,7 @@ void ParallelFor(int num_items, int threads, int block, Fn&& fn) {
   threads = std::max(1, std::min(threads, (num_items + block - 1) / block));
   auto worker = [&](int k) {
     for (int start = k * block; start < num_items; start += threads * block) {
-      for (int i = start; i < std::min(num_items, start + block); ++i) fn(i, k);
+      for (int i = start; i < std::min(num_items, start + block); ++i) fn(i);
     }
   };
   if (threads == 1) {

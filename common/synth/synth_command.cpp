@@ -43,10 +43,10 @@ std::string ToOptions(const SynthCliOptions& cli, synth::SynthOptions* out) {
     return "--lidar-skew: expected on or off, got '" + cli.lidar_skew + "'";
   }
   if (cli.frames < 0 || cli.frames == 1) return "--frames: must be >= 2 (got " + std::to_string(cli.frames) + ")";
+  if (cli.threads < 1 || cli.threads > 64) return "--threads: must be in [1, 64] (got " + std::to_string(cli.threads) + ")";
   out->frames = cli.frames;
   out->seed = cli.seed;
   out->lidar_skew = cli.lidar_skew == "on";
-  out->threads = cli.threads;
   std::string why;
   if (!out->IsValid(&why)) return why;
   return "";
@@ -93,6 +93,7 @@ int RunSynth(const SynthCliOptions& cli) {
   synth::WriteOptions write;
   write.root = cli.out;
   write.sequence = cli.sequence;
+  write.threads = cli.threads;
   write.progress = ProgressPrinter(generator.num_frames() >= 20);
   const StatusOr<synth::WriteSummary> summary = synth::WriteSequence(generator, write);
   if (!summary.ok()) return Fail("synth", summary.message(), kExitFailure);
@@ -125,7 +126,7 @@ void AddCommonOptions(CLI::App* cmd, SynthCliOptions* opt) {
   cmd->add_option("--scenario", opt->scenario, "urban | highway | suburban (default urban)");
   cmd->add_option("--frames", opt->frames, "number of frames, >= 2 (default: the scenario's)");
   cmd->add_option("--seed", opt->seed, "world, drive and noise seed (default 1)");
-  cmd->add_option("--threads", opt->threads, "render threads, 1..64 (default 2; output does not depend on it)");
+  cmd->add_option("--threads", opt->threads, "frames rendered at once, 1..64 (default 2; output does not depend on it)");
   cmd->add_option("--lidar-skew", opt->lidar_skew, "on | off: skew the sweep by the car's motion (default on)");
   cmd->add_flag("--json", opt->json, "print a JSON summary on stdout");
 }
@@ -134,15 +135,15 @@ struct BenchResult {
   double camera_ms = 0.0, lidar_ms = 0.0;
 };
 
-// Per-stage times of a few frames, for finding where the time goes.
-BenchResult StageTimes(const synth::SequenceGenerator& g) {
+// Per-stage times of a few frames, each rendered by `threads` threads, for finding where the time goes.
+BenchResult StageTimes(const synth::SequenceGenerator& g, int threads) {
   BenchResult r;
   const int n = std::min(3, g.num_frames());
   for (int i = 0; i < n; ++i) {
     auto t0 = std::chrono::steady_clock::now();
-    const synth::CameraFrame camera = g.RenderCamera(i);
+    const synth::CameraFrame camera = g.RenderCamera(i, threads);
     auto t1 = std::chrono::steady_clock::now();
-    const synth::LidarSweep lidar = g.ScanLidar(i);
+    const synth::LidarSweep lidar = g.ScanLidar(i, threads);
     auto t2 = std::chrono::steady_clock::now();
     r.camera_ms += std::chrono::duration<double, std::milli>(t1 - t0).count() / n;
     r.lidar_ms += std::chrono::duration<double, std::milli>(t2 - t1).count() / n;
@@ -161,13 +162,14 @@ int RunBench(const SynthCliOptions& cli) {
   synth::WriteOptions write;
   write.root = root;
   write.corner_samples = std::min(5, generator.num_frames());
+  write.threads = cli.threads;
   const double cpu_start = synth::ProcessCpuSeconds();
   const StatusOr<synth::WriteSummary> summary = synth::WriteSequence(generator, write);
   const double cpu_s = synth::ProcessCpuSeconds() - cpu_start;
   std::error_code ec;
   fs::remove_all(root, ec);
   if (!summary.ok()) return Fail("bench synth", summary.message(), kExitFailure);
-  const BenchResult stages = StageTimes(generator);
+  const BenchResult stages = StageTimes(generator, cli.threads);
   nlohmann::json j = SummaryJson(*summary);
   j["scenario"] = cli.scenario;
   j["threads"] = cli.threads;

@@ -43,10 +43,6 @@ bool SynthOptions::IsValid(std::string* why) const {
     if (why) *why = "frames must be <= 100000";
     return false;
   }
-  if (threads < 1 || threads > 64) {
-    if (why) *why = "threads must be in [1, 64]";
-    return false;
-  }
   std::string sub;
   if (!camera.IsValid(&sub)) {
     if (why) *why = "camera." + sub;
@@ -64,8 +60,6 @@ int SynthOptions::num_frames() const { return frames > 0 ? frames : DefaultFrame
 SequenceGenerator::SequenceGenerator(const SynthOptions& options)
     : options_(options), calibration_(KittiCalibration00()) {
   T_velo_cam_ = Eigen::Isometry3d(calibration_.T_cam0_velo.matrix().inverse());
-  options_.camera.threads = options_.threads;
-  options_.lidar.threads = options_.threads;
   options_.lidar.skew = options_.lidar_skew;
   const int n = options_.num_frames();
   Rng rng(Rng::DeriveSeed(options_.seed, 1));
@@ -98,22 +92,22 @@ Eigen::Isometry3d SequenceGenerator::T_world_cam(int frame) const {
   return Eigen::Isometry3d(motion_->T_world_velo(times_s_[frame]).matrix() * T_velo_cam_.matrix());
 }
 
-CameraFrame SequenceGenerator::RenderCamera(int frame) const {
+CameraFrame SequenceGenerator::RenderCamera(int frame, int threads) const {
   const double t = times_s_[frame];
   const Eigen::Isometry3d T = T_world_cam(frame);
   const SceneSnapshot snapshot =
       world_->Snapshot(t, motion_->RouteS(t), T.translation(), options_.camera.max_range_m);
-  return renderer_->Render(T, snapshot, exposure_[frame], Rng::DeriveSeed(options_.seed, 1000 + frame));
+  return renderer_->Render(T, snapshot, exposure_[frame], Rng::DeriveSeed(options_.seed, 1000 + frame), threads);
 }
 
-LidarSweep SequenceGenerator::ScanLidar(int frame) const {
-  return scanner_->Scan(*motion_, times_s_[frame], Rng::DeriveSeed(options_.seed, 500000 + frame));
+LidarSweep SequenceGenerator::ScanLidar(int frame, int threads) const {
+  return scanner_->Scan(*motion_, times_s_[frame], Rng::DeriveSeed(options_.seed, 500000 + frame), threads);
 }
 
-SynthFrame SequenceGenerator::Render(int frame) const {
+SynthFrame SequenceGenerator::Render(int frame, int threads) const {
   SynthFrame out;
-  out.camera = RenderCamera(frame);
-  out.lidar = ScanLidar(frame);
+  out.camera = RenderCamera(frame, threads);
+  out.lidar = ScanLidar(frame, threads);
   return out;
 }
 

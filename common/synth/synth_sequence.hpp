@@ -27,9 +27,8 @@ struct SynthOptions {
   int frames = 0;                        // number of frames, >= 2; 0 = the scenario's default
   std::uint64_t seed = 1;                // everything random derives from it
   bool lidar_skew = true;                // sweep skewed by the motion during the 0.1 s rotation
-  int threads = 2;                       // [1, 64]; the output does not depend on it
-  CameraOptions camera;                  // threads overridden by `threads`
-  LidarOptions lidar;                    // threads and skew overridden
+  CameraOptions camera;
+  LidarOptions lidar;                    // skew overridden by lidar_skew
 
   bool IsValid(std::string* why) const;
   int num_frames() const;  // frames or the default
@@ -63,10 +62,10 @@ class SequenceGenerator {
   const VehicleMotion& motion() const { return *motion_; }
   Eigen::Isometry3d T_world_cam(int frame) const;
 
-  // Renders frame i (thread-parallel inside, deterministic).
-  SynthFrame Render(int frame) const;
-  CameraFrame RenderCamera(int frame) const;
-  LidarSweep ScanLidar(int frame) const;
+  // Renders frame i with `threads` >= 1 threads inside the frame; the frame does not depend on it.
+  SynthFrame Render(int frame, int threads) const;
+  CameraFrame RenderCamera(int frame, int threads) const;
+  LidarSweep ScanLidar(int frame, int threads) const;
 
  private:
   SynthOptions options_;

@@ -6,8 +6,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
-#include <future>
+#include <atomic>
+#include <mutex>
 #include <system_error>
+#include <thread>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -50,22 +52,15 @@ LidarScan ToScan(const LidarSweep& sweep) {
   return scan;
 }
 
-// The four files of a frame are encoded and written concurrently (PNG encoding is single-threaded).
 Status WriteFrame(const fs::path& dir, int frame, const SynthFrame& f) {
   const CameraFrame& c = f.camera;
-  auto labels = std::async(std::launch::async, [&] {
-    return WritePng(dir / "labels_0" / FrameName(frame, "png"), ImageMat(c, c.labels));
-  });
-  auto depth = std::async(std::launch::async, [&] {
-    const cv::Mat mat(c.height, c.width, CV_16UC1, const_cast<std::uint16_t*>(c.depth.data()));
-    return WritePng(dir / "depth_0" / FrameName(frame, "png"), mat);
-  });
   Status s = WritePng(dir / "image_0" / FrameName(frame, "png"), ImageMat(c, c.image));
-  const Status s_scan = WriteScan(dir / "velodyne" / FrameName(frame, "bin"), ToScan(f.lidar));
-  const Status s_labels = labels.get(), s_depth = depth.get();
-  for (const Status* other : {&s_scan, &s_labels, &s_depth}) {
-    if (s.ok() && !other->ok()) s = *other;
+  if (s.ok()) s = WritePng(dir / "labels_0" / FrameName(frame, "png"), ImageMat(c, c.labels));
+  if (s.ok()) {
+    const cv::Mat depth(c.height, c.width, CV_16UC1, const_cast<std::uint16_t*>(c.depth.data()));
+    s = WritePng(dir / "depth_0" / FrameName(frame, "png"), depth);
   }
+  if (s.ok()) s = WriteScan(dir / "velodyne" / FrameName(frame, "bin"), ToScan(f.lidar));
   return s;
 }
 
@@ -107,15 +102,62 @@ std::vector<int> SampleFrames(int frames, int samples) {
   return out;
 }
 
-void Account(const SynthFrame& f, int frame, const std::vector<int>& sampled, WriteSummary* summary) {
-  const int points = static_cast<int>(f.lidar.points.size());
-  summary->points_min = summary->frames == 0 ? points : std::min(summary->points_min, points);
-  summary->points_max = std::max(summary->points_max, points);
-  summary->points_mean += points;
-  ++summary->frames;
-  if (std::find(sampled.begin(), sampled.end(), frame) != sampled.end()) {
-    summary->corner_frames.push_back(frame);
-    summary->corners.push_back(CountCorners(f.camera));
+// What the summary needs of one frame.
+struct FrameStats {
+  int points = 0;
+  int corners = -1;  // -1: not sampled
+};
+
+// One thread renders, measures and writes a frame, so frames in flight never wait for each other.
+Status ProduceFrame(const SequenceGenerator& g, const fs::path& dir, int frame, bool count_corners,
+                    FrameStats* stats) {
+  const SynthFrame f = g.Render(frame, 1);
+  stats->points = static_cast<int>(f.lidar.points.size());
+  if (count_corners) stats->corners = CountCorners(f.camera);
+  return WriteFrame(dir, frame, f);
+}
+
+// Frames go to `threads` workers in order as each becomes free; the first error stops the others
+// from starting new frames. The files do not depend on which worker wrote them.
+Status ProduceFrames(const SequenceGenerator& g, const WriteOptions& options, const fs::path& dir,
+                     std::vector<FrameStats>* stats) {
+  const int n = g.num_frames();
+  const std::vector<int> sampled = SampleFrames(n, options.corner_samples);
+  std::atomic<int> next{0};
+  std::mutex mutex;  // guards status, done and the progress callback
+  Status status = Status::Ok();
+  int done = 0;
+  auto worker = [&] {
+    for (int i = next++; i < n; i = next++) {
+      {
+        const std::lock_guard<std::mutex> lock(mutex);
+        if (!status.ok()) return;
+      }
+      const bool count_corners = std::find(sampled.begin(), sampled.end(), i) != sampled.end();
+      const Status s = ProduceFrame(g, dir, i, count_corners, &(*stats)[i]);
+      const std::lock_guard<std::mutex> lock(mutex);
+      if (!s.ok() && status.ok()) status = s;
+      if (options.progress) options.progress(++done, n);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int k = 1; k < std::min(options.threads, n); ++k) pool.emplace_back(worker);
+  worker();
+  for (std::thread& t : pool) t.join();
+  return status;
+}
+
+void Account(const std::vector<FrameStats>& stats, WriteSummary* summary) {
+  for (size_t i = 0; i < stats.size(); ++i) {
+    const int points = stats[i].points;
+    summary->points_min = i == 0 ? points : std::min(summary->points_min, points);
+    summary->points_max = std::max(summary->points_max, points);
+    summary->points_mean += points;
+    ++summary->frames;
+    if (stats[i].corners >= 0) {
+      summary->corner_frames.push_back(static_cast<int>(i));
+      summary->corners.push_back(stats[i].corners);
+    }
   }
 }
 
@@ -138,13 +180,9 @@ Status WriteAll(const SequenceGenerator& g, const WriteOptions& options, const f
     if (!s.ok()) return s;
   }
   Status s = WriteMetadata(g, tmp_dir, poses_tmp);
-  const std::vector<int> sampled = SampleFrames(g.num_frames(), options.corner_samples);
-  for (int i = 0; s.ok() && i < g.num_frames(); ++i) {
-    const SynthFrame frame = g.Render(i);
-    s = WriteFrame(tmp_dir, i, frame);
-    Account(frame, i, sampled, summary);
-    if (options.progress) options.progress(i + 1, g.num_frames());
-  }
+  std::vector<FrameStats> stats(g.num_frames());
+  if (s.ok()) s = ProduceFrames(g, options, tmp_dir, &stats);
+  if (s.ok()) Account(stats, summary);
   return s;
 }
 
@@ -165,6 +203,9 @@ double ProcessCpuSeconds() {
 
 StatusOr<WriteSummary> WriteSequence(const SequenceGenerator& g, const WriteOptions& options) {
   const auto start = std::chrono::steady_clock::now();
+  if (options.threads < 1 || options.threads > 64) {
+    return Status::Error("threads must be in [1, 64] (got " + std::to_string(options.threads) + ")");
+  }
   if (options.sequence.empty() || options.sequence.find('/') != std::string::npos || options.sequence[0] == '.') {
     return Status::Error("sequence name '" + options.sequence + "' is not a plain directory name");
   }

@@ -21,7 +21,10 @@ struct WriteOptions {
   std::filesystem::path root;   // dataset root (created if missing)
   std::string sequence = "00";  // two digits or any name without '/'
   int corner_samples = 10;      // frames (evenly spread) whose Shi-Tomasi corners are counted, >= 0
-  std::function<void(int done, int total)> progress;  // called after each frame, may be empty
+  int threads = 2;              // frames rendered and written at once, [1, 64]; the files do not
+                                // depend on it
+  std::function<void(int done, int total)> progress;  // called after each frame (from any of the
+                                                      // threads, one call at a time), may be empty
 };
 
 struct WriteSummary {

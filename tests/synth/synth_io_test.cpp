@@ -35,10 +35,10 @@ StatusOr<WriteSummary> Write(const fs::path& root, std::uint64_t seed, int frame
   SynthOptions options;
   options.frames = frames;
   options.seed = seed;
-  options.threads = threads;
   const SequenceGenerator generator(options);
   WriteOptions write;
   write.root = root;
+  write.threads = threads;
   write.sequence = "04";
   write.corner_samples = 0;
   return WriteSequence(generator, write);

@@ -23,7 +23,7 @@ class UrbanFrame : public ::testing::Test {
     options.seed = 7;
     options.lidar_skew = false;
     generator_ = new SequenceGenerator(options);
-    frame_ = new SynthFrame(generator_->Render(kFrame));
+    frame_ = new SynthFrame(generator_->Render(kFrame, 2));
   }
   static void TearDownTestSuite() {
     delete frame_;
@@ -50,6 +50,15 @@ TEST_F(UrbanFrame, ImageHasKittiSizeAndUsesTheGreyRange) {
   mean /= camera().image.size();
   EXPECT_GT(mean, 60.0);
   EXPECT_LT(mean, 190.0);
+}
+
+TEST_F(UrbanFrame, RenderingDoesNotDependOnTheThreadCount) {
+  const SynthFrame again = generator_->Render(kFrame, 3);  // frame_ was rendered by 2 threads
+  EXPECT_TRUE(again.camera.image == camera().image);
+  EXPECT_TRUE(again.camera.labels == camera().labels);
+  EXPECT_TRUE(again.camera.depth == camera().depth);
+  EXPECT_TRUE(again.lidar.points == frame_->lidar.points);
+  EXPECT_TRUE(again.lidar.labels == frame_->lidar.labels);
 }
 
 TEST_F(UrbanFrame, SkyLabelIffNoDepthAndRoadInTheLowerCentre) {
@@ -195,8 +204,7 @@ std::pair<double, double> WallBehind(bool skew) {
   LidarOptions options;
   options.skew = skew;
   options.range_sigma_m = 0.0;
-  options.threads = 1;
-  const LidarSweep sweep = LidarScanner(world, options).Scan(motion, 1.0, 3);
+  const LidarSweep sweep = LidarScanner(world, options).Scan(motion, 1.0, 3, 1);
   double left = 0.0, right = 0.0;
   int n_left = 0, n_right = 0;
   for (size_t i = 0; i < sweep.points.size(); ++i) {
