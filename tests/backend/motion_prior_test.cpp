@@ -69,6 +69,28 @@ TEST(MotionPriorTest, WithoutDepthTheEssentialFallbackUsesTheKeyframeSpeed) {
   EXPECT_GT(r.T_cur_prev.translation().normalized().dot(TrueMotion().translation().normalized()), 0.99);
 }
 
+TEST(MotionPriorTest, WithAFewDepthsTheEssentialFallbackTakesItsLengthFromThem) {
+  std::vector<PriorCorrespondence> c = Correspondences(300, 0.0, 0.3, 0);
+  const std::vector<PriorCorrespondence> with_depth = Correspondences(5, 1.0, 0.3, 0, 9);
+  c.insert(c.end(), with_depth.begin(), with_depth.end());  // 5 < min_pnp_points: no PnP
+  MotionPriorContext context;
+  context.keyframe_speed_mps = 2.0;  // a wrong speed the depths must override
+  context.dt_s = 0.1;
+  const MotionPriorResult r = EstimateMotionPrior(c, kCamera, {}, context);
+  ASSERT_EQ(r.kind, PriorKind::kEssential);
+  EXPECT_NEAR(r.T_cur_prev.translation().norm(), TrueMotion().translation().norm(), 0.03);
+}
+
+TEST(MotionPriorTest, AnImplausiblyLongMotionFallsThroughToConstantVelocity) {
+  MotionPriorContext context;
+  context.last_motion = TrueMotion();
+  context.keyframe_speed_mps = 9.0;
+  context.dt_s = 0.1;
+  context.max_translation_m = 0.5;  // the true 0.9 m is "too fast": PnP and 5-point both refused
+  const MotionPriorResult r = EstimateMotionPrior(Correspondences(400, 0.5, 0.3, 0), kCamera, {}, context);
+  EXPECT_EQ(r.kind, PriorKind::kConstantVelocity);
+}
+
 TEST(MotionPriorTest, TooFewCorrespondencesFallBackToConstantVelocity) {
   MotionPriorContext context;
   context.last_motion = TrueMotion();

@@ -27,7 +27,7 @@ std::string ToString(BackendStatus status);
 // Which estimator produced a frame's motion prior.
 enum class PriorKind : int {
   kPnpEpipolar = 0,     // RANSAC PnP, refined with reprojection + epipolar errors (normal case)
-  kEssential = 1,       // fallback 1: 5-point essential matrix scaled by the recent KF speed
+  kEssential = 1,       // fallback 1: 5-point essential matrix, length from depth features or the KF speed
   kConstantVelocity = 2,  // fallback 2: the previous frame's motion repeated
 };
 inline constexpr int kNumPriorKinds = 3;

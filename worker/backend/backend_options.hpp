@@ -24,7 +24,7 @@ struct MotionPriorOptions {
   double epipolar_weight = 1.0;        // loss weight of each epipolar residual, [0, inf)
   int max_epipolar_points = 1000;      // cap on epipolar residuals per frame (evenly strided), [0, inf)
   int max_iterations = 20;             // Ceres iterations of the refinement, [1, inf)
-  int min_refine_depth_points = 3;     // 5-point fallback: refine with the paper's estimator from this many depth features, [1, inf)
+  int min_refine_depth_points = 3;     // 5-point fallback: length from, and refinement with, this many depth features, [1, inf)
   int min_essential_points = 8;        // correspondences needed for the 5-point fallback, [5, inf)
   double essential_min_flow_px = 5.0;  // below this mean flow the 5-point fallback gives zero motion (original 1.5 step 2)
   double essential_threshold_px = 2.0;   // RANSAC threshold of findEssentialMat [px] (original)

@@ -1,5 +1,6 @@
 #include "worker/backend/motion_prior.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include <opencv2/calib3d.hpp>
@@ -24,10 +25,16 @@ Eigen::Isometry3d ToIsometry(const cv::Mat& R, const cv::Mat& t) {
   return T;
 }
 
+bool IsPlausible(const Eigen::Isometry3d& T_cur_prev, const MotionPriorContext& context) {
+  return T_cur_prev.matrix().allFinite() &&
+         T_cur_prev.translation().norm() <= context.max_translation_m;
+}
+
 // RANSAC PnP on the features with depth in the previous frame; empty when it fails.
 std::optional<MotionPriorResult> PnpPrior(const std::vector<PriorCorrespondence>& correspondences,
                                           const CameraIntrinsics& k,
-                                          const MotionPriorOptions& options) {
+                                          const MotionPriorOptions& options,
+                                          const MotionPriorContext& context) {
   std::vector<cv::Point3d> points_prev;
   std::vector<cv::Point2d> pixels_cur;
   std::vector<int> index;
@@ -58,10 +65,38 @@ std::optional<MotionPriorResult> PnpPrior(const std::vector<PriorCorrespondence>
   result.kind = PriorKind::kPnpEpipolar;
   result.pnp_inliers = static_cast<int>(inliers.size());
   result.T_cur_prev = RefineMotion(correspondences, inlier_correspondences, k, options, T_init);
+  if (!IsPlausible(result.T_cur_prev, context)) return std::nullopt;
   return result;
 }
 
-// 5-point essential matrix, translation scaled by the recent KF speed (original 1.5).
+// Metric length of the unit 5-point translation t from the features with depth: each gives the
+// least-squares s of x_cur || R X_prev + s t (x_cur the normalised ray); the median of the
+// positive ones. Empty with fewer than `min_points` usable features.
+std::optional<double> ScaleFromDepth(const std::vector<PriorCorrespondence>& correspondences,
+                                     const CameraIntrinsics& k, const Eigen::Matrix3d& R,
+                                     const Eigen::Vector3d& t, int min_points) {
+  std::vector<double> scales;
+  for (const PriorCorrespondence& c : correspondences) {
+    if (c.depth_prev_m <= 0.0) continue;
+    const double d = c.depth_prev_m;
+    const Eigen::Vector3d X((c.uv_prev.x() - k.cx) / k.fx * d, (c.uv_prev.y() - k.cy) / k.fy * d, d);
+    const Eigen::Vector3d x((c.uv_cur.x() - k.cx) / k.fx, (c.uv_cur.y() - k.cy) / k.fy, 1.0);
+    const Eigen::Vector3d a = x.cross(R * X), b = x.cross(t);
+    // A ray along t (near the epipole) says nothing about the length.
+    if (b.squaredNorm() < 1e-6 * x.squaredNorm()) continue;
+    const double s = -a.dot(b) / b.squaredNorm();
+    if (s > 0.0) scales.push_back(s);
+  }
+  if (static_cast<int>(scales.size()) < min_points) return std::nullopt;
+  const auto middle = scales.begin() + scales.size() / 2;
+  std::nth_element(scales.begin(), middle, scales.end());
+  return *middle;
+}
+
+// 5-point essential matrix (original 1.5). The original scales the translation by the recent KF
+// speed; ours takes the length from the features with depth when at least
+// min_refine_depth_points of them give one (a highway start at 5 m/s prior speed was 4x short and
+// the window kept that scale), else the KF speed.
 std::optional<MotionPriorResult> EssentialPrior(
     const std::vector<PriorCorrespondence>& correspondences, const CameraIntrinsics& k,
     const MotionPriorOptions& options, const MotionPriorContext& context) {
@@ -86,17 +121,18 @@ std::optional<MotionPriorResult> EssentialPrior(
   cv::Mat R, t;
   const int good = cv::recoverPose(E.rowRange(0, 3), prev, cur, CameraMatrix(k), R, t, mask);
   if (good < options.min_essential_points) return std::nullopt;
-  const double speed = context.keyframe_speed_mps.value_or(options.prior_speed_mps);
   result.T_cur_prev = ToIsometry(R, t);
-  result.T_cur_prev.translation() *= speed * context.dt_s;
-  if (!result.T_cur_prev.matrix().allFinite()) return std::nullopt;
+  const std::optional<double> length = ScaleFromDepth(
+      correspondences, k, result.T_cur_prev.linear(), result.T_cur_prev.translation(),
+      options.min_refine_depth_points);
+  const double speed = context.keyframe_speed_mps.value_or(options.prior_speed_mps);
+  result.T_cur_prev.translation() *= length.value_or(speed * context.dt_s);
+  if (!IsPlausible(result.T_cur_prev, context)) return std::nullopt;
   // Our addition: with a few features with depth (too few for RANSAC PnP), the paper's estimator
-  // still applies, started from the scaled 5-point motion; their reprojection errors fix the scale.
-  int with_depth = 0;
-  for (const PriorCorrespondence& c : correspondences) with_depth += c.depth_prev_m > 0.0;
-  if (with_depth >= options.min_refine_depth_points) {
+  // still applies, started from the scaled 5-point motion; their reprojection errors refine it.
+  if (length) {
     const Eigen::Isometry3d refined = RefineMotion(correspondences, {}, k, options, result.T_cur_prev);
-    if (refined.matrix().allFinite()) result.T_cur_prev = refined;
+    if (IsPlausible(refined, context)) result.T_cur_prev = refined;
   }
   return result;
 }
@@ -107,7 +143,7 @@ MotionPriorResult EstimateMotionPrior(const std::vector<PriorCorrespondence>& co
                                       const CameraIntrinsics& intrinsics,
                                       const MotionPriorOptions& options,
                                       const MotionPriorContext& context) {
-  if (auto pnp = PnpPrior(correspondences, intrinsics, options)) return *pnp;
+  if (auto pnp = PnpPrior(correspondences, intrinsics, options, context)) return *pnp;
   if (auto essential = EssentialPrior(correspondences, intrinsics, options, context)) {
     return *essential;
   }

@@ -3,6 +3,7 @@
 // RANSAC PnP, with the 5-point essential-matrix and constant-velocity fallbacks
 // (limo-decisions.md "Motion prior").
 
+#include <limits>
 #include <optional>
 #include <vector>
 
@@ -19,6 +20,9 @@ struct MotionPriorContext {
   Eigen::Isometry3d last_motion = Eigen::Isometry3d::Identity();  // T_prev_prevprev (constant velocity)
   double dt_s = 0.1;                        // time from the previous to the current frame [s]
   std::optional<double> keyframe_speed_mps;  // speed between the two newest KFs, once they exist
+  // A PnP or 5-point motion longer than this is implausible and falls through to the next
+  // estimator (BackendOptions::max_speed_mps x dt): one bad RANSAC must not end the run [m].
+  double max_translation_m = std::numeric_limits<double>::infinity();
 };
 
 struct MotionPriorResult {
