@@ -70,8 +70,8 @@ std::uint32_t Bvh::Build(const std::vector<Aabb>& boxes, const std::vector<Eigen
   const auto index = static_cast<std::uint32_t>(nodes_.size());
   Node node{};
   for (int i = 0; i < 3; ++i) {
-    node.lo[i] = static_cast<float>(bounds.lo[i]);
-    node.hi[i] = static_cast<float>(bounds.hi[i]);
+    node.bounds[i] = static_cast<float>(bounds.lo[i]);
+    node.bounds[3 + i] = static_cast<float>(bounds.hi[i]);
   }
   nodes_.push_back(node);
   int axis = 0;

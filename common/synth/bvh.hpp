@@ -47,9 +47,8 @@ class Bvh {
  private:
   // 32 bytes, two per cache line. The first child of an inner node follows it in nodes_.
   struct Node {
-    float lo[3];
+    float bounds[6];       // lo x, y, z, hi x, y, z [m]
     std::uint32_t offset;  // leaf: first entry of items_; inner: index of the second child
-    float hi[3];
     std::uint16_t count;   // leaf: number of items; inner: 0
     std::uint16_t axis;    // inner: split axis (the first child holds the lower centres)
   };
@@ -68,20 +67,22 @@ void Bvh::Traverse(const Ray& ray, double* t_max, Visit&& visit) const {
   if (nodes_.empty()) return;
   float o[3], inv[3];
   bool negative[3];
+  int near[3], far[3];  // per axis: 0 = lo, 3 = hi, into Node::bounds
   for (int i = 0; i < 3; ++i) {
     const double d = ray.dir[i];
     o[i] = static_cast<float>(ray.origin[i]);
     inv[i] = static_cast<float>(1.0 / (std::abs(d) > 1e-12 ? d : std::copysign(1e-12, d)));
     negative[i] = d < 0.0;
+    near[i] = (negative[i] ? 3 : 0) + i;
+    far[i] = (negative[i] ? 0 : 3) + i;
   }
   // The boxes are padded (BoundingBox), so float slabs never reject a box the ray truly enters.
+  // The ray enters each slab at its near plane (the lower one for a positive direction).
   auto enters = [&](const Node& n) {
-    float t0 = 0.0f, t1 = static_cast<float>(*t_max);
-    for (int i = 0; i < 3; ++i) {
-      const float a = (n.lo[i] - o[i]) * inv[i], b = (n.hi[i] - o[i]) * inv[i];
-      t0 = std::max(t0, std::min(a, b));
-      t1 = std::min(t1, std::max(a, b));
-    }
+    const float t0 = std::max({0.0f, (n.bounds[near[0]] - o[0]) * inv[0], (n.bounds[near[1]] - o[1]) * inv[1],
+                               (n.bounds[near[2]] - o[2]) * inv[2]});
+    const float t1 = std::min({static_cast<float>(*t_max), (n.bounds[far[0]] - o[0]) * inv[0],
+                               (n.bounds[far[1]] - o[1]) * inv[1], (n.bounds[far[2]] - o[2]) * inv[2]});
     return t0 <= t1;
   };
   std::uint32_t stack[64];

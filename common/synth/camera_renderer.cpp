@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <span>
 
 #include "common/random.hpp"
 #include "common/synth/parallel.hpp"
@@ -15,8 +16,95 @@ double Smoothstep(double a, double b, double x) {
 }
 
 constexpr double kSunIrradiance = 0.7;
+constexpr int kTilePx = 8;
+// Near clipping plane of the binning [m]: a surface nearer than 1 cm to the lens is not rendered.
+constexpr double kNearZ = 0.01;
+
+// Image rectangle (inclusive pixel bounds, may exceed the image) holding every pixel whose ray can
+// meet the part of `box` in front of the near plane; false if the box lies behind it. The vertices
+// of that part are the corners in front and the points where box edges cross the near plane.
+bool ImageRect(const Aabb& box, const Eigen::Isometry3d& T_cam_world, const PinholeCamera& cam,
+               Eigen::AlignedBox2d* rect) {
+  Eigen::Vector3d corner[8];
+  for (int k = 0; k < 8; ++k) {
+    const Eigen::Vector3d w((k & 1) ? box.hi.x() : box.lo.x(), (k & 2) ? box.hi.y() : box.lo.y(),
+                            (k & 4) ? box.hi.z() : box.lo.z());
+    corner[k] = T_cam_world * w;
+  }
+  auto add = [&](const Eigen::Vector3d& p) {
+    rect->extend(Eigen::Vector2d(cam.fx * p.x() / p.z() + cam.cx, cam.fy * p.y() / p.z() + cam.cy));
+  };
+  rect->setEmpty();
+  for (int k = 0; k < 8; ++k) {
+    if (corner[k].z() >= kNearZ) add(corner[k]);
+    for (int bit : {1, 2, 4}) {  // the edges from corner k to its neighbours with a higher index
+      if (k & bit) continue;
+      const Eigen::Vector3d& a = corner[k];
+      const Eigen::Vector3d& b = corner[k | bit];
+      if ((a.z() < kNearZ) != (b.z() < kNearZ)) add(a + (kNearZ - a.z()) / (b.z() - a.z()) * (b - a));
+    }
+  }
+  return !rect->isEmpty();
+}
 
 }  // namespace
+
+// Static primitives by image tile, nearest first (compressed rows: tile k holds
+// items[begin[k], begin[k + 1])).
+struct CameraRenderer::ImageTiles {
+  int tiles_x = 0;
+  std::vector<std::uint32_t> begin;
+  std::vector<RayCandidate> items;
+
+  std::span<const RayCandidate> At(int u, int v) const {
+    const int k = (v / kTilePx) * tiles_x + u / kTilePx;
+    return {items.data() + begin[k], items.data() + begin[k + 1]};
+  }
+};
+
+CameraRenderer::ImageTiles CameraRenderer::BinStatics(const Eigen::Isometry3d& T_world_cam) const {
+  ImageTiles tiles;
+  tiles.tiles_x = (camera_.width + kTilePx - 1) / kTilePx;
+  const int tiles_y = (camera_.height + kTilePx - 1) / kTilePx;
+  const Eigen::Isometry3d T_cam_world = T_world_cam.inverse();
+  const Eigen::Vector3d origin = T_world_cam.translation();
+  // Candidates nearest first, each with its tile range; a one-pixel margin covers rounding.
+  struct Binned {
+    RayCandidate candidate;
+    int x0, x1, y0, y1;
+  };
+  std::vector<Binned> binned;
+  const std::vector<Aabb>& bounds = world_->static_bounds();
+  for (std::uint32_t id = 0; id < bounds.size(); ++id) {
+    const Aabb& box = bounds[id];
+    const double near_m = (origin - origin.cwiseMax(box.lo).cwiseMin(box.hi)).norm();
+    Eigen::AlignedBox2d rect;
+    if (near_m >= options_.max_range_m || !ImageRect(box, T_cam_world, camera_, &rect)) continue;
+    const Eigen::Vector2d lo = rect.min().array() - 1.0, hi = rect.max().array() + 1.0;
+    if (hi.x() < 0.0 || hi.y() < 0.0 || lo.x() > camera_.width - 1 || lo.y() > camera_.height - 1) continue;
+    auto tile = [](double px, int count) { return std::clamp(static_cast<int>(px) / kTilePx, 0, count - 1); };
+    binned.push_back({{id, static_cast<float>(near_m)}, tile(std::max(lo.x(), 0.0), tiles.tiles_x),
+                      tile(std::min(hi.x(), camera_.width - 1.0), tiles.tiles_x), tile(std::max(lo.y(), 0.0), tiles_y),
+                      tile(std::min(hi.y(), camera_.height - 1.0), tiles_y)});
+  }
+  std::sort(binned.begin(), binned.end(), [](const Binned& a, const Binned& b) {
+    return a.candidate.near_m != b.candidate.near_m ? a.candidate.near_m < b.candidate.near_m
+                                                    : a.candidate.id < b.candidate.id;
+  });
+  // Two passes: count per tile, then fill in order (so every tile's list stays sorted).
+  tiles.begin.assign(static_cast<size_t>(tiles.tiles_x) * tiles_y + 1, 0);
+  auto for_each_tile = [&](const Binned& b, auto&& fn) {
+    for (int y = b.y0; y <= b.y1; ++y) {
+      for (int x = b.x0; x <= b.x1; ++x) fn(y * tiles.tiles_x + x);
+    }
+  };
+  for (const Binned& b : binned) for_each_tile(b, [&](int k) { ++tiles.begin[k + 1]; });
+  for (size_t k = 1; k < tiles.begin.size(); ++k) tiles.begin[k] += tiles.begin[k - 1];
+  tiles.items.resize(tiles.begin.back());
+  std::vector<std::uint32_t> fill(tiles.begin.begin(), tiles.begin.end() - 1);
+  for (const Binned& b : binned) for_each_tile(b, [&](int k) { tiles.items[fill[k]++] = b.candidate; });
+  return tiles;
+}
 
 bool CameraOptions::IsValid(std::string* why) const {
   auto fail = [&](const char* message) {
@@ -85,7 +173,7 @@ double CameraRenderer::PixelRadiance(const RayHit& hit, const Ray& ray, const Sc
 }
 
 void CameraRenderer::RenderRow(int row, const Eigen::Isometry3d& T_world_cam, const SceneSnapshot& snapshot,
-                               std::vector<float>* radiance, CameraFrame* frame) const {
+                               const ImageTiles& tiles, std::vector<float>* radiance, CameraFrame* frame) const {
   RayHints hints;
   Ray ray;
   ray.origin = T_world_cam.translation();
@@ -94,7 +182,7 @@ void CameraRenderer::RenderRow(int row, const Eigen::Isometry3d& T_world_cam, co
     const size_t i = static_cast<size_t>(row) * camera_.width + u;
     const Eigen::Vector3d dir_cam = PixelRay(u, row);
     ray.dir = (R * dir_cam).normalized();
-    const RayHit hit = world_->Raycast(ray, options_.max_range_m, snapshot, &hints);
+    const RayHit hit = world_->Raycast(ray, options_.max_range_m, snapshot, tiles.At(u, row));
     if (hit.sky() || hit.t >= options_.max_range_m) {
       frame->labels[i] = kLabelSky;
       frame->depth[i] = 0;
@@ -142,8 +230,9 @@ CameraFrame CameraRenderer::Render(const Eigen::Isometry3d& T_world_cam, const S
   frame.labels.resize(n);
   frame.depth.resize(n);
   std::vector<float> radiance(n);
+  const ImageTiles tiles = BinStatics(T_world_cam);
   ParallelFor(camera_.height, threads, 4, [&](int row) {
-    RenderRow(row, T_world_cam, snapshot, &radiance, &frame);
+    RenderRow(row, T_world_cam, snapshot, tiles, &radiance, &frame);
   });
   ParallelFor(camera_.height, threads, 16, [&](int row) {
     FinishRow(row, radiance, exposure, noise_seed, &frame);

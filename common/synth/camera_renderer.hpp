@@ -1,7 +1,9 @@
 #pragma once
 // Ray-cast rendering of the left grey camera with its label and depth images (pure).
 //
-// Each pixel centre casts one ray; its first hit gives the label (Cityscapes id), the depth
+// Each pixel centre casts one ray; the static primitives it can hit are those whose image rectangle
+// covers its 8 x 8 pixel tile (binned once per frame, nearest first), so primary rays need no BVH
+// traversal. The first hit gives the label (Cityscapes id), the depth
 // (camera z, the KITTI depth-benchmark convention) and the radiance: albedo from the filtered
 // surface texture x (sky light + sun x cos x shadow), aerial fog towards the far range. Beyond
 // max_range_m the pixel counts as sky (label 23, depth 0). The image then goes through the optics
@@ -62,8 +64,10 @@ class CameraRenderer {
   double PixelRadiance(const RayHit& hit, const Ray& ray, const SceneSnapshot& snapshot,
                        RayHints* hints) const;
   double SkyRadiance(const Eigen::Vector3d& dir_world) const;
+  struct ImageTiles;
+  ImageTiles BinStatics(const Eigen::Isometry3d& T_world_cam) const;
   void RenderRow(int row, const Eigen::Isometry3d& T_world_cam, const SceneSnapshot& snapshot,
-                 std::vector<float>* radiance, CameraFrame* frame) const;
+                 const ImageTiles& tiles, std::vector<float>* radiance, CameraFrame* frame) const;
   void FinishRow(int row, const std::vector<float>& radiance, double exposure,
                  std::uint64_t noise_seed, CameraFrame* frame) const;
 

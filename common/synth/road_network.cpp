@@ -15,9 +15,9 @@ double WrapPi(double a) {
 Eigen::Vector2d Left(double heading) { return {-std::sin(heading), std::cos(heading)}; }
 
 // Distance to the nearer end point, for points beyond a segment's ends.
-RoadProjection EndProjection(const RoadSegment& seg, const Eigen::Vector2d& p, int side) {
-  const RoadPose a = SegmentPointAt(seg, 0.0), b = SegmentPointAt(seg, seg.length_m);
-  const double da = (p - a.position).norm(), db = (p - b.position).norm();
+RoadProjection EndProjection(const RoadSegment& seg, const SegmentGeometry& g, const Eigen::Vector2d& p,
+                             int side) {
+  const double da = (p - g.start).norm(), db = (p - g.end).norm();
   RoadProjection out;
   const bool at_start = da < db;
   out.s_m = seg.s0_m + (at_start ? 0.0 : seg.length_m);
@@ -45,24 +45,39 @@ RoadPose SegmentPointAt(const RoadSegment& seg, double s) {
   return pose;
 }
 
+SegmentGeometry::SegmentGeometry(const RoadSegment& seg)
+    : forward(std::cos(seg.heading_rad), std::sin(seg.heading_rad)),
+      left(Left(seg.heading_rad)),
+      center(Eigen::Vector2d::Zero()),
+      start(SegmentPointAt(seg, 0.0).position),
+      end(SegmentPointAt(seg, seg.length_m).position) {
+  const double k = seg.curvature_per_m;
+  if (std::abs(k) >= 1e-9) {
+    center = seg.start + left / k;
+    angle_start_rad = std::atan2(seg.start.y() - center.y(), seg.start.x() - center.x());
+  }
+}
+
 RoadProjection ProjectOntoSegment(const RoadSegment& seg, const Eigen::Vector2d& p) {
+  return ProjectOntoSegment(seg, SegmentGeometry(seg), p);
+}
+
+RoadProjection ProjectOntoSegment(const RoadSegment& seg, const SegmentGeometry& g, const Eigen::Vector2d& p) {
   const double k = seg.curvature_per_m;
   RoadProjection out;
   double s = 0.0, lateral = 0.0;
   if (std::abs(k) < 1e-9) {
     const Eigen::Vector2d w = p - seg.start;
-    s = w.dot(Eigen::Vector2d(std::cos(seg.heading_rad), std::sin(seg.heading_rad)));
-    lateral = w.dot(Left(seg.heading_rad));
+    s = w.dot(g.forward);
+    lateral = w.dot(g.left);
   } else {
-    const Eigen::Vector2d center = seg.start + Left(seg.heading_rad) / k;
-    const Eigen::Vector2d w = p - center;
+    const Eigen::Vector2d w = p - g.center;
     const double r = 1.0 / std::abs(k);
-    const double angle_start = std::atan2(seg.start.y() - center.y(), seg.start.x() - center.x());
-    s = WrapPi(std::atan2(w.y(), w.x()) - angle_start) * (k > 0.0 ? r : -r);
+    s = WrapPi(std::atan2(w.y(), w.x()) - g.angle_start_rad) * (k > 0.0 ? r : -r);
     lateral = (k > 0.0 ? 1.0 : -1.0) * (r - w.norm());
   }
   const int side = lateral >= 0.0 ? 1 : -1;
-  if (s < 0.0 || s > seg.length_m) return EndProjection(seg, p, side);
+  if (s < 0.0 || s > seg.length_m) return EndProjection(seg, g, p, side);
   out.s_m = seg.s0_m + s;
   out.d_m = lateral;
   out.distance_m = std::abs(lateral);
@@ -76,6 +91,7 @@ RoadNetwork::RoadNetwork(std::vector<RoadSegment> segments, double reach_m)
       route_.push_back(i);
       route_length_m_ = segments_[i].s0_m + segments_[i].length_m;
     }
+    geometry_.emplace_back(segments_[i]);
   }
   BuildGrid();
 }
@@ -145,10 +161,11 @@ RoadProjection RoadNetwork::Nearest(const Eigen::Vector2d& p) const {
   const int cell = CellIndex(p);
   if (cell < 0) return best;
   for (int k = cell_begin_[cell]; k < cell_begin_[cell + 1]; ++k) {
-    const RoadProjection proj = ProjectOntoSegment(segments_[cell_items_[k]], p);
+    const int i = cell_items_[k];
+    const RoadProjection proj = ProjectOntoSegment(segments_[i], geometry_[i], p);
     if (proj.distance_m < best.distance_m) {
       best = proj;
-      best.segment = cell_items_[k];
+      best.segment = i;
     }
   }
   return best;

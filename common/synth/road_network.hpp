@@ -34,8 +34,20 @@ struct RoadProjection {
   double distance_m = 0.0;
 };
 
+// What projecting onto a segment needs of it, derived once (the trigonometry of its heading).
+struct SegmentGeometry {
+  explicit SegmentGeometry(const RoadSegment& segment);
+  Eigen::Vector2d forward;           // unit direction at the start
+  Eigen::Vector2d left;              // unit normal at the start, to the left
+  Eigen::Vector2d center;            // arcs: centre of the circle
+  double angle_start_rad = 0.0;      // arcs: direction from the centre to the start
+  Eigen::Vector2d start, end;        // end points
+};
+
 // Projection of p onto one segment (clamped to its ends).
 RoadProjection ProjectOntoSegment(const RoadSegment& segment, const Eigen::Vector2d& p);
+RoadProjection ProjectOntoSegment(const RoadSegment& segment, const SegmentGeometry& geometry,
+                                  const Eigen::Vector2d& p);
 
 class RoadNetwork {
  public:
@@ -55,6 +67,7 @@ class RoadNetwork {
   int CellIndex(const Eigen::Vector2d& p) const;
 
   std::vector<RoadSegment> segments_;
+  std::vector<SegmentGeometry> geometry_;  // per segment
   std::vector<int> route_;  // indices of road-0 segments in order
   double route_length_m_ = 0.0;
   double reach_m_ = 0.0;

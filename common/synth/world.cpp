@@ -9,6 +9,25 @@ namespace {
 // Bound of Sway() along x and y [m].
 constexpr double kMaxSwayM = 0.05;
 
+// Distance to the ground plane z = 0, or kNoHit.
+double GroundDistance(const Ray& ray) {
+  return ray.dir.z() < -1e-12 ? -ray.origin.z() / ray.dir.z() : kNoHit;
+}
+
+// True if the ray passes through the box before t_max (slab test).
+bool Enters(const Aabb& box, const Ray& ray, double t_max) {
+  double t0 = 0.0, t1 = t_max;
+  for (int i = 0; i < 3; ++i) {
+    // An axis-parallel ray gives +-inf (NaN on a slab plane, which max and min ignore).
+    const double inv = 1.0 / ray.dir[i];
+    double a = (box.lo[i] - ray.origin[i]) * inv, b = (box.hi[i] - ray.origin[i]) * inv;
+    if (a > b) std::swap(a, b);
+    t0 = std::max(t0, a);
+    t1 = std::min(t1, b);
+  }
+  return t0 <= t1;
+}
+
 // Cheap rejection against a bounding sphere before the exact test.
 bool MissesSphere(const Ray& ray, const Eigen::Vector4d& sphere, double t_max) {
   const Eigen::Vector3d oc = sphere.head<3>() - ray.origin;
@@ -53,17 +72,16 @@ World::World(RoadNetwork roads, RoadProfile profile, MotionOptions motion, std::
 
 void World::Finalize() {
   swaying_.clear();
-  std::vector<Aabb> boxes;
-  boxes.reserve(statics_.size());
+  static_bounds_.clear();
   for (size_t i = 0; i < statics_.size(); ++i) {
     Primitive& p = statics_[i];
     if (p.sways) {
       p.sway_slot = static_cast<std::uint32_t>(swaying_.size());
       swaying_.push_back(static_cast<std::uint32_t>(i));
     }
-    boxes.push_back(BoundingBox(p, p.sways ? kMaxSwayM : 0.0));
+    static_bounds_.push_back(BoundingBox(p, p.sways ? kMaxSwayM : 0.0));
   }
-  bvh_ = Bvh(boxes);
+  bvh_ = Bvh(static_bounds_);
 }
 
 Eigen::Vector3d World::Sway(const Primitive& p, double t) const {
@@ -179,20 +197,40 @@ RayHit World::GroundAt(const Eigen::Vector3d& p) const {
 }
 
 RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap, RayHints* hints) const {
-  const double t_ground = ray.dir.z() < -1e-12 ? -ray.origin.z() / ray.dir.z() : kNoHit;
   RayHit best;
-  best.t = std::min(t_max, t_ground);
+  best.t = std::min(t_max, GroundDistance(ray));
   bool found = TestDynamic(ray, snap, false, &best);
   const std::uint32_t nearest = TestStatic(ray, snap, false, hints->nearest, &best);
   if (nearest != RayHints::kNone) hints->nearest = nearest;
   found = found || nearest != RayHints::kNone;
-  if (found) return best;
-  if (t_ground < t_max) {
-    RayHit g = GroundAt(ray.origin + t_ground * ray.dir);
-    g.t = t_ground;
-    return g;
+  return found ? best : Background(ray, t_max);
+}
+
+RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap,
+                      std::span<const RayCandidate> candidates) const {
+  RayHit best;
+  best.t = std::min(t_max, GroundDistance(ray));
+  bool found = TestDynamic(ray, snap, false, &best);
+  SurfaceHit hit;
+  for (const RayCandidate& c : candidates) {
+    if (c.near_m >= best.t) break;
+    if (!Enters(static_bounds_[c.id], ray, best.t)) continue;
+    const Primitive& p = statics_[c.id];
+    const Eigen::Vector3d offset = p.sways ? snap.sway[p.sway_slot] : Eigen::Vector3d::Zero();
+    if (IntersectPrimitive(p, offset, ray, best.t, &hit)) {
+      SetHit(p, hit, &best);
+      found = true;
+    }
   }
-  return RayHit{};
+  return found ? best : Background(ray, t_max);
+}
+
+RayHit World::Background(const Ray& ray, double t_max) const {
+  const double t_ground = GroundDistance(ray);
+  if (t_ground >= t_max) return RayHit{};
+  RayHit g = GroundAt(ray.origin + t_ground * ray.dir);
+  g.t = t_ground;
+  return g;
 }
 
 bool World::Occluded(const Ray& ray, double t_max, const SceneSnapshot& snap, RayHints* hints) const {

@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -66,6 +67,12 @@ struct RayHints {
   std::uint32_t occluder = kNone;  // static primitive that blocked the previous shadow ray
 };
 
+// A static primitive to test, with a lower bound of its distance from the ray origin [m].
+struct RayCandidate {
+  std::uint32_t id = 0;
+  float near_m = 0.0f;
+};
+
 class World {
  public:
   // Builds a world for `scenario` from `seed`, long enough for route_length_m of driving.
@@ -82,6 +89,12 @@ class World {
                          double radius_m) const;
   // Nearest hit for t in (0, t_max); the ground (z = 0) is hit if nothing is nearer.
   RayHit Raycast(const Ray& ray, double t_max, const SceneSnapshot& snapshot, RayHints* hints) const;
+  // The same for a ray that can only hit the static primitives in `candidates`, which are sorted by
+  // near_m (the caller culled the others, e.g. by their image rectangles); no BVH traversal.
+  RayHit Raycast(const Ray& ray, double t_max, const SceneSnapshot& snapshot,
+                 std::span<const RayCandidate> candidates) const;
+  // Bounding box of each static primitive (sway included), by id.
+  const std::vector<Aabb>& static_bounds() const { return static_bounds_; }
   // True if anything blocks the ray before t_max (shadow rays; the ground does not count).
   bool Occluded(const Ray& ray, double t_max, const SceneSnapshot& snapshot, RayHints* hints) const;
   // Ground label and surface point at a world position on z = 0.
@@ -91,7 +104,7 @@ class World {
   World(RoadNetwork roads, RoadProfile profile, MotionOptions motion, std::uint64_t seed);
   void AddStatic(const Primitive& primitive) { statics_.push_back(primitive); }
   void AddMover(Mover mover) { movers_.push_back(std::move(mover)); }
-  void Finalize();  // builds the grid; call once after the last AddStatic
+  void Finalize();  // builds the BVH; call once after the last AddStatic
 
  private:
   bool TestDynamic(const Ray& ray, const SceneSnapshot& snapshot, bool any_hit, RayHit* best) const;
@@ -99,6 +112,8 @@ class World {
   std::uint32_t TestStatic(const Ray& ray, const SceneSnapshot& snapshot, bool any_hit,
                            std::uint32_t hint, RayHit* best) const;
   void SetHit(const Primitive& p, const SurfaceHit& hit, RayHit* best) const;
+  // Ground or sky where the ray met no primitive.
+  RayHit Background(const Ray& ray, double t_max) const;
   Eigen::Vector3d Sway(const Primitive& p, double time_s) const;
   Primitive PoseMoverPart(const Primitive& part, const Eigen::Vector2d& xy, double heading) const;
 
@@ -111,6 +126,7 @@ class World {
   std::vector<Primitive> statics_;
   std::vector<std::uint32_t> swaying_;  // indices of swaying statics, by sway_slot
   std::vector<Mover> movers_;
+  std::vector<Aabb> static_bounds_;
   Bvh bvh_;
 };
 

@@ -76,32 +76,40 @@ TEST_F(UrbanFrame, SkyLabelIffNoDepthAndRoadInTheLowerCentre) {
                 LabelAt(620, 5) == kLabelVegetation || LabelAt(620, 5) == kLabelPole, true);
 }
 
-TEST_F(UrbanFrame, DepthEqualsTheRayDistanceToTheScene) {
-  // Cast the rays again, independently of the renderer, and compare with the depth image.
+TEST_F(UrbanFrame, DepthAndLabelsEqualTheRayCastThroughTheBvhAtEveryPixel) {
+  // Cast every pixel's ray again, through the BVH instead of the renderer's image tiles, and
+  // compare with the depth and label images.
   const Eigen::Isometry3d T = generator_->T_world_cam(kFrame);
   const double t = generator_->times_s()[kFrame];
   const World& world = generator_->world();
   const SceneSnapshot snap = world.Snapshot(t, generator_->motion().RouteS(t), T.translation(), 250.0);
-  RayHints hints;
   const PinholeCamera& cam = generator_->camera();
-  int checked = 0;
-  for (int v = 3; v < cam.height; v += 37) {
-    for (int u = 5; u < cam.width; u += 53) {
+  int depth_wrong = 0, label_wrong = 0, hits = 0;
+  for (int v = 0; v < cam.height; ++v) {
+    RayHints hints;
+    for (int u = 0; u < cam.width; ++u) {
       const Eigen::Vector3d d_cam = Eigen::Vector3d((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0).normalized();
       Ray ray;
       ray.origin = T.translation();
       ray.dir = (T.linear() * d_cam).normalized();
       const RayHit hit = world.Raycast(ray, 250.0, snap, &hints);
-      if (hit.sky() || hit.t >= 250.0) {
-        EXPECT_EQ(DepthAt(u, v), 0.0);
-        continue;
+      const bool sky = hit.sky() || hit.t >= 250.0;
+      const double depth = sky ? 0.0 : hit.t * d_cam.z();
+      const int label = sky ? int{kLabelSky} : int{hit.label};
+      const bool depth_ok = std::abs(DepthAt(u, v) - depth) <= 0.5 / 256.0 + 1e-9;
+      const bool label_ok = LabelAt(u, v) == label;
+      if (!(depth_ok && label_ok) && depth_wrong + label_wrong < 5) {
+        ADD_FAILURE() << "pixel " << u << "," << v << ": depth " << DepthAt(u, v) << " vs " << depth << ", label "
+                      << int{LabelAt(u, v)} << " vs " << label;
       }
-      EXPECT_NEAR(DepthAt(u, v), hit.t * d_cam.z(), 0.5 / 256.0 + 1e-9) << u << "," << v;
-      EXPECT_EQ(LabelAt(u, v), hit.label) << u << "," << v;
-      ++checked;
+      depth_wrong += !depth_ok;
+      label_wrong += !label_ok;
+      hits += !sky;
     }
   }
-  EXPECT_GT(checked, 100);
+  EXPECT_EQ(depth_wrong, 0);
+  EXPECT_EQ(label_wrong, 0);
+  EXPECT_GT(hits, cam.width * cam.height / 2);
 }
 
 TEST_F(UrbanFrame, LidarPointsLandOnTheirOwnSurfaceInImageAndDepth) {
