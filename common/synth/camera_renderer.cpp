@@ -16,6 +16,34 @@ double Smoothstep(double a, double b, double x) {
 }
 
 constexpr double kSunIrradiance = 0.7;
+
+// Standard normal draws, both of each point Marsaglia's polar method accepts (Rng::Normal keeps
+// one and discards the other).
+class NormalStream {
+ public:
+  explicit NormalStream(std::uint64_t seed) : rng_(seed) {}
+  double Next() {
+    if (has_spare_) {
+      has_spare_ = false;
+      return spare_;
+    }
+    double u, v, s;
+    do {
+      u = 2.0 * rng_.Uniform() - 1.0;
+      v = 2.0 * rng_.Uniform() - 1.0;
+      s = u * u + v * v;
+    } while (s >= 1.0 || s == 0.0);
+    const double f = std::sqrt(-2.0 * std::log(s) / s);
+    spare_ = v * f;
+    has_spare_ = true;
+    return u * f;
+  }
+
+ private:
+  Rng rng_;
+  double spare_ = 0.0;
+  bool has_spare_ = false;
+};
 constexpr int kTilePx = 8;
 // Near clipping plane of the binning [m]: a surface nearer than 1 cm to the lens is not rendered.
 constexpr double kNearZ = 0.01;
@@ -191,7 +219,7 @@ void CameraRenderer::RenderRow(int row, const Eigen::Isometry3d& T_world_cam, co
     }
     frame->labels[i] = hit.label;
     const double z = hit.t * dir_cam.z();
-    frame->depth[i] = static_cast<std::uint16_t>(std::clamp(std::lround(z * 256.0), 1L, 65535L));
+    frame->depth[i] = static_cast<std::uint16_t>(std::clamp(z * 256.0, 1.0, 65535.0) + 0.5);  // rounded
     (*radiance)[i] = static_cast<float>(PixelRadiance(hit, ray, snapshot, &hints));
   }
 }
@@ -199,24 +227,25 @@ void CameraRenderer::RenderRow(int row, const Eigen::Isometry3d& T_world_cam, co
 void CameraRenderer::FinishRow(int row, const std::vector<float>& radiance, double exposure,
                                std::uint64_t noise_seed, CameraFrame* frame) const {
   const int w = camera_.width, h = camera_.height;
-  Rng rng(Rng::DeriveSeed(noise_seed, static_cast<std::uint64_t>(row)));
-  const double half_diag2 = 0.25 * (w * w + h * h);
-  const double k = options_.blur;
-  auto at = [&](int x, int y) {
-    return radiance[static_cast<size_t>(std::clamp(y, 0, h - 1)) * w + std::clamp(x, 0, w - 1)];
-  };
+  auto row_of = [&](int y) { return radiance.data() + static_cast<size_t>(std::clamp(y, 0, h - 1)) * w; };
+  const float *above = row_of(row - 1), *here = row_of(row), *below = row_of(row + 1);
+  // The 3x3 binomial blur is separable: vertical pass here, horizontal below; clamped at the border.
+  std::vector<double> column(w + 2);
+  for (int x = 0; x < w; ++x) column[x + 1] = 0.25 * above[x] + 0.5 * here[x] + 0.25 * below[x];
+  column[0] = column[1];
+  column[w + 1] = column[w];
+  NormalStream noise(Rng::DeriveSeed(noise_seed, static_cast<std::uint64_t>(row)));
+  const double half_diag2 = 0.25 * (w * w + h * h), dy2 = (row - 0.5 * h) * (row - 0.5 * h);
+  const double k = options_.blur, read2 = options_.read_noise_dn * options_.read_noise_dn;
+  std::uint8_t* out = frame->image.data() + static_cast<size_t>(row) * w;
   for (int x = 0; x < w; ++x) {
-    double blurred = 0.0;
-    static constexpr double kWeights[3] = {0.25, 0.5, 0.25};
-    for (int dy = -1; dy <= 1; ++dy) {
-      for (int dx = -1; dx <= 1; ++dx) blurred += kWeights[dx + 1] * kWeights[dy + 1] * at(x + dx, row + dy);
-    }
-    const double value = (1.0 - k) * at(x, row) + k * blurred;
-    const double r2 = ((x - 0.5 * w) * (x - 0.5 * w) + (row - 0.5 * h) * (row - 0.5 * h)) / half_diag2;
+    const double blurred = 0.25 * column[x] + 0.5 * column[x + 1] + 0.25 * column[x + 2];
+    const double value = (1.0 - k) * here[x] + k * blurred;
+    const double r2 = ((x - 0.5 * w) * (x - 0.5 * w) + dy2) / half_diag2;
     const double linear = std::max(0.0, value * exposure * (1.0 - options_.vignetting * r2));
     double dn = Response(linear);
-    dn += std::sqrt(options_.read_noise_dn * options_.read_noise_dn + options_.shot_noise * dn) * rng.Normal();
-    frame->image[static_cast<size_t>(row) * w + x] = static_cast<std::uint8_t>(std::clamp(std::lround(dn), 0L, 255L));
+    dn += std::sqrt(read2 + options_.shot_noise * dn) * noise.Next();
+    out[x] = static_cast<std::uint8_t>(std::clamp(dn, 0.0, 255.0) + 0.5);  // rounded
   }
 }
 

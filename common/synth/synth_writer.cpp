@@ -31,9 +31,14 @@ cv::Mat ImageMat(const CameraFrame& f, const std::vector<std::uint8_t>& data) {
   return cv::Mat(f.height, f.width, CV_8UC1, const_cast<std::uint8_t*>(data.data()));
 }
 
-Status WritePng(const fs::path& file, const cv::Mat& image) {
-  // Level 1: fast, still lossless (the default level 3 costs ~2x the time for ~5 % smaller files).
-  const std::vector<int> params = {cv::IMWRITE_PNG_COMPRESSION, 1};
+// zlib strategy per kind of image, the fastest that also gives the smallest files at level 1 (the
+// default level 3 costs ~1.5x the time for ~5 % smaller files): sensor noise defeats string
+// matching (Huffman coding alone), label images are long runs.
+enum class PngContent { kGrey = cv::IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY, kLabels = cv::IMWRITE_PNG_STRATEGY_RLE,
+                        kDepth = cv::IMWRITE_PNG_STRATEGY_DEFAULT };
+
+Status WritePng(const fs::path& file, const cv::Mat& image, PngContent content) {
+  const std::vector<int> params = {cv::IMWRITE_PNG_COMPRESSION, 1, cv::IMWRITE_PNG_STRATEGY, static_cast<int>(content)};
   bool ok = false;
   try {
     ok = cv::imwrite(file.string(), image, params);
@@ -54,11 +59,11 @@ LidarScan ToScan(const LidarSweep& sweep) {
 
 Status WriteFrame(const fs::path& dir, int frame, const SynthFrame& f) {
   const CameraFrame& c = f.camera;
-  Status s = WritePng(dir / "image_0" / FrameName(frame, "png"), ImageMat(c, c.image));
-  if (s.ok()) s = WritePng(dir / "labels_0" / FrameName(frame, "png"), ImageMat(c, c.labels));
+  Status s = WritePng(dir / "image_0" / FrameName(frame, "png"), ImageMat(c, c.image), PngContent::kGrey);
+  if (s.ok()) s = WritePng(dir / "labels_0" / FrameName(frame, "png"), ImageMat(c, c.labels), PngContent::kLabels);
   if (s.ok()) {
     const cv::Mat depth(c.height, c.width, CV_16UC1, const_cast<std::uint16_t*>(c.depth.data()));
-    s = WritePng(dir / "depth_0" / FrameName(frame, "png"), depth);
+    s = WritePng(dir / "depth_0" / FrameName(frame, "png"), depth, PngContent::kDepth);
   }
   if (s.ok()) s = WriteScan(dir / "velodyne" / FrameName(frame, "bin"), ToScan(f.lidar));
   return s;
