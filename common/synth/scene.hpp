@@ -79,6 +79,11 @@ struct Ray {
 
 constexpr double kNoHit = std::numeric_limits<double>::infinity();
 
+// Ray distance down to the horizontal plane z = z_m, or kNoHit for a ray that does not descend.
+inline double PlaneDistance(const Ray& ray, double z_m) {
+  return ray.dir.z() < -1e-12 ? (z_m - ray.origin.z()) / ray.dir.z() : kNoHit;
+}
+
 // The first surface a ray meets.
 struct SurfaceHit {
   double t = kNoHit;                                   // ray distance [m]

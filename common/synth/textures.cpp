@@ -197,10 +197,8 @@ double Asphalt(const SurfacePoint& p, const RoadProfile& profile, double fp) {
   return Mix(a, 0.75, PaintCoverage(p, profile, fp));
 }
 
-double Sidewalk(const SurfacePoint& p, const RoadProfile& profile, double fp) {
+double Sidewalk(const SurfacePoint& p, double fp) {
   const double s = p.uv.x(), d = std::abs(p.uv.y());
-  const double curb = FilteredBox(d, profile.road_half_width_m,
-                                  profile.road_half_width_m + profile.curb_width_m, fp);
   const double slab = 0.5;
   const std::int64_t i = static_cast<std::int64_t>(FastFloor(s / slab));
   const std::int64_t j = static_cast<std::int64_t>(FastFloor(d / slab));
@@ -208,10 +206,18 @@ double Sidewalk(const SurfacePoint& p, const RoadProfile& profile, double fp) {
   double tone = p.tone * (1.0 + detail * 0.8 * (Hash01(i, j, p.seed) - 0.5));
   tone *= 1.0 + 0.3 * Fbm2(p.local.x(), p.local.y(), p.seed + 2, 1.0, 4, fp);
   const double joints = Clamp01(FilteredPulse(s, slab, 0.02 / slab, fp) + FilteredPulse(d, slab, 0.02 / slab, fp));
-  tone = Mix(tone, 0.08, 0.9 * joints);
-  const double curb_tone = 0.6 * (1.0 + 0.2 * Fbm2(s, d, p.seed + 3, 2.0, 3, fp));
-  const double curb_edge = LineCoverage(std::abs(d - profile.road_half_width_m), 0.03, fp);
-  return Mix(Mix(tone, curb_tone, curb), 0.1, 0.8 * curb_edge);
+  return Mix(tone, 0.08, 0.9 * joints);
+}
+
+// Granite curb stones 1 m long, on the curb's top band (uv = (s, d)) and down its face
+// (uv = (s, height)), so the joints of both line up.
+double Curb(const SurfacePoint& p, double fp) {
+  const double s = p.uv.x(), length = 1.0;
+  const double detail = Clamp01(2.0 - 4.0 * fp / length);  // per-stone tones fade out
+  const auto stone = static_cast<std::int64_t>(FastFloor(s / length));
+  double tone = p.tone * (1.0 + detail * 0.3 * (Hash01(stone, 0, p.seed + 4) - 0.5));
+  tone *= 1.0 + 0.25 * Fbm2(s, p.uv.y(), p.seed + 3, 2.0, 4, fp);
+  return Mix(tone, 0.1, 0.8 * FilteredPulse(s, length, 0.01 / length, fp));
 }
 
 double Grass(const SurfacePoint& p, double fp) {
@@ -272,8 +278,8 @@ double Albedo(const SurfacePoint& p, const RoadProfile& profile, double fp, doub
   switch (p.material) {
     case Material::kSky: return 1.0;
     case Material::kAsphalt: return Asphalt(p, profile, fp);
-    case Material::kSidewalk:
-    case Material::kCurb: return Sidewalk(p, profile, fp);
+    case Material::kSidewalk: return Sidewalk(p, fp);
+    case Material::kCurb: return Curb(p, fp);
     case Material::kGrass: return Grass(p, fp);
     case Material::kPlaster:
     case Material::kBrick: return Facade(p, fp);

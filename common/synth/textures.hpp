@@ -27,8 +27,10 @@ struct LaneLine {
 // Cross-section of every road of a world (the same for the route and its side streets).
 struct RoadProfile {
   double road_half_width_m = 3.5;     // asphalt from -w to +w [m], > 0
+  double curb_height_m = 0.0;         // the ground beyond the asphalt lies this much higher; the
+                                      // curb face is the step [m], [0, 0.3] (0 = flat, no curb)
   double curb_width_m = 0.2;          // curb stones at the asphalt edge, part of the sidewalk [m]
-  double sidewalk_width_m = 2.0;      // paved band beyond the asphalt [m], >= 0
+  double sidewalk_width_m = 2.0;      // paved band beyond the asphalt (curb included) [m], >= 0
   Material beyond_material = Material::kGrass;  // ground beyond the sidewalk
   std::uint8_t beyond_label = kLabelTerrain;
   std::vector<LaneLine> lines;        // markings

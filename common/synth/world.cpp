@@ -9,11 +9,6 @@ namespace {
 // Bound of Sway() along x and y [m].
 constexpr double kMaxSwayM = 0.05;
 
-// Distance to the ground plane z = 0, or kNoHit.
-double GroundDistance(const Ray& ray) {
-  return ray.dir.z() < -1e-12 ? -ray.origin.z() / ray.dir.z() : kNoHit;
-}
-
 // True if the ray passes through the box before t_max (slab test).
 bool Enters(const Aabb& box, const Ray& ray, double t_max) {
   double t0 = 0.0, t1 = t_max;
@@ -171,45 +166,20 @@ std::uint32_t World::TestStatic(const Ray& ray, const SceneSnapshot& snap, bool 
   return found;
 }
 
-RayHit World::GroundAt(const Eigen::Vector3d& p) const {
-  RayHit g;
-  g.normal = Eigen::Vector3d::UnitZ();
-  g.point.local = p;
-  g.point.seed = seed_;
-  g.point.face = 4;
-  const RoadProjection proj = roads_.Nearest(p.head<2>());
-  g.point.uv = proj.segment >= 0 ? Eigen::Vector2d(proj.s_m, proj.d_m) : Eigen::Vector2d(p.x(), p.y());
-  const double d = proj.segment >= 0 ? proj.distance_m : kNoHit;
-  if (d < profile_.road_half_width_m) {
-    g.label = kLabelRoad;
-    g.point.material = Material::kAsphalt;
-    g.point.tone = asphalt_tone_;
-  } else if (d < profile_.road_half_width_m + profile_.sidewalk_width_m) {
-    g.label = kLabelSidewalk;
-    g.point.material = Material::kSidewalk;
-    g.point.tone = 0.42f;
-  } else {
-    g.label = profile_.beyond_label;
-    g.point.material = profile_.beyond_material;
-    g.point.tone = profile_.beyond_material == Material::kGrass ? 0.24f : 0.4f;
-  }
-  return g;
-}
-
 RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap, RayHints* hints) const {
   RayHit best;
-  best.t = std::min(t_max, GroundDistance(ray));
+  best.t = std::min(t_max, PlaneDistance(ray, 0.0));
   bool found = TestDynamic(ray, snap, false, &best);
   const std::uint32_t nearest = TestStatic(ray, snap, false, hints->nearest, &best);
   if (nearest != RayHints::kNone) hints->nearest = nearest;
   found = found || nearest != RayHints::kNone;
-  return found ? best : Background(ray, t_max);
+  return ObjectOrGround(ray, t_max, found, best);
 }
 
 RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap,
                       std::span<const RayCandidate> candidates) const {
   RayHit best;
-  best.t = std::min(t_max, GroundDistance(ray));
+  best.t = std::min(t_max, PlaneDistance(ray, 0.0));
   bool found = TestDynamic(ray, snap, false, &best);
   SurfaceHit hit;
   for (const RayCandidate& c : candidates) {
@@ -222,15 +192,7 @@ RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap,
       found = true;
     }
   }
-  return found ? best : Background(ray, t_max);
-}
-
-RayHit World::Background(const Ray& ray, double t_max) const {
-  const double t_ground = GroundDistance(ray);
-  if (t_ground >= t_max) return RayHit{};
-  RayHit g = GroundAt(ray.origin + t_ground * ray.dir);
-  g.t = t_ground;
-  return g;
+  return ObjectOrGround(ray, t_max, found, best);
 }
 
 bool World::Occluded(const Ray& ray, double t_max, const SceneSnapshot& snap, RayHints* hints) const {

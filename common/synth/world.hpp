@@ -2,8 +2,10 @@
 // A synthetic street world (pure): a road network, static objects along it, vehicles that drive
 // on their own and a sun; plus the ray caster the camera and the LIDAR share.
 //
+// Ground: the road at z = 0; beyond the asphalt edge the curb stones, sidewalk and what lies
+// beyond are raised by the profile's curb height, and the curb face is the step between them.
 // Acceleration: static primitives sit in a bounding volume hierarchy (bvh.hpp), traversed nearest
-// first; the ground (z = 0) bounds every downward ray before the traversal starts. Moving vehicles
+// first; the road plane bounds every downward ray before the traversal starts. Moving vehicles
 // are posed per time into a SceneSnapshot, culled to the sensor's surroundings.
 
 #include <cstdint>
@@ -97,8 +99,6 @@ class World {
   const std::vector<Aabb>& static_bounds() const { return static_bounds_; }
   // True if anything blocks the ray before t_max (shadow rays; the ground does not count).
   bool Occluded(const Ray& ray, double t_max, const SceneSnapshot& snapshot, RayHints* hints) const;
-  // Ground label and surface point at a world position on z = 0.
-  RayHit GroundAt(const Eigen::Vector3d& p) const;
 
   // Construction (used by the scenario builders).
   World(RoadNetwork roads, RoadProfile profile, MotionOptions motion, std::uint64_t seed);
@@ -112,10 +112,17 @@ class World {
   std::uint32_t TestStatic(const Ray& ray, const SceneSnapshot& snapshot, bool any_hit,
                            std::uint32_t hint, RayHit* best) const;
   void SetHit(const Primitive& p, const SurfaceHit& hit, RayHit* best) const;
-  // Ground or sky where the ray met no primitive.
-  RayHit Background(const Ray& ray, double t_max) const;
+  // The object hit `best` (if found) or the ground, whichever is nearer (world_ground.cpp).
+  RayHit ObjectOrGround(const Ray& ray, double t_max, bool found, const RayHit& best) const;
+  // The first ground surface the ray meets before t_max (road, curb face, sidewalk or beyond), or
+  // a sky hit if none.
+  RayHit GroundHit(const Ray& ray, double t_max) const;
+  RayHit GroundSurface(const Eigen::Vector3d& p, const RoadProjection& projection, double t) const;
+  RayHit CurbFace(const Ray& ray, double t_top, double t_road, const RoadProjection& road) const;
   Eigen::Vector3d Sway(const Primitive& p, double time_s) const;
   Primitive PoseMoverPart(const Primitive& part, const Eigen::Vector2d& xy, double heading) const;
+
+  static constexpr float kCurbTone = 0.55f;  // base albedo of the curb stones
 
   RoadNetwork roads_;
   RoadProfile profile_;

@@ -100,6 +100,7 @@ RoadProfile ProfileFor(Scenario scenario) {
   RoadProfile p;
   if (scenario == Scenario::kUrban) {
     p.road_half_width_m = 5.5;  // two lanes of 3.5 m plus a 2 m parking strip each side
+    p.curb_height_m = 0.14;
     p.sidewalk_width_m = 3.5;
     p.beyond_material = Material::kSidewalk;
     p.beyond_label = kLabelSidewalk;
@@ -112,6 +113,7 @@ RoadProfile ProfileFor(Scenario scenario) {
                {11.6, 0.25, 0.0, 1.0}, {-11.6, 0.25, 0.0, 1.0}};
   } else {
     p.road_half_width_m = 3.6;
+    p.curb_height_m = 0.12;
     p.sidewalk_width_m = 2.2;
     p.lines = {{0.0, 0.1, 3.0, 9.0}};
   }

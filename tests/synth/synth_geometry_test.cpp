@@ -130,6 +130,57 @@ TEST(World, RaycastDoesNotDependOnTheHints) {
   }
 }
 
+// The first hit of a ray from 1.65 m above the centre line of a straight road (along x) aimed at
+// `target`.
+RayHit CastAt(const World& world, const Eigen::Vector3d& target) {
+  Ray ray;
+  ray.origin = {0.0, 0.0, 1.65};
+  ray.dir = (target - ray.origin).normalized();
+  RayHints hints;
+  return world.Raycast(ray, 100.0, SceneSnapshot{}, &hints);
+}
+
+TEST(World, CurbIsARaisedStepBetweenRoadAndSidewalkWithItsFaceTowardsTheRoad) {
+  RoadSegment road;
+  road.length_m = 200.0;
+  RoadProfile profile;
+  profile.road_half_width_m = 4.0;
+  profile.curb_height_m = 0.14;
+  profile.sidewalk_width_m = 3.0;
+  World world(RoadNetwork({road}, 60.0), profile, MotionOptions{}, 1);
+  world.Finalize();
+  auto hit_point = [](const Eigen::Vector3d& target, const RayHit& hit) {
+    const Eigen::Vector3d origin(0.0, 0.0, 1.65);
+    return Eigen::Vector3d(origin + hit.t * (target - origin).normalized());
+  };
+  for (double side : {1.0, -1.0}) {
+    const Eigen::Vector3d face(10.0, side * 4.0, 0.07), road_point(10.0, side * 3.9, 0.0),
+        top(10.0, side * 4.5, 0.14), under_top(10.0, side * 4.05, 0.0);
+    const RayHit on_face = CastAt(world, face);
+    EXPECT_EQ(on_face.label, kLabelSidewalk);
+    EXPECT_EQ(on_face.point.material, Material::kCurb);
+    EXPECT_NEAR((hit_point(face, on_face) - face).norm(), 0.0, 1e-5);
+    EXPECT_NEAR(on_face.normal.y(), -side, 1e-9);  // faces the road
+    EXPECT_EQ(CastAt(world, road_point).label, kLabelRoad);
+    EXPECT_NEAR(hit_point(road_point, CastAt(world, road_point)).z(), 0.0, 1e-9);
+    const RayHit on_top = CastAt(world, top);
+    EXPECT_EQ(on_top.label, kLabelSidewalk);
+    EXPECT_NEAR(hit_point(top, on_top).z(), 0.14, 1e-9);
+    EXPECT_NEAR(on_top.normal.z(), 1.0, 1e-12);
+    // Aimed at the road plane just beyond the edge, the ray stops at the face, below the top.
+    const RayHit blocked = CastAt(world, under_top);
+    EXPECT_EQ(blocked.point.material, Material::kCurb);
+    EXPECT_NEAR(std::abs(hit_point(under_top, blocked).y()), 4.0, 1e-5);
+    EXPECT_GT(hit_point(under_top, blocked).z(), 0.0);
+  }
+  // Without a curb height the ground is flat.
+  profile.curb_height_m = 0.0;
+  World flat(RoadNetwork({road}, 60.0), profile, MotionOptions{}, 1);
+  flat.Finalize();
+  const Eigen::Vector3d under_top(10.0, 4.05, 0.0);
+  EXPECT_NEAR((hit_point(under_top, CastAt(flat, under_top)) - under_top).norm(), 0.0, 1e-9);
+}
+
 TEST(RoadNetwork, ProjectionInvertsPointAtOnLinesAndArcs) {
   RoadSegment straight;
   straight.length_m = 50.0;
