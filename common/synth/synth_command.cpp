@@ -2,9 +2,11 @@
 
 #include "common/synth/synth_command.hpp"
 
+#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <iostream>
@@ -22,6 +24,40 @@ namespace {
 
 namespace fs = std::filesystem;
 using synth::Scenario;
+
+// The signal (SIGINT or SIGTERM) that asked a run to stop, 0 while none did. A handler may only
+// touch lock-free atomics; the writer polls this before each frame.
+std::atomic<int> g_stop_signal{0};
+static_assert(std::atomic<int>::is_always_lock_free);
+
+extern "C" void RequestStop(int signal_number) { g_stop_signal.store(signal_number); }
+
+// While alive, SIGINT and SIGTERM ask the run to stop (it then removes its temporary files)
+// instead of killing the process; a second signal kills as usual (SA_RESETHAND).
+class StopOnSignals {
+ public:
+  StopOnSignals() {
+    struct sigaction action {};
+    action.sa_handler = RequestStop;
+    action.sa_flags = SA_RESETHAND | SA_RESTART;  // file writes in flight are not cut short
+    sigemptyset(&action.sa_mask);
+    for (int k = 0; k < 2; ++k) sigaction(kSignals[k], &action, &previous_[k]);
+  }
+  ~StopOnSignals() {
+    for (int k = 0; k < 2; ++k) sigaction(kSignals[k], &previous_[k], nullptr);
+  }
+  StopOnSignals(const StopOnSignals&) = delete;
+  StopOnSignals& operator=(const StopOnSignals&) = delete;
+
+  static bool Requested() { return g_stop_signal.load() != 0; }
+  // The shell's convention for a process ended by a signal: 128 + its number (130, 143).
+  static int ExitCode() { return 128 + g_stop_signal.load(); }
+  static std::string Name() { return g_stop_signal.load() == SIGINT ? "SIGINT" : "SIGTERM"; }
+
+ private:
+  static constexpr int kSignals[2] = {SIGINT, SIGTERM};
+  struct sigaction previous_[2] {};
+};
 
 struct SynthCliOptions {
   std::string scenario = "urban";
@@ -89,13 +125,19 @@ int RunSynth(const SynthCliOptions& cli) {
   synth::SynthOptions options;
   const std::string error = ToOptions(cli, &options);
   if (!error.empty()) return Fail("synth", error, kExitUsage);
+  const StopOnSignals stop;
   const synth::SequenceGenerator generator(options);
   synth::WriteOptions write;
   write.root = cli.out;
   write.sequence = cli.sequence;
   write.threads = cli.threads;
   write.progress = ProgressPrinter(generator.num_frames() >= 20);
+  write.stop_requested = StopOnSignals::Requested;
   const StatusOr<synth::WriteSummary> summary = synth::WriteSequence(generator, write);
+  if (!summary.ok() && StopOnSignals::Requested()) {
+    return Fail("synth", "interrupted by " + StopOnSignals::Name() + " (" + summary.message() +
+                             "); removed the unfinished sequence", StopOnSignals::ExitCode());
+  }
   if (!summary.ok()) return Fail("synth", summary.message(), kExitFailure);
   nlohmann::json j = SummaryJson(*summary);
   j["scenario"] = cli.scenario;
@@ -120,7 +162,9 @@ const char* kSynthFooter =
     "Scenarios: urban (like KITTI 04, 271 frames), highway (01, 1101), suburban (00, 1000).\n"
     "Same seed and options give byte-identical files. Files are written under hidden\n"
     "sequences/.NN.partial-<pid> and renamed at the end (an existing sequence NN is replaced), so an\n"
-    "interrupted run leaves no sequences/NN behind. Exit: 0 ok, 1 I/O failure, 2 bad options.\n";
+    "interrupted run leaves no sequences/NN behind. SIGINT or SIGTERM stops the run after the frames\n"
+    "in progress and removes the temporary files; those of killed runs are removed by the next run\n"
+    "in the same ROOT. Exit: 0 ok, 1 I/O failure, 2 bad options, 128 + signal when interrupted.\n";
 
 void AddCommonOptions(CLI::App* cmd, SynthCliOptions* opt) {
   cmd->add_option("--scenario", opt->scenario, "urban | highway | suburban (default urban)");
@@ -158,16 +202,21 @@ int RunBench(const SynthCliOptions& cli) {
   const auto build_start = std::chrono::steady_clock::now();
   const synth::SequenceGenerator generator(options);
   const double build_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - build_start).count();
+  const StopOnSignals stop;
   const fs::path root = fs::temp_directory_path() / ("galimo-bench-synth-" + std::to_string(::getpid()));
   synth::WriteOptions write;
   write.root = root;
   write.corner_samples = std::min(5, generator.num_frames());
   write.threads = cli.threads;
+  write.stop_requested = StopOnSignals::Requested;
   const double cpu_start = synth::ProcessCpuSeconds();
   const StatusOr<synth::WriteSummary> summary = synth::WriteSequence(generator, write);
   const double cpu_s = synth::ProcessCpuSeconds() - cpu_start;
   std::error_code ec;
   fs::remove_all(root, ec);
+  if (!summary.ok() && StopOnSignals::Requested()) {
+    return Fail("bench synth", "interrupted by " + StopOnSignals::Name(), StopOnSignals::ExitCode());
+  }
   if (!summary.ok()) return Fail("bench synth", summary.message(), kExitFailure);
   const BenchResult stages = StageTimes(generator, cli.threads);
   nlohmann::json j = SummaryJson(*summary);

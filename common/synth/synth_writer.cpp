@@ -1,5 +1,6 @@
 #include "common/synth/synth_writer.hpp"
 
+#include <signal.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -7,6 +8,10 @@
 #include <chrono>
 #include <cstdio>
 #include <atomic>
+#include <cerrno>
+#include <charconv>
+#include <cstring>
+#include <fstream>
 #include <mutex>
 #include <system_error>
 #include <thread>
@@ -136,6 +141,9 @@ Status ProduceFrames(const SequenceGenerator& g, const WriteOptions& options, co
     for (int i = next++; i < n; i = next++) {
       {
         const std::lock_guard<std::mutex> lock(mutex);
+        if (status.ok() && options.stop_requested && options.stop_requested()) {
+          status = Status::Error("stopped before frame " + std::to_string(i) + " of " + std::to_string(n));
+        }
         if (!status.ok()) return;
       }
       const bool count_corners = std::find(sampled.begin(), sampled.end(), i) != sampled.end();
@@ -163,6 +171,34 @@ void Account(const std::vector<FrameStats>& stats, WriteSummary* summary) {
       summary->corner_frames.push_back(static_cast<int>(i));
       summary->corners.push_back(stats[i].corners);
     }
+  }
+}
+
+// A zombie (killed, not yet reaped: its parent died with it and no init reaps in a container)
+// counts as gone. Linux: the state is the field after the parenthesised command in /proc/PID/stat.
+bool ProcessAlive(pid_t pid) {
+  if (::kill(pid, 0) != 0 && errno != EPERM) return false;
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  std::string line;
+  if (!std::getline(stat, line)) return true;
+  const size_t paren = line.rfind(')');
+  return paren == std::string::npos || paren + 2 >= line.size() || line[paren + 2] != 'Z';
+}
+
+// Removes the temporary files and directories (".<name>.partial-<pid>") in `dir` whose process
+// is gone: a killed run cannot clean up after itself.
+void RemoveStalePartials(const fs::path& dir) {
+  std::error_code ec;
+  for (const fs::directory_entry& entry : fs::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    const size_t tag = name.rfind(".partial-");
+    if (name.empty() || name[0] != '.' || tag == std::string::npos) continue;
+    const char* digits = name.c_str() + tag + std::strlen(".partial-");
+    const char* end = name.c_str() + name.size();
+    pid_t pid = 0;
+    const auto [parsed, error] = std::from_chars(digits, end, pid);
+    if (error != std::errc() || parsed != end || pid <= 0 || pid == ::getpid() || ProcessAlive(pid)) continue;
+    fs::remove_all(entry.path(), ec);
   }
 }
 
@@ -218,12 +254,14 @@ StatusOr<WriteSummary> WriteSequence(const SequenceGenerator& g, const WriteOpti
   for (const fs::path& dir : {sequences, poses_dir}) {
     const Status s = MakeDirectories(dir);
     if (!s.ok()) return s;
+    RemoveStalePartials(dir);
   }
   const std::string tag = ".partial-" + std::to_string(::getpid());
   const fs::path tmp_dir = sequences / ("." + options.sequence + tag);
   const fs::path poses_tmp = poses_dir / ("." + options.sequence + ".txt" + tag);
   WriteSummary summary;
   Status s = WriteAll(g, options, tmp_dir, poses_tmp, &summary);
+  if (s.ok() && options.stop_requested && options.stop_requested()) s = Status::Error("stopped before publishing");
   if (s.ok()) s = Publish(tmp_dir, sequences / options.sequence, poses_tmp, poses_dir / (options.sequence + ".txt"));
   std::error_code ec;
   if (!s.ok()) {

@@ -4,7 +4,9 @@
 // root/sequences/NN/{image_0,velodyne,labels_0,depth_0}/%06d.*, calib.txt, times.txt and
 // root/poses/NN.txt. Everything is first written under hidden temporary names next to the
 // targets (root/sequences/.NN.partial-<pid>, root/poses/.NN.txt.partial-<pid>) and renamed at the
-// end, poses first: an interrupted run leaves no sequences/NN that looks complete.
+// end, poses first: an interrupted run leaves no sequences/NN that looks complete. A run that is
+// asked to stop (WriteOptions::stop_requested) removes its temporary files; one that was killed
+// leaves them, and the next run in the same root removes them once their process is gone.
 
 #include <cstdint>
 #include <filesystem>
@@ -25,6 +27,8 @@ struct WriteOptions {
                                 // depend on it
   std::function<void(int done, int total)> progress;  // called after each frame (from any of the
                                                       // threads, one call at a time), may be empty
+  std::function<bool()> stop_requested;  // polled before each frame (from any thread), may be
+                                         // empty; true stops the run with an error
 };
 
 struct WriteSummary {
@@ -37,7 +41,8 @@ struct WriteSummary {
   double seconds = 0.0;      // wall time of rendering and writing
 };
 
-// Writes every frame of `generator`; I/O errors name the file.
+// Writes every frame of `generator`; I/O errors name the file. First removes the temporary files
+// that killed runs left in root (those whose process id is no longer alive).
 StatusOr<WriteSummary> WriteSequence(const SequenceGenerator& generator, const WriteOptions& options);
 
 // Shi-Tomasi corners as LIMO's frontend would find them: cv::goodFeaturesToTrack with quality

@@ -3,6 +3,8 @@
 
 #include <sys/wait.h>
 
+#include <csignal>
+
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -118,6 +120,15 @@ TEST_F(WrittenSequence, SameSeedGivesTheSameBytesWhateverTheThreadCount) {
   EXPECT_NE(c.at("sequences/04/velodyne/000001.bin"), a.at("sequences/04/velodyne/000001.bin"));
 }
 
+// Temporary files and directories (".NN.partial-<pid>") anywhere under root.
+int CountPartials(const fs::path& root) {
+  int count = 0;
+  for (const auto& entry : fs::recursive_directory_iterator(root)) {
+    count += entry.path().filename().string().find(".partial-") != std::string::npos;
+  }
+  return count;
+}
+
 int RunGalimo(const std::string& args) {
   const std::string command = std::string(GALIMO_BINARY) + " " + args + " >/dev/null 2>&1";
   const int status = std::system(command.c_str());
@@ -146,6 +157,22 @@ TEST(SynthCommand, AnInterruptedRunLeavesNoSequenceThatLooksComplete) {
   EXPECT_FALSE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
   EXPECT_FALSE(fs::exists(root / "sequences" / "04"));
   EXPECT_FALSE(KittiSequence::Open(root, "04").ok());
+  // A killed run cannot clean up; the next run in the same root removes what it left.
+  EXPECT_GT(CountPartials(root), 0);
+  EXPECT_EQ(RunGalimo("synth --frames 2 --sequence 05 --out " + root.string()), 0);
+  EXPECT_EQ(CountPartials(root), 0);
+  EXPECT_TRUE(KittiSequence::Open(root, "05").ok());
+  fs::remove_all(root.parent_path());
+}
+
+TEST(SynthCommand, SigtermStopsTheRunWhichRemovesItsTemporaryFiles) {
+  const fs::path root = TempRoot("terminated");
+  const int status = std::system(("timeout --preserve-status -s TERM 3 " + std::string(GALIMO_BINARY) +
+                                  " synth --frames 60 --sequence 04 --out " + root.string() + " >/dev/null 2>&1").c_str());
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 128 + SIGTERM);
+  EXPECT_FALSE(fs::exists(root / "sequences" / "04"));
+  EXPECT_EQ(CountPartials(root), 0);
   fs::remove_all(root.parent_path());
 }
 
