@@ -79,7 +79,169 @@ std::vector<std::pair<int, int>> DelaunayEdges(const std::vector<cv::Point2f>& p
   return edges;
 }
 
+// True when every sample of the warped window has its 2x2 bilinear neighbourhood in the image.
+bool WindowInside(const cv::Mat& image, const AffineWarp& w, int half_px) {
+  const float reach_u = (std::abs(w(0, 0)) + std::abs(w(0, 1))) * half_px;
+  const float reach_v = (std::abs(w(1, 0)) + std::abs(w(1, 1))) * half_px;
+  return w(0, 2) - reach_u >= 0.0f && w(1, 2) - reach_v >= 0.0f &&
+         w(0, 2) + reach_u < static_cast<float>(image.cols - 1) &&
+         w(1, 2) + reach_v < static_cast<float>(image.rows - 1);
+}
+
+// Bilinear intensity of a float image at (u, v); kClamp: clamped to the image, otherwise (u, v)
+// must have its 2x2 neighbourhood inside.
+template <bool kClamp>
+float Bilinear(const cv::Mat& image, float u, float v) {
+  if constexpr (kClamp) {
+    u = std::clamp(u, 0.0f, static_cast<float>(image.cols) - 1.001f);
+    v = std::clamp(v, 0.0f, static_cast<float>(image.rows) - 1.001f);
+  }
+  const int u0 = static_cast<int>(u);
+  const int v0 = static_cast<int>(v);
+  const float a = u - static_cast<float>(u0);
+  const float b = v - static_cast<float>(v0);
+  const float* top = image.ptr<float>(v0) + u0;
+  const float* bottom = reinterpret_cast<const float*>(reinterpret_cast<const std::uint8_t*>(top) + image.step[0]);
+  const float upper = top[0] + a * (top[1] - top[0]);
+  const float lower = bottom[0] + a * (bottom[1] - bottom[0]);
+  return upper + b * (lower - upper);
+}
+
+struct Residual {
+  cv::Vec<float, 6> projected_out;  // SD*^T e: steepest descent x error, appearance projected out
+};
+
+// For e(x) = image(W(x)) - template(x): SD^T e (Baker & Matthews eq. 34) minus its part along the
+// appearance basis {1 / sqrt(n), a2}, i.e. the steepest-descent images projected out.
+template <bool kClamp>
+Residual SteepestDescentResidual(const cv::Mat& image, const PatchTemplate& patch, const AffineWarp& w) {
+  const int h = patch.half_px;
+  const int side = 2 * h + 1;
+  cv::Vec<float, 6> b = cv::Vec<float, 6>::all(0.0f);
+  float sum_e = 0.0f, sum_template_e = 0.0f;
+  float error[41];  // one row of e; side <= 41 (TrackerOptions::IsValid)
+  for (int dv = -h, row_start = 0; dv <= h; ++dv, row_start += side) {
+    // Sampling (scattered reads) apart from the sums, which then vectorise.
+    const float u = w(0, 2) + w(0, 1) * dv - w(0, 0) * h;
+    const float v = w(1, 2) + w(1, 1) * dv - w(1, 0) * h;
+    for (int i = 0; i < side; ++i) {
+      error[i] = Bilinear<kClamp>(image, u + w(0, 0) * i, v + w(1, 0) * i) - patch.values[row_start + i];
+    }
+    float row_eu = 0.0f, row_ev = 0.0f, row_du_eu = 0.0f, row_du_ev = 0.0f;
+    for (int i = 0; i < side; ++i) {
+      const float e = error[i];
+      const float eu = patch.grad_u[row_start + i] * e, ev = patch.grad_v[row_start + i] * e;
+      const float du = static_cast<float>(i - h);
+      row_du_eu += du * eu;
+      row_du_ev += du * ev;
+      row_eu += eu;
+      row_ev += ev;
+      sum_e += e;
+      sum_template_e += patch.values[row_start + i] * e;
+    }
+    b[0] += row_du_eu;
+    b[1] += row_du_ev;
+    b[2] += dv * row_eu;
+    b[3] += dv * row_ev;
+    b[4] += row_eu;
+    b[5] += row_ev;
+  }
+  const float constant = 1.0f / static_cast<float>(side);  // 1 / sqrt(n)
+  const cv::Vec2f appearance(sum_e * constant, (sum_template_e - patch.mean * sum_e) * patch.inverse_norm);
+  return {b - patch.sd_dot_appearance * appearance};
+}
+
+// warp o increment^-1 for the affine increment dp of Baker & Matthews eq. (26):
+// W(x; dp) = ((1 + dp0) x + dp2 y + dp4, dp1 x + (1 + dp3) y + dp5).
+AffineWarp ComposeWithInverse(const AffineWarp& warp, const cv::Vec<float, 6>& dp) {
+  const cv::Matx33f increment(1.0f + dp[0], dp[2], dp[4], dp[1], 1.0f + dp[3], dp[5], 0.0f, 0.0f, 1.0f);
+  const cv::Matx33f full(warp(0, 0), warp(0, 1), warp(0, 2), warp(1, 0), warp(1, 1), warp(1, 2), 0.0f,
+                         0.0f, 1.0f);
+  return (full * increment.inv()).get_minor<2, 3>(0, 0);
+}
+
+// A usable warp: finite, orientation kept, area changed by at most 10x either way.
+bool IsPlausibleWarp(const AffineWarp& warp) {
+  for (int k = 0; k < 6; ++k) {
+    if (!std::isfinite(warp.val[k])) return false;
+  }
+  const float area = warp(0, 0) * warp(1, 1) - warp(0, 1) * warp(1, 0);
+  return area > 0.1f && area < 10.0f;
+}
+
 }  // namespace
+
+bool MakePatchTemplate(const cv::Mat& image, cv::Point center, int half_px, PatchTemplate* patch) {
+  if (center.x - half_px < 1 || center.y - half_px < 1 || center.x + half_px > image.cols - 2 ||
+      center.y + half_px > image.rows - 2) {
+    return false;
+  }
+  const int side = 2 * half_px + 1;
+  const int n = side * side;
+  patch->half_px = half_px;
+  patch->values.resize(n);
+  patch->grad_u.resize(n);
+  patch->grad_v.resize(n);
+  double sum = 0.0;
+  for (int dv = -half_px, k = 0; dv <= half_px; ++dv) {
+    const std::uint8_t* row = image.ptr<std::uint8_t>(center.y + dv) + center.x;
+    const std::uint8_t* up = image.ptr<std::uint8_t>(center.y + dv - 1) + center.x;
+    const std::uint8_t* down = image.ptr<std::uint8_t>(center.y + dv + 1) + center.x;
+    for (int du = -half_px; du <= half_px; ++du, ++k) {
+      patch->values[k] = row[du];
+      patch->grad_u[k] = 0.5f * (static_cast<float>(row[du + 1]) - row[du - 1]);
+      patch->grad_v[k] = 0.5f * (static_cast<float>(down[du]) - up[du]);
+      sum += row[du];
+    }
+  }
+  patch->mean = static_cast<float>(sum / n);
+  double squares = 0.0;
+  for (const float value : patch->values) squares += (value - patch->mean) * (value - patch->mean);
+  if (squares < 1e-6) return false;
+  patch->inverse_norm = static_cast<float>(1.0 / std::sqrt(squares));
+  // Hessian of the steepest-descent images with the appearance basis projected out:
+  // H* = SD^T SD - (SD^T A)(SD^T A)^T for the orthonormal basis A = [1 / sqrt(n), a2].
+  cv::Matx<double, 6, 6> hessian = cv::Matx<double, 6, 6>::zeros();
+  cv::Matx<double, 6, 2> sd_dot_appearance = cv::Matx<double, 6, 2>::zeros();
+  const double constant = 1.0 / side;  // 1 / sqrt(n)
+  for (int dv = -half_px, k = 0; dv <= half_px; ++dv) {
+    for (int du = -half_px; du <= half_px; ++du, ++k) {
+      const double gu = patch->grad_u[k], gv = patch->grad_v[k];
+      const double sd[6] = {du * gu, du * gv, dv * gu, dv * gv, gu, gv};
+      const double zero_mean = (patch->values[k] - patch->mean) * patch->inverse_norm;
+      for (int j = 0; j < 6; ++j) {
+        for (int i = 0; i <= j; ++i) hessian(j, i) += sd[j] * sd[i];
+        sd_dot_appearance(j, 0) += sd[j] * constant;
+        sd_dot_appearance(j, 1) += sd[j] * zero_mean;
+      }
+    }
+  }
+  hessian -= sd_dot_appearance * sd_dot_appearance.t();
+  for (int j = 0; j < 6; ++j) {
+    for (int i = j + 1; i < 6; ++i) hessian(j, i) = hessian(i, j);
+  }
+  cv::Matx<double, 6, 6> inverse;
+  if (!cv::invert(hessian, inverse, cv::DECOMP_CHOLESKY)) return false;
+  patch->inverse_hessian = inverse;
+  patch->sd_dot_appearance = sd_dot_appearance;
+  return true;
+}
+
+bool RefineAffineWarp(const cv::Mat& image, const PatchTemplate& patch, int max_iterations,
+                      double epsilon_px, AffineWarp* warp) {
+  for (int iteration = 0; iteration < max_iterations; ++iteration) {
+    const AffineWarp& w = *warp;
+    const Residual residual = WindowInside(image, w, patch.half_px) ? SteepestDescentResidual<false>(image, patch, w)
+                                                                    : SteepestDescentResidual<true>(image, patch, w);
+    const cv::Vec<float, 6> dp = patch.inverse_hessian * residual.projected_out;
+    const AffineWarp next = ComposeWithInverse(w, dp);
+    if (!IsPlausibleWarp(next)) return false;
+    const float step = std::hypot(next(0, 2) - w(0, 2), next(1, 2) - w(1, 2));
+    *warp = next;
+    if (step < epsilon_px) break;
+  }
+  return true;
+}
 
 bool TrackerOptions::IsValid(std::string* why) const {
   if (grid_cell_px < 4 || grid_cell_px > 200) return Fail(why, "grid_cell_px must be in [4, 200]");
@@ -99,6 +261,16 @@ bool TrackerOptions::IsValid(std::string* why) const {
   if (!(flow_tolerance_l1_px > 0.0)) return Fail(why, "flow_tolerance_l1_px must be > 0");
   if (min_flow_supports < 0 || min_flow_supports > 20) return Fail(why, "min_flow_supports must be in [0, 20]");
   if (max_track_length < 2) return Fail(why, "max_track_length must be >= 2");
+  if (!IsOdd(refine_window_px) || refine_window_px < 5 || refine_window_px > 41) {
+    return Fail(why, "refine_window_px must be odd in [5, 41]");
+  }
+  // The template (and its gradients) of a corner border_px inside must lie inside the image.
+  if (refine_window_px / 2 + 1 > border_px) return Fail(why, "refine_window_px must be < 2 border_px");
+  if (refine_max_iterations < 1 || refine_max_iterations > 100) {
+    return Fail(why, "refine_max_iterations must be in [1, 100]");
+  }
+  if (!(refine_epsilon_px > 0.0)) return Fail(why, "refine_epsilon_px must be > 0");
+  if (!(refine_max_shift_px > 0.0)) return Fail(why, "refine_max_shift_px must be > 0");
   return true;
 }
 
@@ -146,12 +318,14 @@ void FeatureTracker::BuildPyramid(const cv::Mat& image, std::vector<cv::Mat>* py
   cv::buildOpticalFlowPyramid(image, *pyramid, window, options_.lk_pyramid_levels - 1, true);
 }
 
-// Circular match, then the Delaunay flow-consistency vote over the circular matches.
+// Circular match, its affine refinement, then the Delaunay flow-consistency vote.
 std::vector<bool> FeatureTracker::MatchFeatures(const std::vector<cv::Mat>& pyramid,
-                                                std::vector<cv::Point2f>* matched) const {
+                                                std::vector<cv::Point2f>* matched) {
   std::vector<cv::Point2f> prev(features_.size());
   for (std::size_t i = 0; i < features_.size(); ++i) prev[i] = features_[i].point;
-  const std::vector<int> candidates = CircularMatches(pyramid, prev, matched);
+  pyramid[0].convertTo(image_float_, CV_32F);
+  const std::vector<int> candidates =
+      RefineMatches(image_float_, CircularMatches(pyramid, prev, matched), matched);
   const cv::Size size = pyramid[0].size();
   std::vector<cv::Point2f> prev_kept, cur_kept;
   for (const int i : candidates) {
@@ -198,6 +372,42 @@ std::vector<int> FeatureTracker::CircularMatches(const std::vector<cv::Mat>& pyr
   return candidates;
 }
 
+// Refines each circular match against its feature's first appearance (a candidate's comes from
+// the previous image, where it was detected). Returns the matches whose refinement converged to a
+// plausible warp within refine_max_shift_px of the LK match and border_px inside the image.
+std::vector<int> FeatureTracker::RefineMatches(const cv::Mat& image, const std::vector<int>& candidates,
+                                               std::vector<cv::Point2f>* matched) {
+  const int half = options_.refine_window_px / 2;
+  const float lo = static_cast<float>(options_.border_px);
+  const float hi_u = static_cast<float>(image.cols - 1 - options_.border_px);
+  const float hi_v = static_cast<float>(image.rows - 1 - options_.border_px);
+  std::vector<int> refined;
+  refined.reserve(candidates.size());
+  for (const int i : candidates) {
+    Feature& feature = features_[i];
+    if (!feature.is_track) {
+      const cv::Point corner(cvRound(feature.point.x), cvRound(feature.point.y));
+      if (!MakePatchTemplate(previous_pyramid_[0], corner, half, &feature.patch)) continue;
+      feature.warp = AffineWarp(1, 0, feature.point.x, 0, 1, feature.point.y);
+    }
+    const cv::Point2f lk = (*matched)[i];
+    AffineWarp warp = feature.warp;
+    warp(0, 2) = lk.x;
+    warp(1, 2) = lk.y;
+    if (!RefineAffineWarp(image, feature.patch, options_.refine_max_iterations,
+                          options_.refine_epsilon_px, &warp)) {
+      continue;
+    }
+    const cv::Point2f p(warp(0, 2), warp(1, 2));
+    const bool inside = p.x >= lo && p.y >= lo && p.x <= hi_u && p.y <= hi_v;
+    if (!inside || cv::norm(p - lk) > options_.refine_max_shift_px) continue;
+    feature.warp = warp;
+    (*matched)[i] = p;
+    refined.push_back(i);
+  }
+  return refined;
+}
+
 // Surviving tracks keep their ids; surviving candidates become tracks with fresh ids, in
 // candidate order, so ids stay unique and increasing and `current` stays sorted.
 TrackerStep FeatureTracker::Advance(const std::vector<bool>& keep,
@@ -207,7 +417,7 @@ TrackerStep FeatureTracker::Advance(const std::vector<bool>& keep,
   next.reserve(features_.size());
   for (std::size_t i = 0; i < features_.size(); ++i) {
     if (!keep[i]) continue;
-    Feature feature = features_[i];
+    Feature feature = std::move(features_[i]);
     if (!feature.is_track) {
       feature.is_track = true;
       feature.track_id = next_track_id_++;
@@ -225,7 +435,9 @@ TrackerStep FeatureTracker::Advance(const std::vector<bool>& keep,
 // (non-maximum suppression) and above min_corner_response. New candidates follow the cell order.
 void FeatureTracker::Replenish(const cv::Mat& image) {
   for (const cv::Point& corner : BestCornersInEmptyCells(image)) {
-    features_.push_back({cv::Point2f(corner), 0, false});
+    Feature candidate;
+    candidate.point = cv::Point2f(corner);
+    features_.push_back(std::move(candidate));
   }
 }
 

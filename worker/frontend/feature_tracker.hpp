@@ -8,6 +8,13 @@
 // < 4 px in L1; a match needs >= 4 supports), stable increasing track ids, a track dies at its
 // first miss, replenishment in empty cells, no motion prior.
 //
+// Sub-pixel accuracy over a track's life: frame-to-frame LK alone lets the position error add up
+// from step to step (a random walk: the patch deforms, scales and is resampled between frames),
+// so every match is refined by an affine warp of the track's first appearance (Shi & Tomasi,
+// "Good Features to Track", CVPR 1994, sec. 4) with gain and offset projected out (Baker &
+// Matthews, "Lucas-Kanade 20 Years On", IJCV 2004, inverse compositional algorithm, and its part 3
+// for the project-out of appearance). The error then stays that of one match.
+//
 // Pixel convention: pixel centres at integer coordinates (u = column, v = row).
 
 #include <cstdint>
@@ -15,6 +22,7 @@
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
+#include <opencv2/core/matx.hpp>
 #include <opencv2/core/types.hpp>
 
 namespace galimo {
@@ -33,6 +41,10 @@ struct TrackerOptions {
   double flow_tolerance_l1_px = 4.0;   // Delaunay edge support when |du|+|dv| < this [px], > 0
   int min_flow_supports = 4;           // supports a match needs to survive, 0..20
   int max_track_length = 100;          // history cap of a track [observations], >= 2 (see tracks.hpp)
+  int refine_window_px = 15;           // side of the first-appearance template [px], odd, 5..41
+  int refine_max_iterations = 10;      // affine refinement iterations per match, 1..100
+  double refine_epsilon_px = 0.03;     // refinement converged when its step is below [px], > 0
+  double refine_max_shift_px = 1.0;    // a refinement moving the LK match farther fails [px], > 0
 
   bool IsValid(std::string* why) const;
 };
@@ -58,6 +70,34 @@ std::vector<bool> FilterByFlowConsistency(const std::vector<cv::Point2f>& prev,
                                           const std::vector<cv::Point2f>& cur, int width,
                                           int height, double tolerance_l1_px, int min_supports);
 
+// A feature's first appearance: intensities and gradients in a square window around an integer
+// pixel, with what the inverse compositional affine refinement precomputes from them.
+struct PatchTemplate {
+  int half_px = 0;                   // window half side [px]
+  std::vector<float> values;         // (2 half_px + 1)^2 intensities, row-major
+  std::vector<float> grad_u, grad_v; // central differences [grey levels / px]
+  float mean = 0.0f;                 // mean of values
+  float inverse_norm = 0.0f;         // 1 / |values - mean|
+  // Steepest-descent images (Baker & Matthews eq. 31, affine: x gu, x gv, y gu, y gv, gu, gv)
+  // against the appearance basis {1 / sqrt(n), (values - mean) inverse_norm}.
+  cv::Matx<float, 6, 2> sd_dot_appearance;
+  cv::Matx<float, 6, 6> inverse_hessian;  // of the projected-out steepest-descent images
+};
+
+// Maps template offsets (du, dv) to image positions: warp * (du, dv, 1). The track position is
+// the warp's last column.
+using AffineWarp = cv::Matx<float, 2, 3>;
+
+// The template of `image` (8-bit grey) around `center`, which is at least half_px + 1 inside.
+// False when the window has no texture (singular Hessian).
+bool MakePatchTemplate(const cv::Mat& image, cv::Point center, int half_px, PatchTemplate* patch);
+
+// Inverse compositional refinement of `warp` so that `image` (32-bit float grey) under the warp matches the template
+// up to gain and offset of the intensities. Stops after max_iterations or when the position moves
+// by less than epsilon_px. False when the warp degenerates (or leaves the finite numbers).
+bool RefineAffineWarp(const cv::Mat& image, const PatchTemplate& patch, int max_iterations,
+                      double epsilon_px, AffineWarp* warp);
+
 // The per-pixel Shi-Tomasi response is computed only in the cells that need new corners.
 class FeatureTracker {
  public:
@@ -72,10 +112,14 @@ class FeatureTracker {
     cv::Point2f point;
     std::uint64_t track_id = 0;
     bool is_track = false;  // false: a corner detected in the previous image, not yet matched
+    AffineWarp warp;        // first appearance -> this image (tracks only)
+    PatchTemplate patch;    // first appearance (tracks only)
   };
 
   std::vector<bool> MatchFeatures(const std::vector<cv::Mat>& pyramid,
-                                  std::vector<cv::Point2f>* matched) const;
+                                  std::vector<cv::Point2f>* matched);
+  std::vector<int> RefineMatches(const cv::Mat& image, const std::vector<int>& candidates,
+                                 std::vector<cv::Point2f>* matched);
   std::vector<int> CircularMatches(const std::vector<cv::Mat>& pyramid,
                                    const std::vector<cv::Point2f>& prev,
                                    std::vector<cv::Point2f>* matched) const;
@@ -89,6 +133,7 @@ class FeatureTracker {
   std::vector<cv::Mat> previous_pyramid_;
   std::vector<cv::Mat> pyramid_;
   cv::Mat response_;
+  cv::Mat image_float_;  // the current image as float, for the affine refinement
   std::vector<Feature> features_;  // tracks (ascending id), then candidates (cell order)
   std::uint64_t next_track_id_ = 0;
 };

@@ -360,11 +360,18 @@ std::optional<double> LidarDepthEstimator::GroundDepth(float u, float v) const {
     points.push_back(points_cam_[i]);
     weights.push_back(1.0 / std::max(distance, 1e-3));
   }
-  // The M-estimator plane of the original; when the box holds (nearly) one scan line the fit is
-  // undetermined, and the RANSAC plane itself is used.
+  // The M-estimator plane of the original. When the box holds (nearly) one scan line its tilt is
+  // undetermined: the plane is then the RANSAC plane raised to the median height of the box's
+  // points above it (a sidewalk or verge stands a curb above the road the RANSAC plane lies on).
   double flatness = 0.0;
   Plane plane = FitPlane(points, weights, &flatness);
-  if (flatness < 0.1) plane = ground_plane_cam_;
+  if (flatness < 0.1) {
+    std::vector<double> heights;
+    for (const Eigen::Vector3d& p : points) heights.push_back(ground_plane_cam_.Distance(p));
+    std::nth_element(heights.begin(), heights.begin() + heights.size() / 2, heights.end());
+    plane = ground_plane_cam_;
+    plane.offset -= heights[heights.size() / 2];
+  }
   const Eigen::Vector3d ray = Ray(u, v);
   const double n_dot_ray = plane.normal.dot(ray);
   if (std::abs(n_dot_ray) < 1e-9) return std::nullopt;

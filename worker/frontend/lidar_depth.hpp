@@ -14,7 +14,8 @@
 //      [-3.5, -1.0] m (seeded; the original subsampled 6000 points unseeded), 0.2 m threshold,
 //      normal within 10 deg of LIDAR z, least-squares refinement on its inliers; a 12 x 13.5 px box
 //      (>= 3 points), every point within 0.2 m of the plane, a weighted plane fit (weights
-//      1 / distance to the RANSAC plane, both in the LIDAR frame: the original mixed frames here),
+//      1 / distance to the RANSAC plane, both in the LIDAR frame: the original mixed frames here;
+//      when the box holds one scan line, the RANSAC plane raised to the box's median height),
 //      ray intersection, the same depth checks.
 // Depth is the camera-0 z of the intersection point [m]. Pixel centres at integers.
 
