@@ -47,14 +47,21 @@ std::vector<int> InsertionOrder(const std::vector<cv::Point2f>& points, int widt
 }
 
 // Delaunay edges of `points` as pairs of point indices (a < b). Coincident points share one
-// vertex (vertex_of_point; -1 for points outside the rectangle).
+// vertex (vertex_of_point; -1 for a point that is not in the triangulation: outside the
+// rectangle, or one OpenCV's point location gives up on in a numerically degenerate
+// configuration, which it reports by throwing).
 std::vector<std::pair<int, int>> DelaunayEdges(const std::vector<cv::Point2f>& points, int width,
                                                int height, std::vector<int>* vertex_of_point,
                                                std::vector<int>* point_of_vertex) {
   cv::Subdiv2D subdiv(cv::Rect(0, 0, width, height));
   vertex_of_point->assign(points.size(), -1);
   for (const int i : InsertionOrder(points, width, height)) {
-    const int vertex = subdiv.insert(points[i]);
+    int vertex = -1;
+    try {
+      vertex = subdiv.insert(points[i]);
+    } catch (const cv::Exception&) {
+      continue;
+    }
     (*vertex_of_point)[i] = vertex;
     if (vertex >= static_cast<int>(point_of_vertex->size())) point_of_vertex->resize(vertex + 1, -1);
     if ((*point_of_vertex)[vertex] < 0) (*point_of_vertex)[vertex] = static_cast<int>(i);

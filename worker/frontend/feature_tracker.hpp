@@ -5,8 +5,9 @@
 // allows pyramidal Lucas-Kanade instead. What we keep from the original: corners spread over the
 // image by a grid with non-maximum suppression, a forward-backward (circular) check, flow
 // consistency over Delaunay neighbours (an edge supports both ends when their flows differ by
-// < 4 px in L1; a match needs >= 4 supports), stable increasing track ids, a track dies at its
-// first miss, replenishment in empty cells, no motion prior.
+// < 4 px in L1), stable increasing track ids, a track dies at its first miss, replenishment in
+// empty cells, no motion prior. Where we differ (measured below): a match needs 1 support, not the
+// original's 4, and LK runs on 5 pyramid levels.
 //
 // Sub-pixel accuracy over a track's life: frame-to-frame LK alone lets the position error add up
 // from step to step (a random walk: the patch deforms, scales and is resampled between frames),
@@ -14,6 +15,21 @@
 // "Good Features to Track", CVPR 1994, sec. 4) with gain and offset projected out (Baker &
 // Matthews, "Lucas-Kanade 20 Years On", IJCV 2004, inverse compositional algorithm, and its part 3
 // for the project-out of appearance). The error then stays that of one match.
+//
+// Near-field features, the ones with LIDAR depth: at highway speed (2.2 m per frame) the road and
+// rails within the 30 m depth range move 10-50 px per frame and grow by up to 25 %, and the flow
+// changes steeply from one feature to the next. So:
+// - LK runs on 5 levels (reach about 4.5 x 16 px; 3 levels lost them), the circular check allows
+//   1 px and the affine refinement, which models the growth that translational LK cannot, may
+//   move the LK match by up to 3 px (the refinement, not LK, gives the sub-pixel position);
+// - one agreeing Delaunay neighbour is enough. Requiring 4 removed most features whose
+//   neighbours lie at other depths (their flows differ by more than 4 px there): on the highway it
+//   left 7 static features with depth per frame instead of 78. The vote still removes a match
+//   that no neighbour agrees with.
+// Measured with `galimo evaluate` (stock parameters, online poses) on generated sequences
+// (synth seed 1): urban 04 (271 frames) 1.06 % -> 0.87 %, 0.0047 -> 0.0024 deg/m, 835 -> 1958
+// tracks per frame; highway 01 (600 frames) 40 % -> 1.5 %. Before: 3 levels, 0.5 px circular
+// closure, 1 px refinement shift, 4 supports.
 //
 // Pixel convention: pixel centres at integer coordinates (u = column, v = row).
 
@@ -28,23 +44,23 @@
 namespace galimo {
 
 struct TrackerOptions {
-  int grid_cell_px = 12;               // side of a square detection cell [px], 4..200
+  int grid_cell_px = 15;               // side of a square detection cell [px], 4..200
   int border_px = 10;                  // no feature closer than this to the image border [px], 1..100
   double min_corner_response = 3e-4;   // Shi-Tomasi min eigenvalue, OpenCV-normalised, > 0
   int corner_block_size = 3;           // Shi-Tomasi averaging window [px], odd, 3..7
   int lk_window_px = 9;                // Lucas-Kanade window side [px], odd, 5..41
-  int lk_pyramid_levels = 3;           // pyramid levels incl. full resolution, 1..6
+  int lk_pyramid_levels = 5;           // pyramid levels incl. full resolution, 1..6
   int lk_max_iterations = 10;          // LK iterations per level, 1..100
   double lk_epsilon_px = 0.03;         // LK convergence step [px], > 0
   double lk_min_eigen = 1e-4;          // LK rejects windows whose min eigenvalue is below, >= 0
-  double fb_max_error_px = 0.5;        // forward-backward closure (circular match) [px], > 0
+  double fb_max_error_px = 1.0;        // forward-backward closure (circular match) [px], > 0
   double flow_tolerance_l1_px = 4.0;   // Delaunay edge support when |du|+|dv| < this [px], > 0
-  int min_flow_supports = 4;           // supports a match needs to survive, 0..20
+  int min_flow_supports = 1;           // supports a match needs to survive, 0..20 (original 4)
   int max_track_length = 100;          // history cap of a track [observations], >= 2 (see tracks.hpp)
   int refine_window_px = 15;           // side of the first-appearance template [px], odd, 5..41
   int refine_max_iterations = 10;      // affine refinement iterations per match, 1..100
   double refine_epsilon_px = 0.03;     // refinement converged when its step is below [px], > 0
-  double refine_max_shift_px = 1.0;    // a refinement moving the LK match farther fails [px], > 0
+  double refine_max_shift_px = 3.0;    // a refinement moving the LK match farther fails [px], > 0
 
   bool IsValid(std::string* why) const;
 };

@@ -17,7 +17,7 @@ static_assert(std::endian::native == std::endian::little, "the cache format is l
 
 constexpr char kMagic[8] = {'G', 'L', 'M', 'T', 'R', 'A', 'C', 'K'};
 // Bump when the frontend algorithm changes its output, so old caches become stale.
-constexpr const char* kFrontendAlgorithm = "galimo-frontend-1";
+constexpr const char* kFrontendAlgorithm = "galimo-frontend-2";
 constexpr std::size_t kObservationBytes = 8 + 4 + 4 + 4 + 1 + 1;
 
 std::string Hex16(std::uint64_t value) {
@@ -237,7 +237,9 @@ std::string FrontendOptionsFingerprint(const FrontendOptions& o) {
            {"lk_max_iterations", t.lk_max_iterations}, {"lk_epsilon_px", t.lk_epsilon_px},
            {"lk_min_eigen", t.lk_min_eigen}, {"fb_max_error_px", t.fb_max_error_px},
            {"flow_tolerance_l1_px", t.flow_tolerance_l1_px},
-           {"min_flow_supports", t.min_flow_supports}, {"max_track_length", t.max_track_length}}) {
+           {"min_flow_supports", t.min_flow_supports}, {"max_track_length", t.max_track_length},
+           {"refine_window_px", t.refine_window_px}, {"refine_max_iterations", t.refine_max_iterations},
+           {"refine_epsilon_px", t.refine_epsilon_px}, {"refine_max_shift_px", t.refine_max_shift_px}}) {
     AppendField(s, name, value);
   }
   AppendField(s, "dilation_half_kernel_px", o.labels.dilation_half_kernel_px);
