@@ -91,6 +91,19 @@ TEST(MotionPriorTest, AnImplausiblyLongMotionFallsThroughToConstantVelocity) {
   EXPECT_EQ(r.kind, PriorKind::kConstantVelocity);
 }
 
+TEST(MotionPriorTest, AnImplausiblyLargeRotationFallsThroughToConstantVelocity) {
+  MotionPriorContext context;
+  context.last_motion = TrueMotion();
+  context.keyframe_speed_mps = 9.0;
+  context.dt_s = 0.1;
+  context.max_rotation_rad = 0.01;  // the true 0.02 rad turn is "too fast" for both estimators
+  const MotionPriorResult r = EstimateMotionPrior(Correspondences(400, 0.5, 0.3, 0), kCamera, {}, context);
+  EXPECT_EQ(r.kind, PriorKind::kConstantVelocity);
+  context.max_rotation_rad = 0.03;
+  EXPECT_EQ(EstimateMotionPrior(Correspondences(400, 0.5, 0.3, 0), kCamera, {}, context).kind,
+            PriorKind::kPnpEpipolar);
+}
+
 TEST(MotionPriorTest, TooFewCorrespondencesFallBackToConstantVelocity) {
   MotionPriorContext context;
   context.last_motion = TrueMotion();

@@ -149,6 +149,7 @@ class BackendRun {
     context.dt_s = tracks_.frames[k].time_s - tracks_.frames[k - 1].time_s;
     context.keyframe_speed_mps = KeyframeSpeed();
     context.max_translation_m = options_.max_speed_mps * context.dt_s;
+    context.max_rotation_rad = options_.max_rotation_rate_radps * context.dt_s;
     return EstimateMotionPrior(correspondences, tracks_.intrinsics, options_.prior, context);
   }
 

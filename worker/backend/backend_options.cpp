@@ -77,6 +77,7 @@ bool BundleAdjustmentOptions::IsValid(std::string* why) const {
 bool BackendOptions::IsValid(std::string* why) const {
   return prior.IsValid(why) && keyframes.IsValid(why) && landmarks.IsValid(why) &&
          ba.IsValid(why) && Check(max_speed_mps > 0, "max_speed_mps must be > 0", why) &&
+         Check(max_rotation_rate_radps > 0, "max_rotation_rate_radps must be > 0", why) &&
          Check(max_constant_velocity_frames >= 1, "max_constant_velocity_frames must be >= 1", why);
 }
 
@@ -124,7 +125,8 @@ std::string BackendOptionsFingerprint(const BackendOptions& o) {
                double(b.min_landmarks_for_trimming), double(b.min_groups_for_trimming),
                double(b.max_iterations), b.function_tolerance, double(b.num_threads)}) +
          "run:" +
-         Join({double(o.apply_rosif_clamps), o.max_speed_mps, double(o.max_constant_velocity_frames)});
+         Join({double(o.apply_rosif_clamps), o.max_speed_mps, double(o.max_constant_velocity_frames),
+               o.max_rotation_rate_radps});
 }
 
 }  // namespace galimo

@@ -17,7 +17,10 @@ struct MotionPriorOptions {
   int min_pnp_points = 8;              // features with depth needed to try PnP, [6, inf)
   int min_pnp_inliers = 6;             // RANSAC PnP inliers needed to accept it, [6, inf)
   double pnp_ransac_threshold_px = 2.0;  // RANSAC inlier threshold [px], (0, inf)
-  int pnp_ransac_iterations = 100;     // RANSAC iteration cap (no time limit), [1, inf)
+  // RANSAC iteration cap (no time limit), [1, inf). RANSAC stops adaptively at the confidence
+  // below, so the cap only binds at low inlier ratios: on the highway (1/3 inliers, 4-point EPnP
+  // samples need ~550 draws at 0.999) OpenCV's 100 often returned a wrong motion.
+  int pnp_ransac_iterations = 1000;
   double pnp_ransac_confidence = 0.999;  // RANSAC confidence, (0, 1)
   double reprojection_loss_px = 1.6;   // Cauchy scale of reprojection errors [px] (paper eq. 1-2; the BA's value)
   double epipolar_loss_px = 1.6;       // Cauchy scale of Sampson epipolar errors [px] (paper eq. 3)
@@ -106,6 +109,11 @@ struct BackendOptions {
   bool apply_rosif_clamps = true;
   // A frame whose motion exceeds this speed is a divergence (the run stops estimating) [m/s].
   double max_speed_mps = 80.0;
+  // A PnP or 5-point motion that turns faster than this is implausible and the next estimator
+  // is tried [rad/s], (0, inf). A car turns at most about 0.6 rad/s (a 90 degree corner in 2.5
+  // s); 1 rad/s is 5.7 degrees per KITTI frame. On the generated highway a few wrong PnP
+  // rotations of 8-180 degrees per frame got through without it (t_err 48 % instead of 1.7 %).
+  double max_rotation_rate_radps = 1.0;
   // This many consecutive constant-velocity priors mean tracking is lost for good, [1, inf).
   int max_constant_velocity_frames = 30;
 

@@ -27,7 +27,8 @@ Eigen::Isometry3d ToIsometry(const cv::Mat& R, const cv::Mat& t) {
 
 bool IsPlausible(const Eigen::Isometry3d& T_cur_prev, const MotionPriorContext& context) {
   return T_cur_prev.matrix().allFinite() &&
-         T_cur_prev.translation().norm() <= context.max_translation_m;
+         T_cur_prev.translation().norm() <= context.max_translation_m &&
+         Eigen::AngleAxisd(T_cur_prev.linear()).angle() <= context.max_rotation_rad;
 }
 
 // RANSAC PnP on the features with depth in the previous frame; empty when it fails.

@@ -23,6 +23,8 @@ struct MotionPriorContext {
   // A PnP or 5-point motion longer than this is implausible and falls through to the next
   // estimator (BackendOptions::max_speed_mps x dt): one bad RANSAC must not end the run [m].
   double max_translation_m = std::numeric_limits<double>::infinity();
+  // The same for the rotation angle (BackendOptions::max_rotation_rate_radps x dt) [rad].
+  double max_rotation_rad = std::numeric_limits<double>::infinity();
 };
 
 struct MotionPriorResult {
