@@ -26,10 +26,12 @@
 //   neighbours lie at other depths (their flows differ by more than 4 px there): on the highway it
 //   left 7 static features with depth per frame instead of 78. The vote still removes a match
 //   that no neighbour agrees with.
+// - 15 px detection cells (12 before) keep the KITTI fixture at about 2900 tracks per frame in
+//   the benchmark (played back and forth) and the frontend above 20 frames/s per core.
 // Measured with `galimo evaluate` (stock parameters, online poses) on generated sequences
-// (synth seed 1): urban 04 (271 frames) 1.06 % -> 0.87 %, 0.0047 -> 0.0024 deg/m, 835 -> 1958
-// tracks per frame; highway 01 (600 frames) 40 % -> 1.5 %. Before: 3 levels, 0.5 px circular
-// closure, 1 px refinement shift, 4 supports.
+// (synth seed 1): urban 04 (271 frames) 1.06 % -> 0.84 %, 0.0047 -> 0.0022 deg/m; highway 01
+// (600 frames) 40 % -> 1.6 % (seed 2: 1.3 %), with the motion prior's rotation limit. Before:
+// 3 levels, 0.5 px circular closure, 1 px refinement shift, 4 supports.
 //
 // Pixel convention: pixel centres at integer coordinates (u = column, v = row).
 
