@@ -75,7 +75,8 @@ add_subdirectory(worker)
 # The one executable: coordinator/cli/main.cpp registers the subcommands of every folder.
 get_property(galimo_cli_libraries GLOBAL PROPERTY GALIMO_CLI_LIBRARIES)
 add_executable(galimo coordinator/cli/main.cpp)
-target_link_libraries(galimo PRIVATE ${galimo_cli_libraries} CLI11::CLI11)
+# glog: Ceres logs through it; main() sets its level (Ceres brings the glog::glog target).
+target_link_libraries(galimo PRIVATE ${galimo_cli_libraries} CLI11::CLI11 glog::glog)
 galimo_target_defaults(galimo)
 
 if(GALIMO_BUILD_TESTS)

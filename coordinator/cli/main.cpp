@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include <CLI/CLI.hpp>
+#include <glog/logging.h>
 
 #include "common/cli/cli.hpp"
 #include "common/synth/synth_command.hpp"
@@ -12,6 +13,12 @@
 #include "worker/frontend/frontend_command.hpp"
 
 int main(int argc, char** argv) {
+  // Ceres reports through glog. Its per-solve warnings and errors (a failed Cholesky step, a solve
+  // ended after invalid steps) are outcomes the backend handles and reports itself, so only fatal
+  // messages reach the terminal, and none go to log files.
+  FLAGS_logtostderr = true;
+  FLAGS_minloglevel = google::GLOG_FATAL;
+  google::InitGoogleLogging(argv[0]);
   CLI::App app{
       "galimo: tune LIDAR-monocular visual odometry (LIMO) with a genetic algorithm, across a "
       "cluster of workers.\nExit codes: 0 ok, 1 failure, 2 usage error."};
