@@ -13,140 +13,114 @@
 namespace galimo::testing {
 namespace {
 
-void RunJobInProcess(const std::string& workers, const std::string& control, int num_workers) {
-  const auto state = std::filesystem::temp_directory_path() /
-                     ("galimo-transport-" + std::to_string(::getpid()) + "-" + std::to_string(num_workers));
-  std::filesystem::remove_all(state);
-  zmq::context_t context(1);
-  CoordinatorOptions options;
-  options.worker_endpoint = workers;
-  options.control_endpoint = control;
-  options.state_dir = state;
-  options.heartbeat_ms = 100;
-  StatusOr<std::unique_ptr<Coordinator>> coordinator = Coordinator::Create(options, &context);
-  ASSERT_TRUE(coordinator.ok()) << coordinator.message();
-  std::atomic<bool> stop{false};
-  std::thread loop([&] { EXPECT_TRUE((*coordinator)->Run(stop).ok()); });
-  std::vector<std::thread> threads;
-  for (int i = 0; i < num_workers; ++i) {
-    threads.emplace_back([&, i] {
-      WorkerOptions worker;
-      worker.coordinator_endpoint = (*coordinator)->worker_endpoint();
-      worker.worker_id = "t" + std::to_string(i);
-      worker.heartbeat_ms = 100;
-      WorkerService service(worker, {*LoadWorkerDataset(kTestDataset)},
-                            std::make_unique<AnalyticEvaluator>(AnalyticEvaluatorOptions{}), &context);
-      EXPECT_TRUE(service.Run(stop).status.ok());
-    });
+// A coordinator and `num_workers` analytic workers as threads of this process, sharing one ZeroMQ
+// context; stopped, joined and cleaned up by the destructor.
+class InProcessCluster {
+ public:
+  InProcessCluster(const std::string& name, const std::string& worker_endpoint,
+                   const std::string& control_endpoint, int num_workers, int evaluation_delay_ms)
+      : state_(std::filesystem::temp_directory_path() /
+               ("galimo-" + name + "-" + std::to_string(::getpid()))) {
+    std::filesystem::remove_all(state_);
+    CoordinatorOptions options;
+    options.worker_endpoint = worker_endpoint;
+    options.control_endpoint = control_endpoint;
+    options.state_dir = state_;
+    options.heartbeat_ms = 100;
+    StatusOr<std::unique_ptr<Coordinator>> coordinator = Coordinator::Create(options, &context_);
+    if (!coordinator.ok()) {
+      ADD_FAILURE() << coordinator.message();
+      return;
+    }
+    coordinator_ = std::move(*coordinator);
+    loop_ = std::thread([this] { EXPECT_TRUE(coordinator_->Run(stop_).ok()); });
+    for (int i = 0; i < num_workers; ++i) {
+      workers_.emplace_back([this, name, i, evaluation_delay_ms] {
+        WorkerOptions worker;
+        worker.coordinator_endpoint = coordinator_->worker_endpoint();
+        worker.worker_id = name + std::to_string(i);
+        worker.heartbeat_ms = 100;
+        WorkerService service(worker, {*LoadWorkerDataset(kTestDataset)},
+                              std::make_unique<AnalyticEvaluator>(AnalyticEvaluatorOptions{evaluation_delay_ms}),
+                              &context_);
+        EXPECT_TRUE(service.Run(stop_).status.ok());
+      });
+    }
   }
-  const std::string endpoint = (*coordinator)->control_endpoint();
-  const std::string job = Submit(endpoint, TestJobYaml(), &context);
+  ~InProcessCluster() {
+    stop_ = true;
+    for (std::thread& t : workers_) t.join();
+    if (loop_.joinable()) loop_.join();
+    std::filesystem::remove_all(state_);
+  }
+  InProcessCluster(const InProcessCluster&) = delete;
+  InProcessCluster& operator=(const InProcessCluster&) = delete;
+
+  bool started() const { return coordinator_ != nullptr; }
+  zmq::context_t* context() { return &context_; }
+  std::string control() const { return coordinator_->control_endpoint(); }
+  std::string Submit(const std::string& yaml) { return testing::Submit(control(), yaml, &context_); }
+  json Status(const std::string& job) { return testing::Status(control(), job, &context_); }
+  json Results(const std::string& job) { return testing::Results(control(), job, &context_); }
+  bool Finished(const std::string& job) { return IsFinished(Status(job)); }
+
+ private:
+  const std::filesystem::path state_;
+  zmq::context_t context_{1};
+  std::unique_ptr<Coordinator> coordinator_;
+  std::atomic<bool> stop_{false};
+  std::thread loop_;
+  std::vector<std::thread> workers_;
+};
+
+void RunJobInProcess(const std::string& workers, const std::string& control, int num_workers) {
+  InProcessCluster cluster("transport-" + std::to_string(num_workers), workers, control, num_workers, 0);
+  ASSERT_TRUE(cluster.started());
+  const std::string job = cluster.Submit(TestJobYaml());
   ASSERT_EQ(job, "1");
-  json status;
-  EXPECT_TRUE(WaitFor([&] { return IsFinished(status = Status(endpoint, job, &context)); }, 30000));
-  const json results = Results(endpoint, job, &context);
-  stop = true;
-  for (std::thread& t : threads) t.join();
-  loop.join();
+  EXPECT_TRUE(WaitFor([&] { return cluster.Finished(job); }, 30000));
+  const json results = cluster.Results(job);
   const ReferenceRun reference = InProcessRun(TestJobYaml());
   EXPECT_EQ(results["history"], HistoryJson(reference.history));
   EXPECT_EQ(results["evaluations"]["unique"].get<int>(), int(reference.distinct_evaluations));
-  std::filesystem::remove_all(state);
 }
 
 // Two jobs at once share the workers round robin: both finish with their own exact histories,
 // and neither waits for the other to end.
 TEST(Transport, TwoJobsShareTheWorkers) {
-  const auto state = std::filesystem::temp_directory_path() / ("galimo-fair-" + std::to_string(::getpid()));
-  std::filesystem::remove_all(state);
-  zmq::context_t context(1);
-  CoordinatorOptions options;
-  options.worker_endpoint = "inproc://galimo-fair-w";
-  options.control_endpoint = "inproc://galimo-fair-c";
-  options.state_dir = state;
-  options.heartbeat_ms = 100;
-  StatusOr<std::unique_ptr<Coordinator>> coordinator = Coordinator::Create(options, &context);
-  ASSERT_TRUE(coordinator.ok()) << coordinator.message();
-  std::atomic<bool> stop{false};
-  std::thread loop([&] { EXPECT_TRUE((*coordinator)->Run(stop).ok()); });
-  std::vector<std::thread> threads;
-  for (int i = 0; i < 2; ++i) {
-    threads.emplace_back([&, i] {
-      WorkerOptions worker;
-      worker.coordinator_endpoint = options.worker_endpoint;
-      worker.worker_id = "f" + std::to_string(i);
-      WorkerService service(worker, {*LoadWorkerDataset(kTestDataset)},
-                            std::make_unique<AnalyticEvaluator>(AnalyticEvaluatorOptions{2}), &context);
-      EXPECT_TRUE(service.Run(stop).status.ok());
-    });
-  }
+  InProcessCluster cluster("fair", "inproc://galimo-fair-w", "inproc://galimo-fair-c", 2, 2);
+  ASSERT_TRUE(cluster.started());
   std::string yaml_b = TestJobYaml(5, "other");
   yaml_b.replace(yaml_b.find("seed: 11"), 8, "seed: 12");
-  const std::string a = Submit(options.control_endpoint, TestJobYaml(), &context);
-  const std::string b = Submit(options.control_endpoint, yaml_b, &context);
+  const std::string a = cluster.Submit(TestJobYaml());
+  const std::string b = cluster.Submit(yaml_b);
   json sa, sb;
   ASSERT_TRUE(WaitFor([&] {
-    sa = Status(options.control_endpoint, a, &context);
-    sb = Status(options.control_endpoint, b, &context);
+    sa = cluster.Status(a);
+    sb = cluster.Status(b);
     return IsFinished(sa) || IsFinished(sb);
   }, 30000));
   // When the first ends, the other is at most a couple of generations behind.
   EXPECT_GE(std::min(sa["generation"].get<int>(), sb["generation"].get<int>()), 3);
-  ASSERT_TRUE(WaitFor([&] {
-    return IsFinished(Status(options.control_endpoint, a, &context)) &&
-           IsFinished(Status(options.control_endpoint, b, &context));
-  }, 30000));
-  EXPECT_EQ(Results(options.control_endpoint, a, &context)["history"],
-            HistoryJson(InProcessRun(TestJobYaml()).history));
-  EXPECT_EQ(Results(options.control_endpoint, b, &context)["history"], HistoryJson(InProcessRun(yaml_b).history));
-  stop = true;
-  for (std::thread& t : threads) t.join();
-  loop.join();
-  std::filesystem::remove_all(state);
+  ASSERT_TRUE(WaitFor([&] { return cluster.Finished(a) && cluster.Finished(b); }, 30000));
+  EXPECT_EQ(cluster.Results(a)["history"], HistoryJson(InProcessRun(TestJobYaml()).history));
+  EXPECT_EQ(cluster.Results(b)["history"], HistoryJson(InProcessRun(yaml_b).history));
 }
 
 // Two identical jobs at once: every evaluation runs once, in one job or the other.
 TEST(Transport, IdenticalJobsAtOnceEvaluateEachThingOnce) {
-  const auto state = std::filesystem::temp_directory_path() / ("galimo-twin-" + std::to_string(::getpid()));
-  std::filesystem::remove_all(state);
-  zmq::context_t context(1);
-  CoordinatorOptions options;
-  options.worker_endpoint = "inproc://galimo-twin-w";
-  options.control_endpoint = "inproc://galimo-twin-c";
-  options.state_dir = state;
-  options.heartbeat_ms = 100;
-  StatusOr<std::unique_ptr<Coordinator>> coordinator = Coordinator::Create(options, &context);
-  ASSERT_TRUE(coordinator.ok()) << coordinator.message();
-  std::atomic<bool> stop{false};
-  std::thread loop([&] { EXPECT_TRUE((*coordinator)->Run(stop).ok()); });
-  std::vector<std::thread> threads;
-  for (int i = 0; i < 3; ++i) {
-    threads.emplace_back([&, i] {
-      WorkerOptions worker;
-      worker.coordinator_endpoint = options.worker_endpoint;
-      worker.worker_id = "twin" + std::to_string(i);
-      WorkerService service(worker, {*LoadWorkerDataset(kTestDataset)},
-                            std::make_unique<AnalyticEvaluator>(AnalyticEvaluatorOptions{3}), &context);
-      EXPECT_TRUE(service.Run(stop).status.ok());
-    });
-  }
-  const std::string a = Submit(options.control_endpoint, TestJobYaml(5, "twin-a"), &context);
-  const std::string b = Submit(options.control_endpoint, TestJobYaml(5, "twin-b"), &context);
-  ASSERT_TRUE(WaitFor([&] {
-    return IsFinished(Status(options.control_endpoint, a, &context)) &&
-           IsFinished(Status(options.control_endpoint, b, &context));
-  }, 40000));
-  const json ra = Results(options.control_endpoint, a, &context);
-  const json rb = Results(options.control_endpoint, b, &context);
-  stop = true;
-  for (std::thread& t : threads) t.join();
-  loop.join();
+  InProcessCluster cluster("twin", "inproc://galimo-twin-w", "inproc://galimo-twin-c", 3, 3);
+  ASSERT_TRUE(cluster.started());
+  const std::string a = cluster.Submit(TestJobYaml(5, "twin-a"));
+  const std::string b = cluster.Submit(TestJobYaml(5, "twin-b"));
+  ASSERT_TRUE(WaitFor([&] { return cluster.Finished(a) && cluster.Finished(b); }, 40000));
+  const json ra = cluster.Results(a);
+  const json rb = cluster.Results(b);
   const ReferenceRun reference = InProcessRun(TestJobYaml());
   EXPECT_EQ(ra["history"], HistoryJson(reference.history));
   EXPECT_EQ(rb["history"], HistoryJson(reference.history));
   EXPECT_EQ(ra["evaluations"]["unique"].get<int>() + rb["evaluations"]["unique"].get<int>(),
             int(reference.distinct_evaluations));
-  std::filesystem::remove_all(state);
 }
 
 TEST(Transport, JobOverInproc) { RunJobInProcess("inproc://galimo-w", "inproc://galimo-c", 3); }
