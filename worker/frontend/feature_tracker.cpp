@@ -114,14 +114,10 @@ float Bilinear(const cv::Mat& image, float u, float v) {
   return upper + b * (lower - upper);
 }
 
-struct Residual {
-  cv::Vec<float, 6> projected_out;  // SD*^T e: steepest descent x error, appearance projected out
-};
-
 // For e(x) = image(W(x)) - template(x): SD^T e (Baker & Matthews eq. 34) minus its part along the
 // appearance basis {1 / sqrt(n), a2}, i.e. the steepest-descent images projected out.
 template <bool kClamp>
-Residual SteepestDescentResidual(const cv::Mat& image, const PatchTemplate& patch, const AffineWarp& w) {
+cv::Vec<float, 6> SteepestDescentResidual(const cv::Mat& image, const PatchTemplate& patch, const AffineWarp& w) {
   const int h = patch.half_px;
   const int side = 2 * h + 1;
   cv::Vec<float, 6> b = cv::Vec<float, 6>::all(0.0f);
@@ -155,7 +151,7 @@ Residual SteepestDescentResidual(const cv::Mat& image, const PatchTemplate& patc
   }
   const float constant = 1.0f / static_cast<float>(side);  // 1 / sqrt(n)
   const cv::Vec2f appearance(sum_e * constant, (sum_template_e - patch.mean * sum_e) * patch.inverse_norm);
-  return {b - patch.sd_dot_appearance * appearance};
+  return b - patch.sd_dot_appearance * appearance;
 }
 
 // warp o increment^-1 for the affine increment dp of Baker & Matthews eq. (26):
@@ -238,9 +234,10 @@ bool RefineAffineWarp(const cv::Mat& image, const PatchTemplate& patch, int max_
                       double epsilon_px, AffineWarp* warp) {
   for (int iteration = 0; iteration < max_iterations; ++iteration) {
     const AffineWarp& w = *warp;
-    const Residual residual = WindowInside(image, w, patch.half_px) ? SteepestDescentResidual<false>(image, patch, w)
-                                                                    : SteepestDescentResidual<true>(image, patch, w);
-    const cv::Vec<float, 6> dp = patch.inverse_hessian * residual.projected_out;
+    const cv::Vec<float, 6> residual = WindowInside(image, w, patch.half_px)
+                                           ? SteepestDescentResidual<false>(image, patch, w)
+                                           : SteepestDescentResidual<true>(image, patch, w);
+    const cv::Vec<float, 6> dp = patch.inverse_hessian * residual;
     const AffineWarp next = ComposeWithInverse(w, dp);
     if (!IsPlausibleWarp(next)) return false;
     const float step = std::hypot(next(0, 2) - w(0, 2), next(1, 2) - w(1, 2));
@@ -380,8 +377,9 @@ std::vector<int> FeatureTracker::CircularMatches(const std::vector<cv::Mat>& pyr
 }
 
 // Refines each circular match against its feature's first appearance (a candidate's comes from
-// the previous image, where it was detected). Returns the matches whose refinement converged to a
-// plausible warp within refine_max_shift_px of the LK match and border_px inside the image.
+// the previous image, where it was detected). Returns the matches whose refinement kept a
+// plausible warp (converged or not within refine_max_iterations) ending within
+// refine_max_shift_px of the LK match and border_px inside the image.
 std::vector<int> FeatureTracker::RefineMatches(const cv::Mat& image, const std::vector<int>& candidates,
                                                std::vector<cv::Point2f>* matched) {
   const int half = options_.refine_window_px / 2;
