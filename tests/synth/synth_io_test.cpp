@@ -151,9 +151,9 @@ TEST(SynthCommand, BadOptionsAreUsageErrorsAndUnwritableOutputIsAFailure) {
 
 TEST(SynthCommand, AnInterruptedRunLeavesNoSequenceThatLooksComplete) {
   const fs::path root = TempRoot("killed");
-  // SIGKILL after 3 s, long before 60 frames are done.
+  // SIGKILL after 3 s, long before 300 frames are done (about 11 frames/s here).
   const int status = std::system(("timeout -s KILL 3 " + std::string(GALIMO_BINARY) +
-                                  " synth --frames 60 --sequence 04 --out " + root.string() + " >/dev/null 2>&1").c_str());
+                                  " synth --frames 300 --sequence 04 --out " + root.string() + " >/dev/null 2>&1").c_str());
   EXPECT_FALSE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
   EXPECT_FALSE(fs::exists(root / "sequences" / "04"));
   EXPECT_FALSE(KittiSequence::Open(root, "04").ok());
@@ -168,7 +168,7 @@ TEST(SynthCommand, AnInterruptedRunLeavesNoSequenceThatLooksComplete) {
 TEST(SynthCommand, SigtermStopsTheRunWhichRemovesItsTemporaryFiles) {
   const fs::path root = TempRoot("terminated");
   const int status = std::system(("timeout --preserve-status -s TERM 3 " + std::string(GALIMO_BINARY) +
-                                  " synth --frames 60 --sequence 04 --out " + root.string() + " >/dev/null 2>&1").c_str());
+                                  " synth --frames 300 --sequence 04 --out " + root.string() + " >/dev/null 2>&1").c_str());
   ASSERT_TRUE(WIFEXITED(status));
   EXPECT_EQ(WEXITSTATUS(status), 128 + SIGTERM);
   EXPECT_FALSE(fs::exists(root / "sequences" / "04"));
