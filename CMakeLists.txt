@@ -38,20 +38,40 @@ function(galimo_target_defaults target)
   endif()
 endfunction()
 
-# galimo_add_library(NAME SOURCES a.cpp ... DEPS lib ...)
-function(galimo_add_library name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
-  add_library(${name} STATIC ${ARG_SOURCES})
-  target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR})
-  target_link_libraries(${name} PUBLIC ${ARG_DEPS})
-  galimo_target_defaults(${name})
+# The architecture manifest: one line per galimo target (name | folder | files | galimo deps),
+# written to the build tree for tests/architecture, which checks that every include follows the
+# declared dependencies and the layers of docs/design.md.
+function(galimo_record_target name folder files deps)
+  set(galimo_deps "")
+  foreach(dep IN LISTS deps)
+    if(dep MATCHES "^galimo_")
+      list(APPEND galimo_deps ${dep})
+    endif()
+  endforeach()
+  file(RELATIVE_PATH rel_folder ${PROJECT_SOURCE_DIR} ${folder})
+  list(REMOVE_ITEM files "")
+  list(JOIN files "," files_text)
+  list(JOIN galimo_deps "," deps_text)
+  set_property(GLOBAL APPEND PROPERTY GALIMO_MANIFEST "${name}|${rel_folder}|${files_text}|${deps_text}")
 endfunction()
 
-# galimo_add_cli_library(NAME SOURCES ... DEPS ...): a library of `galimo` subcommands; the
-# executable (defined below, after every folder) links all of them.
-function(galimo_add_cli_library name)
-  galimo_add_library(${name} ${ARGN})
-  set_property(GLOBAL APPEND PROPERTY GALIMO_CLI_LIBRARIES ${name})
+# galimo_add_library(NAME [SOURCES a.cpp ...] [DEPS lib ...]): one target per folder of meaning.
+# The folder's headers belong to it; a folder of headers only makes an INTERFACE library.
+function(galimo_add_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  file(GLOB headers RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} CONFIGURE_DEPENDS *.hpp)
+  if(ARG_SOURCES)
+    add_library(${name} STATIC ${ARG_SOURCES} ${headers})
+    target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR})
+    target_link_libraries(${name} PUBLIC ${ARG_DEPS})
+    galimo_target_defaults(${name})
+  else()
+    add_library(${name} INTERFACE)
+    target_include_directories(${name} INTERFACE ${PROJECT_SOURCE_DIR})
+    target_link_libraries(${name} INTERFACE ${ARG_DEPS})
+    target_compile_features(${name} INTERFACE cxx_std_20)
+  endif()
+  galimo_record_target(${name} ${CMAKE_CURRENT_SOURCE_DIR} "${ARG_SOURCES};${headers}" "${ARG_DEPS}")
 endfunction()
 
 # galimo_add_test(NAME SOURCES a_test.cpp ... DEPS lib ...): one GoogleTest binary, discovered by CTest.
@@ -61,24 +81,27 @@ function(galimo_add_test name)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     GALIMO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    GALIMO_BUILD_DIR="${PROJECT_BINARY_DIR}"
     GALIMO_FIXTURES_DIR="${PROJECT_SOURCE_DIR}/../shared/fixtures"
     GALIMO_BINARY="$<TARGET_FILE:galimo>")
   galimo_target_defaults(${name})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${ARG_LABELS}")
+  galimo_record_target(${name} ${CMAKE_CURRENT_SOURCE_DIR} "${ARG_SOURCES}" "${ARG_DEPS}")
 endfunction()
 
-add_subdirectory(proto)
+# Lower layers first (docs/design.md): common <- proto <- coordinator, worker; synth -> common;
+# cli -> all.
 add_subdirectory(common)
+add_subdirectory(proto)
+add_subdirectory(synth)
 add_subdirectory(coordinator)
 add_subdirectory(worker)
-
-# The one executable: coordinator/cli/main.cpp registers the subcommands of every folder.
-get_property(galimo_cli_libraries GLOBAL PROPERTY GALIMO_CLI_LIBRARIES)
-add_executable(galimo coordinator/cli/main.cpp)
-# glog: Ceres logs through it; main() sets its level (Ceres brings the glog::glog target).
-target_link_libraries(galimo PRIVATE ${galimo_cli_libraries} CLI11::CLI11 glog::glog)
-galimo_target_defaults(galimo)
+add_subdirectory(cli)
 
 if(GALIMO_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
+
+get_property(galimo_manifest GLOBAL PROPERTY GALIMO_MANIFEST)
+list(JOIN galimo_manifest "\n" galimo_manifest_text)
+file(WRITE ${PROJECT_BINARY_DIR}/galimo_targets.txt "${galimo_manifest_text}\n")

@@ -7,7 +7,8 @@ add_library(galimo_proto STATIC ${galimo_proto_sources} ${galimo_proto_headers})
 target_include_directories(galimo_proto PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/..)
 target_link_libraries(galimo_proto PUBLIC protobuf::libprotobuf)
 target_compile_features(galimo_proto PUBLIC cxx_std_20)
+galimo_record_target(galimo_proto ${CMAKE_CURRENT_SOURCE_DIR} "galimo.pb.h" "")
 
 galimo_add_library(galimo_wire
   SOURCES wire.cpp
-  DEPS galimo_proto galimo_params)
+  DEPS galimo_proto galimo_common galimo_params galimo_evaluation)

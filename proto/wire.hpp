@@ -14,7 +14,7 @@
 #include "common/params/limo_params.hpp"
 #include "common/status.hpp"
 #include "proto/galimo.pb.h"
-#include "worker/service/evaluator.hpp"
+#include "common/evaluation/evaluation.hpp"
 
 namespace galimo::wire {
 

@@ -24,16 +24,10 @@
 #include <opencv2/core/mat.hpp>
 
 #include "common/geometry.hpp"
+#include "common/sensors.hpp"
 #include "common/status.hpp"
 
 namespace galimo {
-
-struct CameraIntrinsics {
-  double fx = 0.0;  // focal length [px]
-  double fy = 0.0;
-  double cx = 0.0;  // principal point [px]
-  double cy = 0.0;
-};
 
 struct KittiCalibration {
   std::array<Eigen::Matrix<double, 3, 4>, 4> P;  // projection matrices of cameras 0..3
@@ -43,12 +37,6 @@ struct KittiCalibration {
     return {P[0](0, 0), P[0](1, 1), P[0](0, 2), P[0](1, 2)};
   }
 };
-
-struct LidarPoint {
-  float x, y, z;      // Velodyne frame [m]
-  float reflectance;  // [0, 1]
-};
-using LidarScan = std::vector<LidarPoint>;
 
 // calib.txt: lines "P0: 12 numbers" .. "P3:", "Tr: 12 numbers"; an optional "R0_rect: 9 numbers"
 // line is accepted and ignored. Any other key, a missing key or a wrong count is an error.

@@ -18,7 +18,7 @@
 #include <vector>
 
 #include "common/status.hpp"
-#include "worker/service/evaluator.hpp"
+#include "common/evaluation/evaluation.hpp"
 
 struct sqlite3;
 struct sqlite3_stmt;

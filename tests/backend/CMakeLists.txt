@@ -12,5 +12,5 @@ galimo_add_test(backend_test
 
 galimo_add_test(limo_evaluator_test
   SOURCES limo_evaluator_test.cpp
-  DEPS galimo_limo_evaluator
+  DEPS galimo_limo
   LABELS e2e)

@@ -8,7 +8,7 @@
 
 #include <gtest/gtest.h>
 
-#include "worker/backend/limo_evaluator.hpp"
+#include "worker/limo/limo_evaluator.hpp"
 
 namespace galimo {
 namespace {

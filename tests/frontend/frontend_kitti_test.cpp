@@ -9,8 +9,8 @@
 
 #include "common/random.hpp"
 #include "tests/frontend/test_util.hpp"
-#include "worker/frontend/frontend.hpp"
-#include "worker/frontend/track_cache.hpp"
+#include "worker/limo/frontend.hpp"
+#include "worker/limo/track_cache.hpp"
 
 namespace galimo {
 namespace {

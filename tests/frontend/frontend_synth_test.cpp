@@ -10,7 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "tests/frontend/test_util.hpp"
-#include "worker/frontend/frontend.hpp"
+#include "worker/limo/frontend.hpp"
 
 namespace galimo {
 namespace {

@@ -1,4 +1,4 @@
-#include "worker/frontend/track_cache.hpp"
+#include "worker/limo/track_cache.hpp"
 
 #include <gtest/gtest.h>
 

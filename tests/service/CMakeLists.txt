@@ -10,10 +10,10 @@ galimo_add_test(service_unit_test
 
 galimo_add_test(service_transport_test
   SOURCES transport_test.cpp
-  DEPS galimo_coordinator galimo_worker_service galimo_cli_service
+  DEPS galimo_coordinator galimo_worker_service galimo_cli
   LABELS service)
 
 galimo_add_test(service_cluster_test
   SOURCES cluster_test.cpp
-  DEPS galimo_coordinator galimo_worker_service galimo_cli_service
+  DEPS galimo_coordinator galimo_worker_service galimo_cli
   LABELS service)

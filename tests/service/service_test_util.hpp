@@ -20,7 +20,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "coordinator/cli/control_client.hpp"
+#include "cli/control_client.hpp"
 #include "coordinator/ga/ga_engine.hpp"
 #include "coordinator/service/fitness.hpp"
 #include "coordinator/service/job_spec.hpp"

@@ -6,13 +6,13 @@
 #include <gtest/gtest.h>
 
 #include "common/random.hpp"
-#include "common/synth/bvh.hpp"
-#include "common/synth/lidar_scanner.hpp"
-#include "common/synth/road_network.hpp"
-#include "common/synth/scene.hpp"
-#include "common/synth/textures.hpp"
-#include "common/synth/trajectory.hpp"
-#include "common/synth/world.hpp"
+#include "synth/bvh.hpp"
+#include "synth/lidar_scanner.hpp"
+#include "synth/road_network.hpp"
+#include "synth/scene.hpp"
+#include "synth/textures.hpp"
+#include "synth/trajectory.hpp"
+#include "synth/world.hpp"
 
 namespace galimo::synth {
 namespace {

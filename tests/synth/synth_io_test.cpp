@@ -16,7 +16,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "common/kitti/kitti_dataset.hpp"
-#include "common/synth/synth_writer.hpp"
+#include "synth/io/synth_writer.hpp"
 
 namespace galimo::synth {
 namespace {

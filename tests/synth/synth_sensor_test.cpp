@@ -7,8 +7,8 @@
 
 #include <gtest/gtest.h>
 
-#include "common/synth/synth_sequence.hpp"
-#include "common/synth/synth_writer.hpp"
+#include "synth/synth_sequence.hpp"
+#include "synth/io/synth_writer.hpp"
 
 namespace galimo::synth {
 namespace {

@@ -9,7 +9,7 @@
 
 #include <Eigen/Geometry>
 
-#include "common/kitti/kitti_dataset.hpp"
+#include "common/sensors.hpp"
 #include "worker/backend/backend.hpp"
 #include "worker/backend/backend_options.hpp"
 #include "worker/backend/optimization.hpp"

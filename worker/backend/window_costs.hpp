@@ -12,7 +12,7 @@
 
 #include <ceres/sized_cost_function.h>
 
-#include "common/kitti/kitti_dataset.hpp"
+#include "common/sensors.hpp"
 
 namespace galimo::backend {
 

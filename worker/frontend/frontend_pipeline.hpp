@@ -7,7 +7,7 @@
 
 #include <opencv2/core/mat.hpp>
 
-#include "common/kitti/kitti_dataset.hpp"
+#include "common/sensors.hpp"
 #include "worker/frontend/frontend_options.hpp"
 #include "worker/frontend/tracks.hpp"
 

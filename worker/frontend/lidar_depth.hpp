@@ -27,7 +27,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
-#include "common/kitti/kitti_dataset.hpp"
+#include "common/sensors.hpp"
 #include "worker/frontend/tracks.hpp"
 
 namespace galimo {

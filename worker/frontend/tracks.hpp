@@ -9,7 +9,7 @@
 
 #include <Eigen/Geometry>
 
-#include "common/kitti/kitti_dataset.hpp"
+#include "common/sensors.hpp"
 
 namespace galimo {
 

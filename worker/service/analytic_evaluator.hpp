@@ -13,7 +13,7 @@
 
 #include <string>
 
-#include "worker/service/evaluator.hpp"
+#include "common/evaluation/evaluation.hpp"
 
 namespace galimo {
 

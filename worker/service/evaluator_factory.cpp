@@ -1,6 +1,6 @@
 #include "worker/service/evaluator_factory.hpp"
 
-#include "worker/backend/limo_evaluator.hpp"
+#include "worker/limo/limo_evaluator.hpp"
 #include "worker/service/analytic_evaluator.hpp"
 
 namespace galimo {

@@ -7,7 +7,7 @@
 #include <string>
 
 #include "common/status.hpp"
-#include "worker/service/evaluator.hpp"
+#include "common/evaluation/evaluation.hpp"
 
 namespace galimo {
 

@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "common/status.hpp"
-#include "worker/service/evaluator.hpp"
+#include "common/evaluation/evaluation.hpp"
 #include "worker/service/worker_dataset.hpp"
 
 namespace zmq {

@@ -1,0 +1,265 @@
+// `galimo synth` and `galimo bench synth`.
+
+
+#include <signal.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <numeric>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "cli/cli.hpp"
+#include "cli/commands.hpp"
+#include "synth/io/synth_writer.hpp"
+
+namespace galimo::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using synth::Scenario;
+
+// The signal (SIGINT or SIGTERM) that asked a run to stop, 0 while none did. A handler may only
+// touch lock-free atomics; the writer polls this before each frame.
+std::atomic<int> g_stop_signal{0};
+static_assert(std::atomic<int>::is_always_lock_free);
+
+extern "C" void RequestStop(int signal_number) { g_stop_signal.store(signal_number); }
+
+// While alive, SIGINT and SIGTERM ask the run to stop (it then removes its temporary files)
+// instead of killing the process; a second signal kills as usual (SA_RESETHAND).
+class StopOnSignals {
+ public:
+  StopOnSignals() {
+    struct sigaction action {};
+    action.sa_handler = RequestStop;
+    action.sa_flags = SA_RESETHAND | SA_RESTART;  // file writes in flight are not cut short
+    sigemptyset(&action.sa_mask);
+    for (int k = 0; k < 2; ++k) sigaction(kSignals[k], &action, &previous_[k]);
+  }
+  ~StopOnSignals() {
+    for (int k = 0; k < 2; ++k) sigaction(kSignals[k], &previous_[k], nullptr);
+  }
+  StopOnSignals(const StopOnSignals&) = delete;
+  StopOnSignals& operator=(const StopOnSignals&) = delete;
+
+  static bool Requested() { return g_stop_signal.load() != 0; }
+  // The shell's convention for a process ended by a signal: 128 + its number (130, 143).
+  static int ExitCode() { return 128 + g_stop_signal.load(); }
+  static std::string Name() { return g_stop_signal.load() == SIGINT ? "SIGINT" : "SIGTERM"; }
+
+ private:
+  static constexpr int kSignals[2] = {SIGINT, SIGTERM};
+  struct sigaction previous_[2] {};
+};
+
+struct SynthCliOptions {
+  std::string scenario = "urban";
+  std::string out;
+  std::string sequence = "00";
+  int frames = 0;
+  std::uint64_t seed = 1;
+  std::string lidar_skew = "on";
+  int threads = 2;
+  bool json = false;
+};
+
+// Validates the command line into generator options; returns an error message or "".
+std::string ToOptions(const SynthCliOptions& cli, synth::SynthOptions* out) {
+  if (!synth::ParseScenario(cli.scenario, &out->scenario)) {
+    return "--scenario: unknown scenario '" + cli.scenario + "' (expected urban, highway or suburban)";
+  }
+  if (cli.lidar_skew != "on" && cli.lidar_skew != "off") {
+    return "--lidar-skew: expected on or off, got '" + cli.lidar_skew + "'";
+  }
+  if (cli.frames < 0 || cli.frames == 1) return "--frames: must be >= 2 (got " + std::to_string(cli.frames) + ")";
+  if (cli.threads < 1 || cli.threads > 64) return "--threads: must be in [1, 64] (got " + std::to_string(cli.threads) + ")";
+  out->frames = cli.frames;
+  out->seed = cli.seed;
+  out->lidar_skew = cli.lidar_skew == "on";
+  std::string why;
+  if (!out->IsValid(&why)) return why;
+  return "";
+}
+
+nlohmann::json Stats(const std::vector<int>& values) {
+  nlohmann::json j;
+  if (values.empty()) return j;
+  j["mean"] = std::accumulate(values.begin(), values.end(), 0.0) / values.size();
+  j["min"] = *std::min_element(values.begin(), values.end());
+  j["max"] = *std::max_element(values.begin(), values.end());
+  return j;
+}
+
+nlohmann::json SummaryJson(const synth::WriteSummary& s) {
+  nlohmann::json j;
+  j["frames"] = s.frames;
+  j["points_per_scan"] = {{"mean", s.points_mean}, {"min", s.points_min}, {"max", s.points_max}};
+  j["corners_per_image"] = Stats(s.corners);
+  j["corners_per_image"]["sampled_frames"] = s.corner_frames;
+  j["corners_per_image"]["counts"] = s.corners;
+  j["seconds"] = s.seconds;
+  j["frames_per_s"] = s.seconds > 0.0 ? s.frames / s.seconds : 0.0;
+  return j;
+}
+
+std::function<void(int, int)> ProgressPrinter(bool enabled) {
+  if (!enabled) return {};
+  auto start = std::make_shared<std::chrono::steady_clock::time_point>(std::chrono::steady_clock::now());
+  return [start](int done, int total) {
+    const int step = std::max(1, total / 20);
+    if (done % step != 0 && done != total) return;
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - *start).count();
+    std::cerr << "galimo synth: " << done << "/" << total << " frames (" << (100 * done / total)
+              << " %), " << (s > 0 ? done / s : 0.0) << " frames/s\n";
+  };
+}
+
+int RunSynth(const SynthCliOptions& cli) {
+  synth::SynthOptions options;
+  const std::string error = ToOptions(cli, &options);
+  if (!error.empty()) return Fail("synth", error, kExitUsage);
+  const StopOnSignals stop;
+  const synth::SequenceGenerator generator(options);
+  synth::WriteOptions write;
+  write.root = cli.out;
+  write.sequence = cli.sequence;
+  write.threads = cli.threads;
+  write.progress = ProgressPrinter(generator.num_frames() >= 20);
+  write.stop_requested = StopOnSignals::Requested;
+  const StatusOr<synth::WriteSummary> summary = synth::WriteSequence(generator, write);
+  if (!summary.ok() && StopOnSignals::Requested()) {
+    return Fail("synth", "interrupted by " + StopOnSignals::Name() + " (" + summary.message() +
+                             "); removed the unfinished sequence", StopOnSignals::ExitCode());
+  }
+  if (!summary.ok()) return Fail("synth", summary.message(), kExitFailure);
+  nlohmann::json j = SummaryJson(*summary);
+  j["scenario"] = cli.scenario;
+  j["sequence"] = cli.sequence;
+  j["root"] = cli.out;
+  j["seed"] = cli.seed;
+  j["lidar_skew"] = options.lidar_skew;
+  if (cli.json) {
+    PrintJson(j);
+  } else {
+    std::cout << "wrote " << (fs::path(cli.out) / "sequences" / cli.sequence).string() << ": "
+              << summary->frames << " frames, " << static_cast<int>(summary->points_mean)
+              << " points per scan, " << j["frames_per_s"].get<double>() << " frames/s\n";
+  }
+  return kExitOk;
+}
+
+const char* kSynthFooter =
+    "\nWrites ROOT/sequences/NN/{image_0,velodyne,labels_0,depth_0}/%06d.{png,bin}, calib.txt,\n"
+    "times.txt and ROOT/poses/NN.txt in the KITTI odometry layout (1241x376 grey, KITTI 00 calib).\n"
+    "labels_0: Cityscapes label ids; depth_0: camera z in metres x 256 (uint16), 0 = sky.\n"
+    "Scenarios: urban (like KITTI 04, 271 frames), highway (01, 1101), suburban (00, 1000).\n"
+    "Same seed and options give byte-identical files. Files are written under hidden\n"
+    "sequences/.NN.partial-<pid> and renamed at the end (an existing sequence NN is replaced), so an\n"
+    "interrupted run leaves no sequences/NN behind. SIGINT or SIGTERM stops the run after the frames\n"
+    "in progress and removes the temporary files; those of killed runs are removed by the next run\n"
+    "in the same ROOT. Exit: 0 ok, 1 I/O failure, 2 bad options, 128 + signal when interrupted.\n";
+
+void AddCommonOptions(CLI::App* cmd, SynthCliOptions* opt) {
+  cmd->add_option("--scenario", opt->scenario, "urban | highway | suburban (default urban)");
+  cmd->add_option("--frames", opt->frames, "number of frames, >= 2 (default: the scenario's)");
+  cmd->add_option("--seed", opt->seed, "world, drive and noise seed (default 1)");
+  cmd->add_option("--threads", opt->threads, "frames rendered at once, 1..64 (default 2; output does not depend on it)");
+  cmd->add_option("--lidar-skew", opt->lidar_skew, "on | off: skew the sweep by the car's motion (default on)");
+  cmd->add_flag("--json", opt->json, "print a JSON summary on stdout");
+}
+
+struct BenchResult {
+  double camera_ms = 0.0, lidar_ms = 0.0;
+};
+
+// Per-stage times of a few frames, each rendered by `threads` threads, for finding where the time goes.
+BenchResult StageTimes(const synth::SequenceGenerator& g, int threads) {
+  BenchResult r;
+  const int n = std::min(3, g.num_frames());
+  for (int i = 0; i < n; ++i) {
+    auto t0 = std::chrono::steady_clock::now();
+    const synth::CameraFrame camera = g.RenderCamera(i, threads);
+    auto t1 = std::chrono::steady_clock::now();
+    const synth::LidarSweep lidar = g.ScanLidar(i, threads);
+    auto t2 = std::chrono::steady_clock::now();
+    r.camera_ms += std::chrono::duration<double, std::milli>(t1 - t0).count() / n;
+    r.lidar_ms += std::chrono::duration<double, std::milli>(t2 - t1).count() / n;
+  }
+  return r;
+}
+
+int RunBench(const SynthCliOptions& cli) {
+  synth::SynthOptions options;
+  const std::string error = ToOptions(cli, &options);
+  if (!error.empty()) return Fail("bench synth", error, kExitUsage);
+  const auto build_start = std::chrono::steady_clock::now();
+  const synth::SequenceGenerator generator(options);
+  const double build_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - build_start).count();
+  const StopOnSignals stop;
+  const fs::path root = fs::temp_directory_path() / ("galimo-bench-synth-" + std::to_string(::getpid()));
+  synth::WriteOptions write;
+  write.root = root;
+  write.corner_samples = std::min(5, generator.num_frames());
+  write.threads = cli.threads;
+  write.stop_requested = StopOnSignals::Requested;
+  const double cpu_start = synth::ProcessCpuSeconds();
+  const StatusOr<synth::WriteSummary> summary = synth::WriteSequence(generator, write);
+  const double cpu_s = synth::ProcessCpuSeconds() - cpu_start;
+  std::error_code ec;
+  fs::remove_all(root, ec);
+  if (!summary.ok() && StopOnSignals::Requested()) {
+    return Fail("bench synth", "interrupted by " + StopOnSignals::Name(), StopOnSignals::ExitCode());
+  }
+  if (!summary.ok()) return Fail("bench synth", summary.message(), kExitFailure);
+  const BenchResult stages = StageTimes(generator, cli.threads);
+  nlohmann::json j = SummaryJson(*summary);
+  j["scenario"] = cli.scenario;
+  j["threads"] = cli.threads;
+  j["world_build_s"] = build_s;
+  j["camera_ms_per_frame"] = stages.camera_ms;
+  j["lidar_ms_per_frame"] = stages.lidar_ms;
+  j["peak_rss_mib"] = PeakRssMiB();
+  // CPU seconds per frame: on a shared machine wall-clock frames/s understates the speed.
+  j["cpu_s_per_frame"] = summary->frames > 0 ? cpu_s / summary->frames : 0.0;
+  if (cli.json) {
+    PrintJson(j);
+  } else {
+    std::cout << "bench synth (" << cli.scenario << ", " << summary->frames << " frames, all outputs): "
+              << j["frames_per_s"].get<double>() << " frames/s, peak RSS " << j["peak_rss_mib"].get<double>()
+              << " MiB, " << static_cast<int>(summary->points_mean) << " points per scan, corners per image "
+              << j["corners_per_image"]["mean"].get<double>() << " (camera " << stages.camera_ms
+              << " ms, lidar " << stages.lidar_ms << " ms per frame; " << j["cpu_s_per_frame"].get<double>()
+              << " CPU s per frame)\n";
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+void AddSynthCommand(CLI::App& app, int& exit_code) {
+  auto opt = std::make_shared<SynthCliOptions>();
+  CLI::App* cmd = app.add_subcommand("synth", "Generate a KITTI-format sequence (camera, Velodyne, labels, depth, ground truth)");
+  cmd->add_option("--out", opt->out, "dataset root to write into")->required();
+  cmd->add_option("--sequence", opt->sequence, "sequence name, e.g. 04 (default 00)");
+  AddCommonOptions(cmd, opt.get());
+  cmd->footer(kSynthFooter);
+  cmd->callback([opt, &exit_code] { exit_code = RunSynth(*opt); });
+}
+
+void AddSynthBench(CLI::App& bench, int& exit_code) {
+  auto opt = std::make_shared<SynthCliOptions>();
+  opt->frames = 20;
+  CLI::App* cmd = bench.add_subcommand("synth", "Frames/s of `galimo synth` with all outputs written, peak RSS, points, corners");
+  AddCommonOptions(cmd, opt.get());
+  cmd->footer("\nWrites into a temporary directory (removed afterwards). Default 20 urban frames.\n");
+  cmd->callback([opt, &exit_code] { exit_code = RunBench(*opt); });
+}
+
+}  // namespace galimo::cli

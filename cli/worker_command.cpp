@@ -1,0 +1,105 @@
+// `galimo worker`: evaluate tasks for a coordinator until SIGTERM / SIGINT.
+
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <memory>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include "cli/cli.hpp"
+#include "cli/commands.hpp"
+#include "worker/service/evaluator_factory.hpp"
+#include "worker/service/worker_service.hpp"
+
+namespace galimo::cli {
+namespace {
+
+std::atomic<bool> g_stop{false};
+void OnSignal(int) { g_stop = true; }
+
+struct WorkerCommandOptions {
+  WorkerOptions service;
+  std::vector<std::string> datasets;
+  std::string cache_dir = "galimo-cache";
+  std::string evaluator = "limo";
+};
+
+int RunWorker(WorkerCommandOptions& opt) {
+  std::string why;
+  if (!opt.service.IsValid(&why)) return Fail("worker", why, kExitUsage);
+  if (opt.datasets.empty()) return Fail("worker", "give at least one --dataset NAME=DIR", kExitUsage);
+  std::vector<WorkerDataset> datasets;
+  for (const std::string& argument : opt.datasets) {
+    StatusOr<WorkerDataset> dataset = LoadWorkerDataset(argument);
+    if (!dataset.ok()) return Fail("worker", dataset.message());
+    datasets.push_back(std::move(*dataset));
+  }
+  for (const WorkerDataset& dataset : datasets) {
+    if (dataset.is_virtual && opt.evaluator.rfind("analytic", 0) != 0) {
+      return Fail("worker", "--dataset " + dataset.name + " is virtual (no files): only "
+                            "--evaluator analytic can evaluate it", kExitUsage);
+    }
+  }
+  StatusOr<std::unique_ptr<Evaluator>> evaluator = MakeEvaluator(opt.evaluator, opt.cache_dir);
+  if (!evaluator.ok()) return Fail("worker", evaluator.message());
+  std::signal(SIGTERM, OnSignal);
+  std::signal(SIGINT, OnSignal);
+  auto service = std::make_unique<WorkerService>(opt.service, std::move(datasets),
+                                                 std::move(*evaluator));
+  const WorkerOutcome outcome = service->Run(g_stop);
+  spdlog::info("worker stopping after {} evaluation(s)", outcome.evaluations);
+  spdlog::default_logger()->flush();
+  if (!outcome.status.ok()) {
+    std::fflush(stdout);
+    Fail("worker", outcome.status.message());
+    std::_Exit(kExitFailure);  // an evaluation may still run on the other thread
+  }
+  if (outcome.evaluation_running) {
+    std::fflush(stdout);
+    std::_Exit(kExitOk);  // the task was handed back; do not wait for the evaluation
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+void AddWorkerCommand(CLI::App& app, int& exit_code) {
+  auto opt = std::make_shared<WorkerCommandOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "worker", "Evaluate tasks for a coordinator (one at a time) until SIGTERM");
+  cmd->add_option("--coordinator", opt->service.coordinator_endpoint,
+                  "the coordinator's worker endpoint")
+      ->capture_default_str();
+  cmd->add_option("--dataset", opt->datasets,
+                  "NAME=DIR: a KITTI odometry root offered as NAME (repeatable); "
+                  "NAME=virtual:SEQ=FRAMES,... offers sequences without files (analytic evaluator)")
+      ->required();
+  cmd->add_option("--cache-dir", opt->cache_dir, "where the limo evaluator caches frontend output")
+      ->capture_default_str();
+  cmd->add_option("--evaluator", opt->evaluator,
+                  "limo (our LIMO pipeline) or analytic[:DELAY_MS] (closed-form test function, "
+                  "for testing and benchmarking the service)")
+      ->capture_default_str();
+  cmd->add_option("--id", opt->service.worker_id, "worker name (default hostname:pid)");
+  cmd->add_option("--heartbeat-ms", opt->service.heartbeat_ms,
+                  "heartbeat interval until the coordinator sets it [ms]")
+      ->capture_default_str();
+  cmd->add_option("--reconnect-initial-ms", opt->service.reconnect_initial_ms,
+                  "first reconnect back-off [ms]")
+      ->capture_default_str();
+  cmd->add_option("--reconnect-max-ms", opt->service.reconnect_max_ms,
+                  "cap of the reconnect back-off (it doubles from 1 s) [ms]")
+      ->capture_default_str();
+  cmd->add_option("--stop-grace-s", opt->service.stop_grace_s,
+                  "on SIGTERM, finish the task in hand if it takes less than this, else hand it back")
+      ->capture_default_str();
+  cmd->add_option("--protocol-version", opt->service.protocol_version,
+                  "speak another protocol version (tests of the Reject path only)")
+      ->group("");
+  cmd->callback([opt, &exit_code] { exit_code = RunWorker(*opt); });
+}
+
+}  // namespace galimo::cli

@@ -1,0 +1,1 @@
+galimo_add_library(galimo_evaluation DEPS galimo_params)

@@ -1,0 +1,1 @@
+galimo_add_library(galimo_params SOURCES limo_params.cpp DEPS galimo_common)

@@ -1,0 +1,174 @@
+#include "synth/road_network.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace galimo::synth {
+namespace {
+
+double WrapPi(double a) {
+  a = std::fmod(a + M_PI, 2.0 * M_PI);
+  if (a < 0.0) a += 2.0 * M_PI;
+  return a - M_PI;
+}
+
+Eigen::Vector2d Left(double heading) { return {-std::sin(heading), std::cos(heading)}; }
+
+// Distance to the nearer end point, for points beyond a segment's ends.
+RoadProjection EndProjection(const RoadSegment& seg, const SegmentGeometry& g, const Eigen::Vector2d& p,
+                             int side) {
+  const double da = (p - g.start).norm(), db = (p - g.end).norm();
+  RoadProjection out;
+  const bool at_start = da < db;
+  out.s_m = seg.s0_m + (at_start ? 0.0 : seg.length_m);
+  out.distance_m = at_start ? da : db;
+  out.d_m = side * out.distance_m;
+  return out;
+}
+
+}  // namespace
+
+RoadPose SegmentPointAt(const RoadSegment& seg, double s) {
+  RoadPose pose;
+  pose.curvature_per_m = seg.curvature_per_m;
+  const double k = seg.curvature_per_m;
+  if (std::abs(k) < 1e-9) {
+    pose.position = seg.start + s * Eigen::Vector2d(std::cos(seg.heading_rad), std::sin(seg.heading_rad));
+    pose.heading_rad = seg.heading_rad;
+    return pose;
+  }
+  const Eigen::Vector2d center = seg.start + Left(seg.heading_rad) / k;
+  const double a = seg.heading_rad + k * s;
+  // The start lies at -Left(heading)/k from the centre; rotating by k*s moves along the arc.
+  pose.position = center - Left(a) / k;
+  pose.heading_rad = a;
+  return pose;
+}
+
+SegmentGeometry::SegmentGeometry(const RoadSegment& seg)
+    : forward(std::cos(seg.heading_rad), std::sin(seg.heading_rad)),
+      left(Left(seg.heading_rad)),
+      center(Eigen::Vector2d::Zero()),
+      start(SegmentPointAt(seg, 0.0).position),
+      end(SegmentPointAt(seg, seg.length_m).position) {
+  const double k = seg.curvature_per_m;
+  if (std::abs(k) >= 1e-9) {
+    center = seg.start + left / k;
+    angle_start_rad = std::atan2(seg.start.y() - center.y(), seg.start.x() - center.x());
+  }
+}
+
+RoadProjection ProjectOntoSegment(const RoadSegment& seg, const Eigen::Vector2d& p) {
+  return ProjectOntoSegment(seg, SegmentGeometry(seg), p);
+}
+
+RoadProjection ProjectOntoSegment(const RoadSegment& seg, const SegmentGeometry& g, const Eigen::Vector2d& p) {
+  const double k = seg.curvature_per_m;
+  RoadProjection out;
+  double s = 0.0, lateral = 0.0;
+  if (std::abs(k) < 1e-9) {
+    const Eigen::Vector2d w = p - seg.start;
+    s = w.dot(g.forward);
+    lateral = w.dot(g.left);
+  } else {
+    const Eigen::Vector2d w = p - g.center;
+    const double r = 1.0 / std::abs(k);
+    s = WrapPi(std::atan2(w.y(), w.x()) - g.angle_start_rad) * (k > 0.0 ? r : -r);
+    lateral = (k > 0.0 ? 1.0 : -1.0) * (r - w.norm());
+  }
+  const int side = lateral >= 0.0 ? 1 : -1;
+  if (s < 0.0 || s > seg.length_m) return EndProjection(seg, g, p, side);
+  out.s_m = seg.s0_m + s;
+  out.d_m = lateral;
+  out.distance_m = std::abs(lateral);
+  return out;
+}
+
+RoadNetwork::RoadNetwork(std::vector<RoadSegment> segments, double reach_m)
+    : segments_(std::move(segments)), reach_m_(reach_m) {
+  for (int i = 0; i < static_cast<int>(segments_.size()); ++i) {
+    if (segments_[i].road == 0) {
+      route_.push_back(i);
+      route_length_m_ = segments_[i].s0_m + segments_[i].length_m;
+    }
+    geometry_.emplace_back(segments_[i]);
+  }
+  BuildGrid();
+}
+
+RoadPose RoadNetwork::RoutePose(double s) const {
+  if (route_.empty()) return {};
+  const RoadSegment& first = segments_[route_.front()];
+  if (s < 0.0) return SegmentPointAt(first, s);  // straight extrapolation when first is straight
+  auto it = std::upper_bound(route_.begin(), route_.end(), s,
+                             [&](double v, int i) { return v < segments_[i].s0_m; });
+  const RoadSegment& seg = segments_[*std::prev(it)];
+  const double local = s - seg.s0_m;
+  if (local <= seg.length_m) return SegmentPointAt(seg, local);
+  RoadPose end = SegmentPointAt(seg, seg.length_m);
+  end.position += (local - seg.length_m) *
+                  Eigen::Vector2d(std::cos(end.heading_rad), std::sin(end.heading_rad));
+  end.curvature_per_m = 0.0;
+  return end;
+}
+
+void RoadNetwork::BuildGrid() {
+  Eigen::Vector2d lo(1e18, 1e18), hi(-1e18, -1e18);
+  std::vector<std::vector<Eigen::Vector2d>> samples(segments_.size());
+  for (size_t i = 0; i < segments_.size(); ++i) {
+    for (double s = 0.0;; s += 2.0) {
+      samples[i].push_back(SegmentPointAt(segments_[i], std::min(s, segments_[i].length_m)).position);
+      lo = lo.cwiseMin(samples[i].back());
+      hi = hi.cwiseMax(samples[i].back());
+      if (s >= segments_[i].length_m) break;
+    }
+  }
+  const double margin = reach_m_ + kCellM;
+  grid_min_ = lo - Eigen::Vector2d::Constant(margin);
+  nx_ = static_cast<int>((hi.x() - lo.x() + 2 * margin) / kCellM) + 1;
+  ny_ = static_cast<int>((hi.y() - lo.y() + 2 * margin) / kCellM) + 1;
+  std::vector<std::vector<int>> cells(static_cast<size_t>(nx_) * ny_);
+  const int span = static_cast<int>(std::ceil((reach_m_ + kCellM) / kCellM));
+  for (size_t i = 0; i < segments_.size(); ++i) {
+    for (const Eigen::Vector2d& q : samples[i]) {
+      const int cx = static_cast<int>((q.x() - grid_min_.x()) / kCellM);
+      const int cy = static_cast<int>((q.y() - grid_min_.y()) / kCellM);
+      for (int y = std::max(0, cy - span); y <= std::min(ny_ - 1, cy + span); ++y) {
+        for (int x = std::max(0, cx - span); x <= std::min(nx_ - 1, cx + span); ++x) {
+          std::vector<int>& cell = cells[static_cast<size_t>(y) * nx_ + x];
+          if (cell.empty() || cell.back() != static_cast<int>(i)) cell.push_back(static_cast<int>(i));
+        }
+      }
+    }
+  }
+  cell_begin_.assign(1, 0);
+  for (const auto& cell : cells) {
+    cell_items_.insert(cell_items_.end(), cell.begin(), cell.end());
+    cell_begin_.push_back(static_cast<int>(cell_items_.size()));
+  }
+}
+
+int RoadNetwork::CellIndex(const Eigen::Vector2d& p) const {
+  const int x = static_cast<int>(std::floor((p.x() - grid_min_.x()) / kCellM));
+  const int y = static_cast<int>(std::floor((p.y() - grid_min_.y()) / kCellM));
+  if (x < 0 || y < 0 || x >= nx_ || y >= ny_) return -1;
+  return y * nx_ + x;
+}
+
+RoadProjection RoadNetwork::Nearest(const Eigen::Vector2d& p) const {
+  RoadProjection best;
+  best.distance_m = reach_m_;
+  const int cell = CellIndex(p);
+  if (cell < 0) return best;
+  for (int k = cell_begin_[cell]; k < cell_begin_[cell + 1]; ++k) {
+    const int i = cell_items_[k];
+    const RoadProjection proj = ProjectOntoSegment(segments_[i], geometry_[i], p);
+    if (proj.distance_m < best.distance_m) {
+      best = proj;
+      best.segment = i;
+    }
+  }
+  return best;
+}
+
+}  // namespace galimo::synth

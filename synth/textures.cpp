@@ -1,0 +1,383 @@
+#include "synth/textures.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace galimo::synth {
+namespace {
+
+double Clamp01(double x) { return std::clamp(x, 0.0, 1.0); }
+
+// floor() without the libm call (baseline x86-64 has no rounding instruction); |x| < 2^62.
+inline double FastFloor(double x) {
+  const double t = static_cast<double>(static_cast<std::int64_t>(x));
+  return t > x ? t - 1.0 : t;
+}
+double Mix(double a, double b, double t) { return a + (b - a) * t; }
+double Smooth(double t) { return t * t * (3.0 - 2.0 * t); }
+
+std::uint32_t Mix32(std::uint32_t h) {
+  h ^= h >> 16;
+  h *= 0x7feb352dU;
+  h ^= h >> 15;
+  h *= 0x846ca68bU;
+  h ^= h >> 16;
+  return h;
+}
+
+// Lattice hash: the coordinates are spread by odd multipliers and mixed once (good enough for
+// value noise; no visible lattice artefacts).
+double Hash3(std::int64_t x, std::int64_t y, std::int64_t z, std::uint32_t seed) {
+  const std::uint32_t h = seed * 0x9E3779B1U + static_cast<std::uint32_t>(x) * 0x8da6b343U +
+                          static_cast<std::uint32_t>(y) * 0xd8163841U + static_cast<std::uint32_t>(z) * 0xcb1ab31fU;
+  return Mix32(h ^ (seed >> 7)) * (1.0 / 4294967296.0);
+}
+
+// Weight of a noise octave of frequency f [1/m] under footprint w [m]: 1 while the lattice is
+// resolved (f w < 0.25), 0 beyond the Nyquist limit (f w > 0.5).
+double OctaveFade(double frequency, double footprint) {
+  return Clamp01(2.0 - 4.0 * frequency * footprint);
+}
+
+// Filtered fractal noise around 0 (roughly [-0.5, 0.5]); octaves above Nyquist fade to 0 (= mean).
+double Fbm2(double x, double y, std::uint32_t seed, double f0, int octaves, double fp) {
+  double sum = 0.0, amp = 1.0, norm = 0.0, f = f0;
+  for (int o = 0; o < octaves; ++o, f *= 2.0, amp *= 0.55) {
+    norm += amp;
+    const double fade = OctaveFade(f, fp);
+    if (fade <= 0.0) break;
+    sum += amp * fade * (ValueNoise2(x * f, y * f, seed + 17U * o) - 0.5);
+  }
+  return sum / norm;
+}
+
+double Fbm3(const Eigen::Vector3d& p, std::uint32_t seed, double f0, int octaves, double fp) {
+  double sum = 0.0, amp = 1.0, norm = 0.0, f = f0;
+  for (int o = 0; o < octaves; ++o, f *= 2.0, amp *= 0.6) {
+    norm += amp;
+    const double fade = OctaveFade(f, fp);
+    if (fade <= 0.0) break;
+    sum += amp * fade * (ValueNoise3(p.x() * f, p.y() * f, p.z() * f, seed + 31U * o) - 0.5);
+  }
+  return sum / norm;
+}
+
+// Coverage of a thin line at distance `dist` (approximate, metres), half width hw, footprint fp.
+double LineCoverage(double dist, double hw, double fp) {
+  const double w = std::max(fp, 1e-3);
+  return Clamp01((hw + 0.5 * w - dist) / w) * std::min(1.0, 2.0 * hw / w);
+}
+
+// A soft threshold of noise n at level c whose edge widens with the footprint (filtered step).
+double Threshold(double n, double c, double frequency, double fp) {
+  const double edge = 0.06 + 1.5 * frequency * fp;
+  return Clamp01((n - c) / edge + 0.5);
+}
+
+// Coverage of the cell grid of windows on a facade face; also returns the frame coverage.
+struct WindowGrid {
+  double glass = 0.0;  // coverage by glass
+  double frame = 0.0;  // coverage by the frame around it
+  std::int64_t column = 0, row = 0;
+};
+
+WindowGrid Windows(const SurfacePoint& p, double fp) {
+  const double floor_h = 2.8 + 0.6 * Hash01(p.seed, 1, 7);
+  const double win_w = 0.9 + 0.7 * Hash01(p.seed, 2, 7);
+  const double spacing = win_w + 0.9 + 1.6 * Hash01(p.seed, 3, 7);
+  const double win_h = 1.2 + 0.4 * Hash01(p.seed, 4, 7), sill = 0.9;
+  const int columns = static_cast<int>((p.extent.x() - 1.0) / spacing);
+  const int floors = static_cast<int>((p.extent.y() - 0.8) / floor_h);
+  WindowGrid g;
+  if (columns < 1 || floors < 1) return g;
+  const double margin = 0.5 * (p.extent.x() - columns * spacing);
+  const double u = p.uv.x() + 0.5 * p.extent.x() - margin, v = p.uv.y();
+  const double gap = 0.5 * (spacing - win_w), frame = 0.09;
+  const double cu = FilteredPulse(u - gap, spacing, win_w / spacing, fp) *
+                    FilteredBox(u, 0.0, columns * spacing, fp);
+  const double cv = FilteredPulse(v - sill, floor_h, win_h / floor_h, fp) *
+                    FilteredBox(v, 0.0, floors * floor_h, fp);
+  const double fu = FilteredPulse(u - gap + frame, spacing, (win_w + 2 * frame) / spacing, fp) *
+                    FilteredBox(u, 0.0, columns * spacing, fp);
+  const double fv = FilteredPulse(v - sill + frame, floor_h, (win_h + 2 * frame) / floor_h, fp) *
+                    FilteredBox(v, 0.0, floors * floor_h, fp);
+  // Mullion and transom split each window into panes (frame colour inside the glass).
+  const double u_in = u - gap - FastFloor((u - gap) / spacing) * spacing;
+  const double v_in = v - sill - FastFloor((v - sill) / floor_h) * floor_h;
+  const double bars = std::max(FilteredBox(u_in, 0.5 * win_w - 0.04, 0.5 * win_w + 0.04, fp),
+                               FilteredBox(v_in, 0.62 * win_h - 0.04, 0.62 * win_h + 0.04, fp));
+  g.glass = cu * cv * (1.0 - bars);
+  g.frame = std::max(0.0, fu * fv - g.glass);
+  g.column = static_cast<std::int64_t>(FastFloor(u / spacing));
+  g.row = static_cast<std::int64_t>(FastFloor(v / floor_h));
+  return g;
+}
+
+double BrickWall(const SurfacePoint& p, double fp) {
+  const double brick_w = 0.25, brick_h = 0.075, mortar = 0.012;
+  const double u = p.uv.x(), v = p.uv.y();
+  const std::int64_t row = static_cast<std::int64_t>(FastFloor(v / brick_h));
+  const double shift = (row & 1) ? 0.5 * brick_w : 0.0;
+  const std::int64_t col = static_cast<std::int64_t>(FastFloor((u + shift) / brick_w));
+  const double detail = Clamp01(2.0 - 4.0 * fp / brick_h);  // per-brick tones fade out
+  const double brick = p.tone * (1.0 + detail * 0.35 * (Hash01(col, row, p.seed) - 0.5));
+  const double joints_h = FilteredPulse(v, brick_h, mortar / brick_h, fp);
+  const double joints_v = detail * FilteredPulse(u + shift, brick_w, mortar / brick_w, fp) +
+                          (1.0 - detail) * mortar / brick_w;
+  const double mortar_cover = Clamp01(joints_h + joints_v - joints_h * joints_v);
+  return Mix(brick, 0.75, mortar_cover) * (1.0 + 0.2 * Fbm2(u, v, p.seed + 5, 0.3, 3, fp));
+}
+
+// Plaster with weathering stains (soft-thresholded noise) and a cornice band at every floor.
+double Plaster(const SurfacePoint& p, double fp) {
+  const double u = p.uv.x(), v = p.uv.y();
+  double wall = p.tone * (1.0 + 0.35 * Fbm2(u, v, p.seed, 0.4, 5, fp));
+  for (double f : {2.5, 9.0}) {
+    const double stains = Threshold(ValueNoise2(u * f, v * f * 0.6, p.seed + 3 + static_cast<std::uint32_t>(f)), 0.74, f, fp);
+    wall *= 1.0 - 0.5 * (OctaveFade(f, fp) * stains + (1.0 - OctaveFade(f, fp)) * 0.2);
+  }
+  const double floor_h = 2.8 + 0.6 * Hash01(p.seed, 1, 7);
+  const double cornice = FilteredPulse(v + 0.1, floor_h, 0.18 / floor_h, fp) * FilteredBox(v, 1.0, p.extent.y() - 0.5, fp);
+  return Mix(wall, p.tone > 0.6 ? 0.45 : 0.9, 0.6 * cornice);
+}
+
+double Facade(const SurfacePoint& p, double fp) {
+  if (p.face >= 4) return 0.22 * (1.0 + 0.4 * Fbm2(p.uv.x(), p.uv.y(), p.seed, 0.5, 5, fp));
+  double wall = p.material == Material::kBrick ? BrickWall(p, fp) : Plaster(p, fp);
+  wall *= 1.0 - 0.35 * FilteredBox(p.uv.y(), 0.0, 0.6, fp);  // darker plinth
+  const WindowGrid g = Windows(p, fp);
+  // Each window its own darkness; some have light blinds drawn down part of the way.
+  const double blind = Hash01(g.column, g.row, p.seed + 98) < 0.3 ? 0.55 : 0.0;
+  const double v_in = p.uv.y() - 0.9 - FastFloor((p.uv.y() - 0.9) / 3.0) * 3.0;
+  const double per_window = Mix(0.04 + 0.25 * Hash01(g.column, g.row, p.seed + 99), blind,
+                                blind > 0.0 ? FilteredBox(v_in, 0.9, 1.6, fp) : 0.0);
+  const double glass = Mix(per_window, 0.16, Clamp01(fp / 1.5));
+  const double frame_tone = p.tone > 0.5 ? 0.35 : 0.85;
+  return Mix(Mix(wall, frame_tone, g.frame), glass, g.glass);
+}
+
+double PaintCoverage(const SurfacePoint& p, const RoadProfile& profile, double fp) {
+  double paint = 0.0;
+  for (const LaneLine& line : profile.lines) {
+    double c = FilteredBox(p.uv.y(), line.d_m - 0.5 * line.width_m, line.d_m + 0.5 * line.width_m, fp);
+    if (c <= 0.0) continue;
+    if (line.dash_m > 0.0) c *= FilteredPulse(p.uv.x(), line.period_m, line.dash_m / line.period_m, fp);
+    paint = std::max(paint, c);
+  }
+  return paint;
+}
+
+double Cracks(const SurfacePoint& p, double fp) {
+  const double x = p.local.x(), y = p.local.y();
+  const double gate = Smooth(Clamp01((ValueNoise2(x * 0.06, y * 0.06, p.seed + 3) - 0.35) * 5.0));
+  if (gate <= 0.0) return 0.0;
+  const double f = 0.3;
+  const double warp = 0.6 * (ValueNoise2(x * 1.3, y * 1.3, p.seed + 4) - 0.5);
+  const double n = ValueNoise2(x * f + warp, y * f - warp, p.seed + 5);
+  const double dist = std::abs(n - 0.5) / (1.2 * f);
+  return gate * LineCoverage(dist, 0.03, fp);
+}
+
+double Asphalt(const SurfacePoint& p, const RoadProfile& profile, double fp) {
+  const double x = p.local.x(), y = p.local.y();
+  double a = p.tone * (1.0 + 0.3 * Fbm2(x, y, p.seed, 0.08, 2, fp) + 1.2 * Fbm2(x, y, p.seed + 1, 3.0, 4, fp));
+  // Repair patches: darker rectangles of fresh asphalt.
+  const double px = FastFloor(x / 7.0), py = FastFloor(y / 5.0);
+  if (Hash01(static_cast<std::int64_t>(px), static_cast<std::int64_t>(py), p.seed + 6) < 0.12) {
+    a *= 1.0 - 0.3 * FilteredBox(x - 7.0 * px, 1.0, 5.5, fp) * FilteredBox(y - 5.0 * py, 1.0, 3.5, fp);
+  }
+  // Aggregate: sparse dark and bright stones of a few centimetres.
+  for (double f : {5.0, 16.0, 40.0}) {
+    const double stones = ValueNoise2(x * f, y * f, p.seed + 2 + static_cast<std::uint32_t>(f));
+    const double fade = OctaveFade(f, fp);
+    if (fade <= 0.0) break;
+    a *= 1.0 - 0.7 * fade * Threshold(stones, 0.7, f, fp) + 1.0 * fade * Threshold(1.0 - stones, 0.72, f, fp);
+  }
+  a = Mix(a, 0.06, 0.85 * Cracks(p, fp));
+  return Mix(a, 0.75, PaintCoverage(p, profile, fp));
+}
+
+double Sidewalk(const SurfacePoint& p, double fp) {
+  const double s = p.uv.x(), d = std::abs(p.uv.y());
+  const double slab = 0.5;
+  const std::int64_t i = static_cast<std::int64_t>(FastFloor(s / slab));
+  const std::int64_t j = static_cast<std::int64_t>(FastFloor(d / slab));
+  const double detail = Clamp01(2.0 - 4.0 * fp / slab);
+  double tone = p.tone * (1.0 + detail * 0.8 * (Hash01(i, j, p.seed) - 0.5));
+  tone *= 1.0 + 0.3 * Fbm2(p.local.x(), p.local.y(), p.seed + 2, 1.0, 4, fp);
+  const double joints = Clamp01(FilteredPulse(s, slab, 0.02 / slab, fp) + FilteredPulse(d, slab, 0.02 / slab, fp));
+  return Mix(tone, 0.08, 0.9 * joints);
+}
+
+// Granite curb stones 1 m long, on the curb's top band (uv = (s, d)) and down its face
+// (uv = (s, height)), so the joints of both line up.
+double Curb(const SurfacePoint& p, double fp) {
+  const double s = p.uv.x(), length = 1.0;
+  const double detail = Clamp01(2.0 - 4.0 * fp / length);  // per-stone tones fade out
+  const auto stone = static_cast<std::int64_t>(FastFloor(s / length));
+  double tone = p.tone * (1.0 + detail * 0.3 * (Hash01(stone, 0, p.seed + 4) - 0.5));
+  tone *= 1.0 + 0.25 * Fbm2(s, p.uv.y(), p.seed + 3, 2.0, 4, fp);
+  return Mix(tone, 0.1, 0.8 * FilteredPulse(s, length, 0.01 / length, fp));
+}
+
+double Grass(const SurfacePoint& p, double fp) {
+  const double x = p.local.x(), y = p.local.y();
+  const double dirt = Smooth(Clamp01((ValueNoise2(x * 0.1, y * 0.1, p.seed + 8) - 0.6) * 5.0));
+  const double g = p.tone * (1.0 + 0.6 * Fbm2(x, y, p.seed, 0.5, 6, fp));
+  return Mix(g, 0.35 * (1.0 + 0.4 * Fbm2(x, y, p.seed + 9, 1.0, 5, fp)), dirt);
+}
+
+double Foliage(const SurfacePoint& p, double fp, double time_s) {
+  // Clusters of leaves (thresholded noise, bright) with dark gaps; the leaf pattern drifts a
+  // little with time (flutter), so vegetation corners are less stable than those on facades.
+  const Eigen::Vector3d& q = p.local;
+  const double clusters = Fbm3(q, p.seed, 1.2, 2, fp);
+  double leaves = 1.0;
+  for (double f : {5.0, 14.0}) {
+    const double n = ValueNoise3(q.x() * f, q.y() * f, q.z() * f + 0.6 * time_s, p.seed + 7 + static_cast<std::uint32_t>(f));
+    leaves *= Mix(0.7, 0.25 + Threshold(n, 0.42, f, fp), OctaveFade(f, fp));
+  }
+  return Clamp01(p.tone * (0.25 + 2.2 * leaves) * (1.0 + 1.5 * clusters));
+}
+
+double CarBody(const SurfacePoint& p, double fp) {
+  double a = p.tone * (1.0 + 0.05 * Fbm2(p.uv.x(), p.uv.y(), p.seed, 2.0, 2, fp));
+  if (p.face == 2 || p.face == 3) {  // sides: wheels near the bottom, a door seam
+    const double wx = 0.5 * p.extent.x() - 0.75;
+    for (double cx : {-wx, wx}) {
+      const double dist = std::hypot(p.uv.x() - cx, p.uv.y() - 0.18) - 0.33;
+      a = Mix(a, 0.05, Clamp01(0.5 - dist / std::max(fp, 0.01)));
+    }
+    a = Mix(a, 0.05, LineCoverage(std::abs(p.uv.x() - 0.1), 0.01, fp));
+  } else if (p.face <= 1) {  // front/back: licence plate and lights
+    const double plate = FilteredBox(p.uv.x(), -0.26, 0.26, fp) * FilteredBox(p.uv.y(), 0.25, 0.36, fp);
+    const double lights = FilteredBox(std::abs(p.uv.x()), 0.5 * p.extent.x() - 0.35, 0.5 * p.extent.x() - 0.08, fp) *
+                          FilteredBox(p.uv.y(), 0.5, 0.65, fp);
+    a = Mix(Mix(a, 0.85, plate), 0.6, lights);
+  }
+  return a;
+}
+
+double CarGlass(const SurfacePoint& p, double fp) {
+  if (p.face >= 4) return p.tone;  // roof in body colour
+  const double pillars = 1.0 - FilteredBox(p.uv.x(), -0.5 * p.extent.x() + 0.12, 0.5 * p.extent.x() - 0.12, fp);
+  const double glass = 0.07 + 0.05 * (ValueNoise2(p.uv.x() * 1.5, p.uv.y() * 3.0, p.seed) - 0.5);
+  return Mix(glass, p.tone, Clamp01(pillars + FilteredBox(p.uv.y(), p.extent.y() - 0.08, p.extent.y(), fp)));
+}
+
+double Sign(const SurfacePoint& p, double fp) {
+  if (p.face > 1) return 0.4;
+  const double r = std::hypot(p.uv.x(), p.uv.y() - 0.5 * p.extent.y());
+  const double ring = FilteredBox(r, 0.22, 0.3, fp);
+  const double symbol = FilteredBox(p.uv.x(), -0.12, 0.12, fp) * FilteredBox(p.uv.y() - 0.5 * p.extent.y(), -0.04, 0.04, fp);
+  return Mix(Mix(0.85, 0.25, ring), 0.1, symbol);
+}
+
+double Albedo(const SurfacePoint& p, const RoadProfile& profile, double fp, double time_s) {
+  const double u = p.uv.x(), v = p.uv.y();
+  switch (p.material) {
+    case Material::kSky: return 1.0;
+    case Material::kAsphalt: return Asphalt(p, profile, fp);
+    case Material::kSidewalk: return Sidewalk(p, fp);
+    case Material::kCurb: return Curb(p, fp);
+    case Material::kGrass: return Grass(p, fp);
+    case Material::kPlaster:
+    case Material::kBrick: return Facade(p, fp);
+    case Material::kRoof: return 0.2 * (1.0 + 0.3 * Fbm2(u, v, p.seed, 0.5, 5, fp));
+    case Material::kConcrete:
+      return Mix(p.tone * (1.0 + 0.3 * Fbm2(u, v, p.seed, 0.5, 6, fp)), 0.15, FilteredPulse(u, 3.0, 0.02, fp));
+    case Material::kMetal: return p.tone * (1.0 + 0.3 * (FilteredPulse(v, 0.12, 0.5, fp) - 0.5));
+    case Material::kSign: return Sign(p, fp);
+    case Material::kFoliage: return Foliage(p, fp, time_s);
+    case Material::kBark: return p.tone * (1.0 + 0.5 * Fbm2(u * 4.0, v, p.seed, 1.0, 4, fp));
+    case Material::kCarBody: return CarBody(p, fp);
+    case Material::kCarGlass: return CarGlass(p, fp);
+    case Material::kCloth: return p.tone * (1.0 + 0.3 * Fbm2(u, v, p.seed, 3.0, 3, fp));
+    case Material::kWood: return Mix(p.tone, 0.05, 1.0 - FilteredPulse(u, 0.16, 0.75, fp));
+  }
+  return 0.5;
+}
+
+double BaseReflectance(Material m) {
+  switch (m) {
+    case Material::kSky: return 0.0;
+    case Material::kAsphalt: return 0.22;
+    case Material::kSidewalk: return 0.3;
+    case Material::kCurb: return 0.35;
+    case Material::kGrass: return 0.4;
+    case Material::kPlaster: return 0.35;
+    case Material::kBrick: return 0.3;
+    case Material::kRoof: return 0.2;
+    case Material::kConcrete: return 0.3;
+    case Material::kMetal: return 0.5;
+    case Material::kSign: return 0.95;
+    case Material::kFoliage: return 0.38;
+    case Material::kBark: return 0.28;
+    case Material::kCarBody: return 0.15;
+    case Material::kCarGlass: return 0.05;
+    case Material::kCloth: return 0.25;
+    case Material::kWood: return 0.3;
+  }
+  return 0.3;
+}
+
+}  // namespace
+
+double Hash01(std::int64_t x, std::int64_t y, std::uint32_t seed) { return Hash3(x, y, 0, seed); }
+
+double ValueNoise2(double x, double y, std::uint32_t seed) {
+  const double fx = FastFloor(x), fy = FastFloor(y);
+  const auto ix = static_cast<std::int64_t>(fx), iy = static_cast<std::int64_t>(fy);
+  const double tx = Smooth(x - fx), ty = Smooth(y - fy);
+  const double a = Hash3(ix, iy, 0, seed), b = Hash3(ix + 1, iy, 0, seed);
+  const double c = Hash3(ix, iy + 1, 0, seed), d = Hash3(ix + 1, iy + 1, 0, seed);
+  return Mix(Mix(a, b, tx), Mix(c, d, tx), ty);
+}
+
+double ValueNoise3(double x, double y, double z, std::uint32_t seed) {
+  const double fx = FastFloor(x), fy = FastFloor(y), fz = FastFloor(z);
+  const auto ix = static_cast<std::int64_t>(fx), iy = static_cast<std::int64_t>(fy),
+             iz = static_cast<std::int64_t>(fz);
+  const double tx = Smooth(x - fx), ty = Smooth(y - fy), tz = Smooth(z - fz);
+  double layer[2];
+  for (int k = 0; k < 2; ++k) {
+    const double a = Hash3(ix, iy, iz + k, seed), b = Hash3(ix + 1, iy, iz + k, seed);
+    const double c = Hash3(ix, iy + 1, iz + k, seed), d = Hash3(ix + 1, iy + 1, iz + k, seed);
+    layer[k] = Mix(Mix(a, b, tx), Mix(c, d, tx), ty);
+  }
+  return Mix(layer[0], layer[1], tz);
+}
+
+double FilteredPulse(double x, double period, double duty, double w) {
+  const double on = duty * period;
+  if (w < 1e-6 * period) {
+    const double f = x - FastFloor(x / period) * period;
+    return f < on ? 1.0 : 0.0;
+  }
+  // Integral of the pulse train from 0 to x (exact box filter = difference of integrals).
+  auto integral = [&](double t) {
+    const double k = FastFloor(t / period);
+    return k * on + std::min(t - k * period, on);
+  };
+  return Clamp01((integral(x + 0.5 * w) - integral(x - 0.5 * w)) / w);
+}
+
+double FilteredBox(double x, double a, double b, double w) {
+  if (w < 1e-9) return (x >= a && x < b) ? 1.0 : 0.0;
+  const double lo = std::max(a, x - 0.5 * w), hi = std::min(b, x + 0.5 * w);
+  return Clamp01((hi - lo) / w);
+}
+
+ShadeSample Shade(const SurfacePoint& point, const RoadProfile& profile, double footprint_m,
+                  double time_s) {
+  ShadeSample out;
+  out.albedo = Clamp01(Albedo(point, profile, footprint_m, time_s));
+  // LIDAR intensity follows the material, brighter where paint or bright texture is.
+  out.reflectance = Clamp01(BaseReflectance(point.material) * (0.7 + 0.6 * out.albedo));
+  if (point.material == Material::kAsphalt) {
+    out.reflectance = Mix(out.reflectance, 0.7, PaintCoverage(point, profile, footprint_m));
+  }
+  return out;
+}
+
+}  // namespace galimo::synth

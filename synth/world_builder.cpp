@@ -1,0 +1,458 @@
+// Scenario builders of World::Build: routes, road cross-sections and the objects along them.
+// Shapes follow the KITTI sequences the seed paper uses: urban ~ 04 (street canyon), highway ~ 01,
+// suburban ~ 00 (houses, gardens, intersections with turns, stop and go).
+
+#include <algorithm>
+#include <cmath>
+
+#include "common/random.hpp"
+#include "synth/world.hpp"
+
+namespace galimo::synth {
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+constexpr double kEgoStartS = 120.0;  // world behind the start, for the 360 deg LIDAR
+
+Eigen::Vector2d LeftOf(double heading) { return {-std::sin(heading), std::cos(heading)}; }
+
+struct RouteDraft {
+  std::vector<RoadSegment> segments;
+  std::vector<StopPoint> stops;
+  double length = 0.0;
+  int last_route = -1;  // index of the last route (road 0) segment
+};
+
+void Append(RouteDraft* r, double length, double curvature) {
+  RoadSegment seg;
+  if (r->last_route < 0) {
+    seg.start = Eigen::Vector2d::Zero();
+  } else {
+    const RoadSegment& last = r->segments[r->last_route];
+    const RoadPose end = SegmentPointAt(last, last.length_m);
+    seg.start = end.position;
+    seg.heading_rad = end.heading_rad;
+  }
+  seg.length_m = length;
+  seg.curvature_per_m = curvature;
+  seg.s0_m = r->length;
+  r->length += length;
+  r->last_route = static_cast<int>(r->segments.size());
+  r->segments.push_back(seg);
+}
+
+// A side street leaving `at` in direction `heading` (drawn as its own road).
+RoadSegment SideStreet(const Eigen::Vector2d& at, double heading, double length, int road) {
+  RoadSegment seg;
+  seg.start = at;
+  seg.heading_rad = heading;
+  seg.length_m = length;
+  seg.road = road;
+  return seg;
+}
+
+RouteDraft UrbanRoute(Rng& rng, double needed) {
+  RouteDraft r;
+  int road = 1;
+  while (r.length < needed) {
+    Append(&r, rng.Uniform(150.0, 260.0), 0.0);
+    const RoadSegment straight = r.segments.back();
+    const double s_cross = rng.Uniform(40.0, straight.length_m - 40.0);
+    const RoadPose cross = SegmentPointAt(straight, s_cross);
+    const double side = rng.Bernoulli(0.5) ? 1.0 : -1.0;
+    r.segments.push_back(SideStreet(cross.position, cross.heading_rad + side * 90.0 * kDeg, 70.0, road++));
+    const double radius = rng.Uniform(150.0, 400.0), angle = rng.Uniform(8.0, 20.0) * kDeg;
+    Append(&r, radius * angle, (rng.Bernoulli(0.5) ? 1.0 : -1.0) / radius);
+  }
+  return r;
+}
+
+RouteDraft HighwayRoute(Rng& rng, double needed) {
+  RouteDraft r;
+  while (r.length < needed) {
+    Append(&r, rng.Uniform(200.0, 500.0), 0.0);
+    const double radius = rng.Uniform(600.0, 1500.0), angle = rng.Uniform(5.0, 20.0) * kDeg;
+    Append(&r, radius * angle, (rng.Bernoulli(0.5) ? 1.0 : -1.0) / radius);
+  }
+  return r;
+}
+
+// Blocks joined by 90 deg turns at four-way intersections; the car stops at some of them.
+RouteDraft SuburbanRoute(Rng& rng, double needed) {
+  RouteDraft r;
+  int road = 1;
+  Append(&r, kEgoStartS + rng.Uniform(60.0, 120.0), 0.0);
+  while (r.length < needed) {
+    const RoadSegment before = r.segments[r.last_route];
+    const RoadPose corner = SegmentPointAt(before, before.length_m);
+    const double radius = 11.0, sign = rng.Bernoulli(0.5) ? 1.0 : -1.0;
+    if (rng.Bernoulli(0.6)) r.stops.push_back({r.length - 6.0, rng.Uniform(1.0, 3.5)});
+    Append(&r, radius * 90.0 * kDeg, sign / radius);
+    const RoadPose out = SegmentPointAt(r.segments[r.last_route], r.segments[r.last_route].length_m);
+    r.segments.push_back(SideStreet(corner.position, corner.heading_rad, 60.0, road++));
+    r.segments.push_back(SideStreet(out.position, out.heading_rad + M_PI, 60.0, road++));
+    Append(&r, rng.Uniform(90.0, 200.0), 0.0);
+  }
+  return r;
+}
+
+RoadProfile ProfileFor(Scenario scenario) {
+  RoadProfile p;
+  if (scenario == Scenario::kUrban) {
+    p.road_half_width_m = 5.5;  // two lanes of 3.5 m plus a 2 m parking strip each side
+    p.curb_height_m = 0.14;
+    p.sidewalk_width_m = 3.5;
+    p.beyond_material = Material::kSidewalk;
+    p.beyond_label = kLabelSidewalk;
+    p.lines = {{0.0, 0.12, 3.0, 9.0}, {3.55, 0.12, 0.0, 9.0}, {-3.55, 0.12, 0.0, 9.0}};
+  } else if (scenario == Scenario::kHighway) {
+    p.road_half_width_m = 13.0;  // median, three lanes and a shoulder each way
+    p.sidewalk_width_m = 0.0;
+    p.lines = {{1.2, 0.15, 0.0, 1.0},  {-1.2, 0.15, 0.0, 1.0},  {4.6, 0.15, 6.0, 18.0},
+               {-4.6, 0.15, 6.0, 18.0}, {8.1, 0.15, 6.0, 18.0}, {-8.1, 0.15, 6.0, 18.0},
+               {11.6, 0.25, 0.0, 1.0}, {-11.6, 0.25, 0.0, 1.0}};
+  } else {
+    p.road_half_width_m = 3.6;
+    p.curb_height_m = 0.12;
+    p.sidewalk_width_m = 2.2;
+    p.lines = {{0.0, 0.1, 3.0, 9.0}};
+  }
+  return p;
+}
+
+MotionOptions MotionFor(Scenario scenario) {
+  MotionOptions m;
+  m.start_s_m = kEgoStartS;
+  if (scenario == Scenario::kUrban) {
+    m.cruise_min_mps = 10.0, m.cruise_max_mps = 14.0, m.initial_speed_mps = 11.0;
+    m.lane_offset_m = -1.75;
+  } else if (scenario == Scenario::kHighway) {
+    m.cruise_min_mps = 20.0, m.cruise_max_mps = 25.0, m.initial_speed_mps = 22.0;
+    m.lane_offset_m = -6.35;
+  } else {
+    m.cruise_min_mps = 7.0, m.cruise_max_mps = 11.0, m.initial_speed_mps = 6.0;
+    m.lane_offset_m = -1.8;
+    m.max_lateral_accel_mps2 = 2.0;
+  }
+  return m;
+}
+
+// Places objects of one world with the shared random stream.
+class Builder {
+ public:
+  Builder(World* world, Rng* rng) : w_(world), rng_(rng), profile_(world->profile()) {}
+
+  std::uint32_t NextSeed() { return static_cast<std::uint32_t>(rng_->NextU64()); }
+
+  Primitive Make(Shape shape, Material material, std::uint8_t label, const Eigen::Vector3d& center,
+                 const Eigen::Vector3d& half, double yaw, double tone) {
+    Primitive p;
+    p.shape = shape, p.material = material, p.label = label, p.center = center, p.half = half;
+    p.SetYaw(yaw);
+    p.seed = NextSeed();
+    p.tone = static_cast<float>(tone);
+    return p;
+  }
+
+  // Footprint (centre, heading, half length, half width) keeps min_dist from every road centre.
+  bool Clear(const Eigen::Vector2d& c, double heading, double hl, double hw, double min_dist) const {
+    const Eigen::Vector2d f(std::cos(heading), std::sin(heading)), l = LeftOf(heading);
+    for (int i = -1; i <= 1; ++i) {
+      for (int j = -1; j <= 1; ++j) {
+        const RoadProjection p = w_->roads().Nearest(c + i * hl * f + j * hw * l);
+        if (p.segment >= 0 && p.distance_m < min_dist) return false;
+      }
+    }
+    return true;
+  }
+
+  // True where another road than `road` passes within `dist` (intersections).
+  bool NearOtherRoad(const Eigen::Vector2d& p, int road, double dist) const {
+    for (const RoadSegment& seg : w_->roads().segments()) {
+      if (seg.road != road && ProjectOntoSegment(seg, p).distance_m < dist) return true;
+    }
+    return false;
+  }
+
+  void Building(const Eigen::Vector2d& c, double heading, double width, double depth, double height,
+                bool brick, double tone) {
+    w_->AddStatic(Make(Shape::kBox, brick ? Material::kBrick : Material::kPlaster, kLabelBuilding,
+                       {c.x(), c.y(), 0.5 * height}, {0.5 * depth, 0.5 * width, 0.5 * height}, heading, tone));
+  }
+
+  void Tree(const Eigen::Vector2d& c, double scale) {
+    const double trunk_h = rng_->Uniform(1.8, 3.2) * scale, r = rng_->Uniform(0.12, 0.22) * scale;
+    w_->AddStatic(Make(Shape::kCylinder, Material::kBark, kLabelVegetation, {c.x(), c.y(), 0.5 * trunk_h},
+                       {r, r, 0.5 * trunk_h}, 0.0, rng_->Uniform(0.12, 0.25)));
+    const int lobes = 1 + static_cast<int>(rng_->UniformIndex(3));
+    for (int i = 0; i < lobes; ++i) {
+      const double rx = rng_->Uniform(1.4, 2.6) * scale, rz = rng_->Uniform(1.3, 2.4) * scale;
+      const Eigen::Vector3d center(c.x() + rng_->Uniform(-0.8, 0.8) * scale, c.y() + rng_->Uniform(-0.8, 0.8) * scale,
+                                   trunk_h + rz * rng_->Uniform(0.6, 0.9));
+      Primitive crown = Make(Shape::kEllipsoid, Material::kFoliage, kLabelVegetation, center,
+                             {rx, rx * rng_->Uniform(0.8, 1.1), rz}, rng_->Uniform(0.0, M_PI), rng_->Uniform(0.16, 0.3));
+      crown.sways = true;
+      w_->AddStatic(crown);
+    }
+  }
+
+  void Bush(const Eigen::Vector2d& c, double size) {
+    const double r = rng_->Uniform(0.5, 1.0) * size;
+    Primitive bush = Make(Shape::kEllipsoid, Material::kFoliage, kLabelVegetation, {c.x(), c.y(), 0.55 * r},
+                          {r * rng_->Uniform(1.0, 1.8), r, r * rng_->Uniform(0.6, 0.9)},
+                          rng_->Uniform(0.0, M_PI), rng_->Uniform(0.15, 0.28));
+    bush.sways = true;
+    w_->AddStatic(bush);
+  }
+
+  std::vector<Primitive> CarParts() {
+    static const double kTones[] = {0.04, 0.07, 0.12, 0.25, 0.5, 0.7, 0.85};
+    const double tone = kTones[rng_->UniformIndex(7)];
+    const double hl = rng_->Uniform(1.9, 2.4), hw = rng_->Uniform(0.85, 0.95);
+    std::vector<Primitive> parts;
+    parts.push_back(Make(Shape::kBox, Material::kCarBody, kLabelCar, {0.0, 0.0, 0.58}, {hl, hw, 0.43}, 0.0, tone));
+    parts.push_back(Make(Shape::kBox, Material::kCarGlass, kLabelCar, {-0.2 * hl, 0.0, 1.01 + 0.27},
+                         {0.55 * hl, hw - 0.08, 0.27}, 0.0, tone));
+    return parts;
+  }
+
+  void ParkedCar(const Eigen::Vector2d& c, double heading) {
+    for (Primitive part : CarParts()) {
+      const double co = std::cos(heading), si = std::sin(heading);
+      part.center = {c.x() + co * part.center.x() - si * part.center.y(),
+                     c.y() + si * part.center.x() + co * part.center.y(), part.center.z()};
+      part.SetYaw(heading);
+      w_->AddStatic(part);
+    }
+  }
+
+  void StreetLight(const Eigen::Vector2d& c, double toward_road) {
+    const double h = rng_->Uniform(6.0, 8.0);
+    w_->AddStatic(Make(Shape::kCylinder, Material::kMetal, kLabelPole, {c.x(), c.y(), 0.5 * h}, {0.09, 0.09, 0.5 * h}, 0.0, 0.45));
+    const Eigen::Vector2d arm = c + 0.8 * Eigen::Vector2d(std::cos(toward_road), std::sin(toward_road));
+    w_->AddStatic(Make(Shape::kBox, Material::kMetal, kLabelPole, {arm.x(), arm.y(), h - 0.1}, {0.8, 0.12, 0.08}, toward_road, 0.5));
+  }
+
+  void TrafficSign(const Eigen::Vector2d& c, double facing) {
+    w_->AddStatic(Make(Shape::kCylinder, Material::kMetal, kLabelPole, {c.x(), c.y(), 1.3}, {0.04, 0.04, 1.3}, 0.0, 0.5));
+    w_->AddStatic(Make(Shape::kBox, Material::kSign, kLabelTrafficSign, {c.x(), c.y(), 2.55}, {0.03, 0.32, 0.32}, facing, 0.8));
+  }
+
+  void Person(const Eigen::Vector2d& c) {
+    w_->AddStatic(Make(Shape::kCylinder, Material::kCloth, kLabelPerson, {c.x(), c.y(), 0.78}, {0.2, 0.2, 0.78}, 0.0, rng_->Uniform(0.08, 0.5)));
+    w_->AddStatic(Make(Shape::kEllipsoid, Material::kCloth, kLabelPerson, {c.x(), c.y(), 1.67}, {0.11, 0.11, 0.13}, 0.0, 0.35));
+  }
+
+  // A straight run of boxes along a segment at lateral offset d (fences, walls, hedges, rails).
+  void Run(const RoadSegment& seg, double s0, double s1, double d, double chunk, Material m,
+           std::uint8_t label, double half_w, double z0, double z1, double tone) {
+    for (double s = s0; s + 0.5 < s1; s += chunk) {
+      const double len = std::min(chunk, s1 - s);
+      const RoadPose pose = SegmentPointAt(seg, s + 0.5 * len);
+      const Eigen::Vector2d c = pose.position + d * LeftOf(pose.heading_rad);
+      if (NearOtherRoad(c, seg.road, profile_.road_half_width_m + 1.0)) continue;
+      w_->AddStatic(Make(Shape::kBox, m, label, {c.x(), c.y(), 0.5 * (z0 + z1)},
+                         {0.5 * len + 0.01, half_w, 0.5 * (z1 - z0)}, pose.heading_rad, tone));
+    }
+  }
+
+  World* w_;
+  Rng* rng_;
+  RoadProfile profile_;
+};
+
+// Street canyon: continuous facades, trees and lights on the sidewalks, parked cars.
+void PopulateUrban(Builder& b, Rng& rng) {
+  const RoadProfile& prof = b.profile_;
+  const double facade_d = prof.road_half_width_m + prof.sidewalk_width_m;
+  for (const RoadSegment& seg : b.w_->roads().segments()) {
+    for (double side : {-1.0, 1.0}) {
+      for (double s = 0.0; s < seg.length_m;) {
+        const double width = rng.Uniform(8.0, 24.0), depth = rng.Uniform(10.0, 16.0);
+        const RoadPose pose = SegmentPointAt(seg, std::min(s + 0.5 * width, seg.length_m));
+        const double d = side * (facade_d + rng.Uniform(0.0, 0.6) + 0.5 * depth);
+        const Eigen::Vector2d c = pose.position + d * LeftOf(pose.heading_rad);
+        if (b.Clear(c, pose.heading_rad, 0.5 * width, 0.5 * depth, facade_d - 0.2)) {
+          const bool brick = rng.Bernoulli(0.4);
+          b.Building(c, pose.heading_rad + 0.5 * M_PI, width, depth, rng.Uniform(9.0, 24.0), brick,
+                     brick ? rng.Uniform(0.3, 0.45) : rng.Uniform(0.45, 0.85));
+        }
+        s += width + (rng.Bernoulli(0.15) ? rng.Uniform(4.0, 8.0) : rng.Uniform(0.0, 0.4));
+      }
+      for (double s = rng.Uniform(0.0, 10.0); s < seg.length_m; s += rng.Uniform(9.0, 16.0)) {
+        const RoadPose pose = SegmentPointAt(seg, s);
+        const Eigen::Vector2d c = pose.position + side * (prof.road_half_width_m + 1.2) * LeftOf(pose.heading_rad);
+        if (b.NearOtherRoad(c, seg.road, prof.road_half_width_m + 0.5)) continue;
+        if (rng.Bernoulli(0.7)) b.Tree(c, rng.Uniform(0.8, 1.2));
+        else if (rng.Bernoulli(0.3)) b.Person(c + 1.0 * LeftOf(pose.heading_rad) * side);
+      }
+      for (double s = rng.Uniform(0.0, 20.0); s < seg.length_m; s += rng.Uniform(25.0, 35.0)) {
+        const RoadPose pose = SegmentPointAt(seg, s);
+        const Eigen::Vector2d c = pose.position + side * (prof.road_half_width_m + 0.4) * LeftOf(pose.heading_rad);
+        if (b.NearOtherRoad(c, seg.road, prof.road_half_width_m + 0.5)) continue;
+        const double toward = pose.heading_rad - side * 0.5 * M_PI;
+        if (rng.Bernoulli(0.6)) b.StreetLight(c, toward);
+        else b.TrafficSign(c, pose.heading_rad);
+      }
+      for (double s = rng.Uniform(0.0, 5.0); s < seg.length_m; s += rng.Uniform(5.0, 9.0)) {
+        const RoadPose pose = SegmentPointAt(seg, s);
+        const Eigen::Vector2d c = pose.position + side * (prof.road_half_width_m - 1.05) * LeftOf(pose.heading_rad);
+        if (!rng.Bernoulli(0.7) || b.NearOtherRoad(c, seg.road, prof.road_half_width_m + 3.0)) continue;
+        b.ParkedCar(c, pose.heading_rad + (side > 0 ? M_PI : 0.0) + rng.Uniform(-0.03, 0.03));
+      }
+    }
+  }
+}
+
+// Houses behind front gardens with hedges, fences or walls; trees and bushes; a few parked cars.
+void PopulateSuburban(Builder& b, Rng& rng) {
+  const RoadProfile& prof = b.profile_;
+  const double lot_d = prof.road_half_width_m + prof.sidewalk_width_m;
+  for (const RoadSegment& seg : b.w_->roads().segments()) {
+    for (double side : {-1.0, 1.0}) {
+      for (double s = rng.Uniform(0.0, 5.0); s < seg.length_m;) {
+        const double width = rng.Uniform(8.0, 14.0), depth = rng.Uniform(8.0, 12.0);
+        const double setback = rng.Uniform(4.0, 10.0), lot = width + rng.Uniform(4.0, 10.0);
+        const RoadPose pose = SegmentPointAt(seg, std::min(s + 0.5 * lot, seg.length_m));
+        const Eigen::Vector2d l = LeftOf(pose.heading_rad);
+        const Eigen::Vector2d c = pose.position + side * (lot_d + setback + 0.5 * depth) * l;
+        if (b.Clear(c, pose.heading_rad, 0.5 * width, 0.5 * depth, lot_d + 1.0)) {
+          b.Building(c, pose.heading_rad + 0.5 * M_PI, width, depth, rng.Uniform(5.5, 9.0),
+                     rng.Bernoulli(0.25), rng.Uniform(0.5, 0.85));
+          const double kind = rng.Uniform();
+          const double d = side * (lot_d + 0.4);
+          if (kind < 0.45) b.Run(seg, s, s + lot - 1.5, d, 4.0, Material::kFoliage, kLabelVegetation, 0.4, 0.0, rng.Uniform(0.8, 1.6), 0.2);
+          else if (kind < 0.75) b.Run(seg, s, s + lot - 1.5, d, 4.0, Material::kWood, kLabelFence, 0.03, 0.0, 1.1, rng.Uniform(0.3, 0.6));
+          else b.Run(seg, s, s + lot - 1.5, d, 4.0, Material::kConcrete, kLabelWall, 0.12, 0.0, 0.7, 0.5);
+          const Eigen::Vector2d garden = pose.position + side * (lot_d + 0.5 * setback + 0.5) * l;
+          if (rng.Bernoulli(0.6)) b.Tree(garden + rng.Uniform(-3.0, 3.0) * Eigen::Vector2d(std::cos(pose.heading_rad), std::sin(pose.heading_rad)), rng.Uniform(0.8, 1.3));
+          if (rng.Bernoulli(0.5)) b.Bush(garden + side * 1.0 * l, rng.Uniform(0.8, 1.5));
+        }
+        s += lot;
+      }
+      for (double s = rng.Uniform(0.0, 10.0); s < seg.length_m; s += rng.Uniform(6.0, 30.0)) {
+        const RoadPose pose = SegmentPointAt(seg, s);
+        const Eigen::Vector2d c = pose.position + side * (prof.road_half_width_m - 0.9) * LeftOf(pose.heading_rad);
+        if (!rng.Bernoulli(0.5) || b.NearOtherRoad(c, seg.road, prof.road_half_width_m + 6.0)) continue;
+        b.ParkedCar(c, pose.heading_rad + (side > 0 ? M_PI : 0.0));
+      }
+      for (double s = rng.Uniform(0.0, 30.0); s < seg.length_m; s += rng.Uniform(30.0, 50.0)) {
+        const RoadPose pose = SegmentPointAt(seg, s);
+        const Eigen::Vector2d c = pose.position + side * (prof.road_half_width_m + 0.5) * LeftOf(pose.heading_rad);
+        if (b.NearOtherRoad(c, seg.road, prof.road_half_width_m + 0.3)) continue;
+        if (rng.Bernoulli(0.7)) b.StreetLight(c, pose.heading_rad - side * 0.5 * M_PI);
+        else b.TrafficSign(c, pose.heading_rad);
+      }
+    }
+  }
+}
+
+// Open road: median barrier, guard rails, terrain with bushes and trees, little structure.
+void PopulateHighway(Builder& b, Rng& rng) {
+  const RoadProfile& prof = b.profile_;
+  for (const RoadSegment& seg : b.w_->roads().segments()) {
+    b.Run(seg, 0.0, seg.length_m, 0.0, 10.0, Material::kConcrete, kLabelWall, 0.3, 0.0, 0.9, 0.55);
+    for (double side : {-1.0, 1.0}) {
+      const double rail_d = side * (prof.road_half_width_m + 0.3);
+      b.Run(seg, 0.0, seg.length_m, rail_d, 8.0, Material::kMetal, kLabelGuardRail, 0.05, 0.45, 0.78, 0.55);
+      for (double s = 0.0; s < seg.length_m; s += 4.0) {
+        const RoadPose pose = SegmentPointAt(seg, s);
+        const Eigen::Vector2d c = pose.position + (rail_d + side * 0.12) * LeftOf(pose.heading_rad);
+        b.w_->AddStatic(b.Make(Shape::kBox, Material::kMetal, kLabelGuardRail, {c.x(), c.y(), 0.37},
+                               {0.05, 0.05, 0.37}, pose.heading_rad, 0.35));
+      }
+      for (double s = rng.Uniform(0.0, 8.0); s < seg.length_m; s += rng.Uniform(3.0, 9.0)) {
+        const RoadPose pose = SegmentPointAt(seg, s);
+        const double d = side * (prof.road_half_width_m + rng.Uniform(4.0, 45.0));
+        const Eigen::Vector2d c = pose.position + d * LeftOf(pose.heading_rad);
+        if (rng.Bernoulli(0.45)) b.Tree(c, rng.Uniform(0.9, 1.6));
+        else b.Bush(c, rng.Uniform(1.0, 2.5));
+      }
+      for (double s = rng.Uniform(0.0, 200.0); s < seg.length_m; s += rng.Uniform(150.0, 400.0)) {
+        const RoadPose pose = SegmentPointAt(seg, s);
+        const Eigen::Vector2d c = pose.position + side * rng.Uniform(60.0, 110.0) * LeftOf(pose.heading_rad);
+        b.Building(c, pose.heading_rad + rng.Uniform(-0.3, 0.3), rng.Uniform(15.0, 40.0), rng.Uniform(10.0, 25.0),
+                   rng.Uniform(5.0, 12.0), false, rng.Uniform(0.4, 0.7));
+      }
+      for (double s = rng.Uniform(0.0, 150.0); s < seg.length_m; s += rng.Uniform(120.0, 300.0)) {
+        const RoadPose pose = SegmentPointAt(seg, s);
+        const Eigen::Vector2d c = pose.position + side * (prof.road_half_width_m + 1.5) * LeftOf(pose.heading_rad);
+        b.TrafficSign(c, pose.heading_rad);
+      }
+    }
+  }
+}
+
+void AddTraffic(Builder& b, Rng& rng, Scenario scenario, double route_length) {
+  const MotionOptions& m = b.w_->motion();
+  std::vector<double> lanes = {1.75};
+  std::vector<double> same = {};
+  int count = static_cast<int>(route_length / 60.0);
+  if (scenario == Scenario::kHighway) {
+    lanes = {2.85, 6.35, 9.85};
+    same = {-2.85, -9.85};
+    count = static_cast<int>(route_length / 80.0);
+  } else if (scenario == Scenario::kSuburban) {
+    count = static_cast<int>(route_length / 120.0);
+  }
+  const double v = 0.5 * (m.cruise_min_mps + m.cruise_max_mps);
+  for (int i = 0; i < count; ++i) {
+    Mover car;
+    car.parts = b.CarParts();
+    car.lane_offset_m = lanes[rng.UniformIndex(lanes.size())];
+    car.speed_mps = -rng.Uniform(0.8, 1.1) * v;
+    car.s0_m = m.start_s_m + rng.Uniform(0.0, 2.0 * route_length);
+    b.w_->AddMover(car);
+  }
+  for (size_t k = 0; k < same.size(); ++k) {
+    for (int i = 0; i < count / 2; ++i) {
+      Mover car;
+      car.parts = b.CarParts();
+      car.lane_offset_m = same[k];
+      car.speed_mps = rng.Uniform(0.8, 1.25) * v;
+      car.s0_m = m.start_s_m + rng.Uniform(-0.5, 1.0) * route_length;
+      b.w_->AddMover(car);
+    }
+  }
+  Mover lead;  // a car ahead in the ego lane that keeps its distance
+  lead.parts = b.CarParts();
+  lead.follows_ego = true;
+  lead.lane_offset_m = m.lane_offset_m;
+  lead.s0_m = rng.Uniform(25.0, 45.0);
+  lead.gap_amp_m = rng.Uniform(3.0, 10.0);
+  lead.gap_phase = rng.Uniform(0.0, 2.0 * M_PI);
+  b.w_->AddMover(lead);
+}
+
+RouteDraft RouteFor(Scenario scenario, Rng& rng, double needed) {
+  switch (scenario) {
+    case Scenario::kUrban: return UrbanRoute(rng, needed);
+    case Scenario::kHighway: return HighwayRoute(rng, needed);
+    case Scenario::kSuburban: return SuburbanRoute(rng, needed);
+  }
+  return {};
+}
+
+}  // namespace
+
+std::unique_ptr<World> World::Build(Scenario scenario, std::uint64_t seed, double route_length_m) {
+  Rng rng(Rng::DeriveSeed(seed, 0x5717));
+  // Route: the drive plus the world behind the start and what the camera sees ahead at the end.
+  RouteDraft route = RouteFor(scenario, rng, kEgoStartS + route_length_m + 300.0);
+  MotionOptions motion = MotionFor(scenario);
+  motion.stops = route.stops;
+  RoadNetwork roads(std::move(route.segments), 60.0);
+  auto world = std::make_unique<World>(std::move(roads), ProfileFor(scenario), motion, seed);
+  const double sun_azimuth = rng.Uniform(0.0, 2.0 * M_PI), sun_elevation = rng.Uniform(30.0, 55.0) * kDeg;
+  world->sun_dir_ = Eigen::Vector3d(std::cos(sun_elevation) * std::cos(sun_azimuth),
+                                    std::cos(sun_elevation) * std::sin(sun_azimuth), std::sin(sun_elevation));
+  Builder builder(world.get(), &rng);
+  if (scenario == Scenario::kUrban) PopulateUrban(builder, rng);
+  if (scenario == Scenario::kHighway) PopulateHighway(builder, rng);
+  if (scenario == Scenario::kSuburban) PopulateSuburban(builder, rng);
+  AddTraffic(builder, rng, scenario, route_length_m);
+  world->Finalize();
+  return world;
+}
+
+}  // namespace galimo::synth

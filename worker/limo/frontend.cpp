@@ -1,0 +1,81 @@
+#include "worker/limo/frontend.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <utility>
+
+#include <spdlog/spdlog.h>
+
+#include "worker/frontend/frontend_pipeline.hpp"
+#include "worker/limo/track_cache.hpp"
+
+namespace galimo {
+StatusOr<FrontendSequence> RunFrontend(const KittiSequence& sequence, const FrontendOptions& options,
+                                       const std::function<void(int, int)>& progress) {
+  std::string why;
+  if (!options.IsValid(&why)) return Status::Error("frontend options: " + why);
+  FrontendPipeline pipeline(options, sequence.calibration().intrinsics(),
+                            sequence.calibration().T_cam0_velo);
+  const int num_frames = sequence.num_frames();
+  for (int k = 0; k < num_frames; ++k) {
+    StatusOr<cv::Mat> image = sequence.LoadImage(k);
+    if (!image.ok()) return image.status();
+    StatusOr<LidarScan> scan = sequence.LoadScan(k);
+    if (!scan.ok()) return scan.status();
+    cv::Mat labels;
+    if (sequence.has_labels()) {
+      StatusOr<cv::Mat> loaded = sequence.LoadLabels(k);
+      if (!loaded.ok()) return loaded.status();
+      labels = std::move(*loaded);
+    }
+    pipeline.AddFrame(*image, *scan, labels, sequence.times()[k]);
+    if (progress) progress(k, num_frames);
+  }
+  FrontendSequence result = pipeline.TakeResult();
+  result.sequence = sequence.name();
+  result.dataset_fingerprint = sequence.fingerprint();
+  result.has_labels = sequence.has_labels();
+  return result;
+}
+
+std::filesystem::path TrackCachePath(const std::filesystem::path& cache_dir,
+                                     const KittiSequence& sequence, const FrontendOptions& options) {
+  const std::string key = sequence.fingerprint() + "/" + FrontendOptionsFingerprint(options);
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  for (const char c : key) h = (h ^ static_cast<unsigned char>(c)) * 0x100000001b3ULL;
+  char digits[17];
+  std::snprintf(digits, sizeof(digits), "%016llx", static_cast<unsigned long long>(h));
+  return cache_dir / (sequence.name() + "_" + digits + ".tracks");
+}
+
+StatusOr<FrontendLoad> LoadOrBuildFrontend(const KittiSequence& sequence,
+                                           const FrontendOptions& options,
+                                           const std::filesystem::path& cache_dir) {
+  const auto start = std::chrono::steady_clock::now();
+  auto elapsed = [&start] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
+  const std::string options_fingerprint = FrontendOptionsFingerprint(options);
+  const std::filesystem::path file = TrackCachePath(cache_dir, sequence, options);
+  FrontendLoad load;
+  if (std::filesystem::exists(file)) {
+    StatusOr<FrontendSequence> cached = ReadTrackCache(file, sequence.fingerprint(), options_fingerprint);
+    if (cached.ok()) {
+      load.tracks = std::move(*cached);
+      load.from_cache = true;
+      load.seconds = elapsed();
+      return load;
+    }
+    spdlog::warn("frontend cache rejected, rebuilding: {}", cached.message());
+  }
+  StatusOr<FrontendSequence> built = RunFrontend(sequence, options);
+  if (!built.ok()) return built.status();
+  if (Status written = WriteTrackCache(file, *built, options_fingerprint); !written.ok()) {
+    return written;
+  }
+  load.tracks = std::move(*built);
+  load.seconds = elapsed();
+  return load;
+}
+
+}  // namespace galimo

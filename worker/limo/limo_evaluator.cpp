@@ -1,0 +1,151 @@
+#include "worker/limo/limo_evaluator.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <exception>
+#include <utility>
+
+#include <spdlog/spdlog.h>
+
+#include "common/kitti/kitti_dataset.hpp"
+#include "common/metrics/odometry_metrics.hpp"
+#include "worker/limo/frontend.hpp"
+#include "worker/limo/track_cache.hpp"
+
+namespace galimo {
+namespace {
+
+// Bump when a change of the backend code changes its poses.
+constexpr const char* kPipelineVersion = "limo-v1";
+
+std::string HexDigest(const std::string& text) {  // FNV-1a 64
+  std::uint64_t h = 14695981039346656037ULL;
+  for (unsigned char c : text) h = (h ^ c) * 1099511628211ULL;
+  char buffer[17];
+  std::snprintf(buffer, sizeof buffer, "%016llx", static_cast<unsigned long long>(h));
+  return buffer;
+}
+
+double SecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+EvaluationResult Failed(std::string message) {
+  EvaluationResult result;
+  result.status = EvaluationStatus::kFailed;
+  result.message = std::move(message);
+  return result;
+}
+
+// Both metrics of the scored trajectory against the ground truth.
+void Score(const Trajectory& ground_truth, const Trajectory& poses, EvaluationResult& result) {
+  const StatusOr<KittiErrors> kitti = ComputeKittiErrors(ground_truth, poses);
+  const StatusOr<double> ape = ComputeApeRmse(ground_truth, poses, Alignment::kSe3);
+  if (!kitti.ok() || !ape.ok()) {
+    result.status = EvaluationStatus::kFailed;
+    result.message = !kitti.ok() ? kitti.message() : ape.message();
+    return;
+  }
+  result.segments = kitti->segments;
+  result.t_err_pct = kitti->t_err_pct;
+  result.r_err_deg_per_m = kitti->r_err_deg_per_m;
+  result.ape_rmse_m = *ape;
+  if (kitti->segments == 0) result.message = "no 100 m segment: the KITTI error is undefined";
+}
+
+}  // namespace
+
+struct LimoEvaluator::Loaded {
+  std::filesystem::path root;
+  std::string name;
+  std::string fingerprint;
+  FrontendSequence tracks;
+};
+
+LimoEvaluator::LimoEvaluator(LimoEvaluatorOptions options) : options_(std::move(options)) {}
+
+std::string LimoEvaluator::pipeline_hash() const {
+  return std::string(kPipelineVersion) + "-" +
+         HexDigest(FrontendOptionsFingerprint(options_.frontend) + "|" +
+                   BackendOptionsFingerprint(options_.backend) + "|" +
+                   (options_.output == PoseOutput::kOnline ? "online" : "refined"));
+}
+
+EvaluationResult LimoEvaluator::Evaluate(const EvaluationRequest& request,
+                                         const ProgressCallback& progress) {
+  return EvaluateDetailed(request, progress).result;
+}
+
+LimoEvaluation LimoEvaluator::EvaluateDetailed(const EvaluationRequest& request,
+                                               const ProgressCallback& progress) {
+  try {
+    return EvaluateOrThrow(request, progress);
+  } catch (const std::exception& e) {  // e.g. std::bad_alloc: a failed task, not a dead worker
+    LimoEvaluation evaluation;
+    evaluation.result = Failed("sequence " + request.sequence + ": " + e.what());
+    return evaluation;
+  }
+}
+
+LimoEvaluation LimoEvaluator::EvaluateOrThrow(const EvaluationRequest& request,
+                                              const ProgressCallback& progress) {
+  LimoEvaluation evaluation;
+  EvaluationResult& result = evaluation.result;
+  std::string why;
+  if (!options_.backend.IsValid(&why)) {
+    result = Failed("invalid backend options: " + why);
+    return evaluation;
+  }
+  StatusOr<KittiSequence> sequence = KittiSequence::Open(request.dataset_root, request.sequence);
+  if (!sequence.ok()) {
+    result = Failed(sequence.message());
+    return evaluation;
+  }
+  if (!sequence->has_ground_truth()) {
+    result = Failed("sequence " + request.sequence + " of " + request.dataset_root +
+                    " has no poses/" + request.sequence + ".txt to score against");
+    return evaluation;
+  }
+  const bool cached = loaded_ && loaded_->root == sequence->root() &&
+                      loaded_->name == sequence->name() &&
+                      loaded_->fingerprint == sequence->fingerprint();
+  if (!cached) {
+    StatusOr<FrontendLoad> load = LoadOrBuildFrontend(*sequence, options_.frontend, options_.cache_dir);
+    if (!load.ok()) {
+      result = Failed(load.message());
+      return evaluation;
+    }
+    result.frontend_s = load->seconds;
+    loaded_ = std::make_shared<Loaded>(Loaded{sequence->root(), sequence->name(),
+                                              sequence->fingerprint(), std::move(load->tracks)});
+  }
+  if (progress) progress(0.1);
+  const auto start = std::chrono::steady_clock::now();
+  const BackendResult backend = RunBackend(loaded_->tracks, request.params, options_.backend);
+  result.backend_s = SecondsSince(start);
+  if (progress) progress(1.0);
+  result.frames = static_cast<int>(loaded_->tracks.frames.size());
+  result.keyframes = static_cast<int>(backend.keyframes.size());
+  result.prior_fallbacks = backend.prior_fallbacks();
+  evaluation.prior_kinds = backend.prior_kinds;
+  evaluation.backend_fps = result.backend_s > 0 ? result.frames / result.backend_s : 0.0;
+  evaluation.poses = backend.poses(options_.output);
+  if (backend.status != BackendStatus::kOk) {
+    result.status = EvaluationStatus::kFailed;
+    result.message = ToString(backend.status) + ": " + backend.message;
+    spdlog::info("limo {}: {}", request.sequence, result.message);
+    return evaluation;
+  }
+  result.status = EvaluationStatus::kOk;
+  Score(sequence->ground_truth(), evaluation.poses, result);
+  if (!loaded_->tracks.has_labels && result.message.empty()) {
+    result.message = "no labels_0: every landmark is ordinary, shrubbery_weight has no effect";
+  }
+  return evaluation;
+}
+
+std::unique_ptr<Evaluator> MakeLimoEvaluator(const LimoEvaluatorOptions& options) {
+  return std::make_unique<LimoEvaluator>(options);
+}
+
+}  // namespace galimo
