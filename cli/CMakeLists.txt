@@ -16,5 +16,7 @@ target_compile_definitions(galimo_cli PRIVATE
 add_executable(galimo main.cpp)
 # glog: Ceres logs through it; main() sets its level (Ceres brings the glog::glog target).
 target_link_libraries(galimo PRIVATE galimo_cli CLI11::CLI11 glog::glog)
+# Built at the top of the build tree, where the scripts and the README expect build/galimo.
+set_target_properties(galimo PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 galimo_target_defaults(galimo)
 galimo_record_target(galimo ${CMAKE_CURRENT_SOURCE_DIR} "main.cpp" "galimo_cli")
