@@ -79,6 +79,7 @@ function(galimo_add_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
     GALIMO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     GALIMO_BUILD_DIR="${PROJECT_BINARY_DIR}"

@@ -1,6 +1,7 @@
 # Every GoogleTest suite, one folder per area, discovered by CTest.
 # Tests read the real KITTI fixture from ../shared/fixtures/kitti (GALIMO_FIXTURES_DIR).
 
+add_subdirectory(architecture)
 add_subdirectory(common)
 add_subdirectory(ga)
 add_subdirectory(service)

@@ -1,6 +1,6 @@
 galimo_add_test(params_test SOURCES params_test.cpp DEPS galimo_params)
-galimo_add_test(kitti_dataset_test SOURCES kitti_dataset_test.cpp DEPS galimo_kitti)
-galimo_add_test(odometry_metrics_test SOURCES odometry_metrics_test.cpp DEPS galimo_metrics galimo_kitti)
+galimo_add_test(kitti_dataset_test SOURCES kitti_dataset_test.cpp DEPS galimo_kitti galimo_common)
+galimo_add_test(odometry_metrics_test SOURCES odometry_metrics_test.cpp DEPS galimo_metrics galimo_kitti galimo_common)
 # Runs the real `galimo` executable (GALIMO_BINARY), so it must be built first.
 galimo_add_test(metric_command_test SOURCES metric_command_test.cpp DEPS galimo_kitti nlohmann_json::nlohmann_json)
 add_dependencies(metric_command_test galimo)

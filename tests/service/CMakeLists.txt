@@ -4,7 +4,7 @@
 
 galimo_add_test(service_unit_test
   SOURCES job_spec_test.cpp wire_test.cpp store_test.cpp analytic_test.cpp
-  DEPS galimo_coordinator galimo_worker_service
+  DEPS galimo_coordinator galimo_worker_service galimo_wire galimo_common
   LABELS service)
 
 
@@ -15,5 +15,5 @@ galimo_add_test(service_transport_test
 
 galimo_add_test(service_cluster_test
   SOURCES cluster_test.cpp
-  DEPS galimo_coordinator galimo_worker_service galimo_cli
+  DEPS galimo_coordinator galimo_worker_service galimo_cli galimo_wire galimo_common
   LABELS service)
