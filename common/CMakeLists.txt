@@ -5,7 +5,7 @@
 #   galimo_evaluation  what one evaluation asks and returns, and the Evaluator interface
 #   galimo_kitti       KITTI dataset reader and writers, fingerprints (glue)
 
-galimo_add_library(galimo_common DEPS Eigen3::Eigen)
+galimo_add_library(galimo_common SOURCES options.cpp DEPS Eigen3::Eigen)
 add_subdirectory(params)
 add_subdirectory(metrics)
 add_subdirectory(evaluation)

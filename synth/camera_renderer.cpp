@@ -134,20 +134,6 @@ CameraRenderer::ImageTiles CameraRenderer::BinStatics(const Eigen::Isometry3d& T
   return tiles;
 }
 
-bool CameraOptions::IsValid(std::string* why) const {
-  auto fail = [&](const char* message) {
-    if (why) *why = message;
-    return false;
-  };
-  if (!(fog_start_m > 0.0)) return fail("fog_start_m must be > 0");
-  if (!(max_range_m > fog_start_m && max_range_m <= 255.0)) return fail("max_range_m not in (fog_start_m, 255]");
-  if (!(vignetting >= 0.0 && vignetting <= 0.8)) return fail("vignetting not in [0, 0.8]");
-  if (!(read_noise_dn >= 0.0 && read_noise_dn <= 10.0)) return fail("read_noise_dn not in [0, 10]");
-  if (!(shot_noise >= 0.0 && shot_noise <= 0.2)) return fail("shot_noise not in [0, 0.2]");
-  if (!(blur >= 0.0 && blur <= 1.0)) return fail("blur not in [0, 1]");
-  return true;
-}
-
 CameraRenderer::CameraRenderer(const World& world, const PinholeCamera& camera,
                                const CameraOptions& options)
     : world_(&world), camera_(camera), options_(options) {

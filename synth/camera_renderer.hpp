@@ -15,6 +15,7 @@
 
 #include <Eigen/Geometry>
 
+#include "common/options.hpp"
 #include "synth/world.hpp"
 
 namespace galimo::synth {
@@ -37,7 +38,23 @@ struct CameraOptions {
   double blur = 0.5;             // weight of the 3x3 binomial blur (0 = sharp), [0, 1]
   bool shadows = true;           // cast shadow rays to the sun
 
-  bool IsValid(std::string* why) const;
+  static constexpr auto Fields() {
+    using O = CameraOptions;
+    using options::Field;
+    return std::tuple{
+        Field{"max_range_m", &O::max_range_m, options::LeftOpen(0, 255)},
+        Field{"fog_start_m", &O::fog_start_m, options::Above(0)},
+        Field{"vignetting", &O::vignetting, options::Closed(0, 0.8)},
+        Field{"read_noise_dn", &O::read_noise_dn, options::Closed(0, 10)},
+        Field{"shot_noise", &O::shot_noise, options::Closed(0, 0.2)},
+        Field{"blur", &O::blur, options::Closed(0, 1)},
+        Field{"shadows", &O::shadows},
+    };
+  }
+  void CheckRelations(options::Check& check) const {
+    check.Require(max_range_m > fog_start_m, "max_range_m", "must be > fog_start_m");
+  }
+  bool IsValid(std::string* why) const { return options::Validate(*this, why); }
 };
 
 struct CameraFrame {

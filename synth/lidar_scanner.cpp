@@ -15,21 +15,6 @@ std::array<double, 64> HdlRingElevationsDeg() {
   return e;
 }
 
-bool LidarOptions::IsValid(std::string* why) const {
-  auto fail = [&](const char* message) {
-    if (why) *why = message;
-    return false;
-  };
-  if (azimuth_steps < 360 || azimuth_steps > 8192) return fail("azimuth_steps not in [360, 8192]");
-  if (!(min_range_m > 0.0)) return fail("min_range_m must be > 0");
-  if (!(max_range_m > min_range_m && max_range_m <= 200.0)) return fail("max_range_m not in (min_range_m, 200]");
-  if (!(range_sigma_m >= 0.0 && range_sigma_m <= 0.5)) return fail("range_sigma_m not in [0, 0.5]");
-  if (!(period_s > 0.0)) return fail("period_s must be > 0");
-  if (!(dropout >= 0.0 && dropout <= 0.5)) return fail("dropout not in [0, 0.5]");
-  if (snapshots < 1 || snapshots > 256) return fail("snapshots not in [1, 256]");
-  return true;
-}
-
 LidarScanner::LidarScanner(const World& world, const LidarOptions& options)
     : world_(&world), options_(options) {
   const std::array<double, 64> deg = HdlRingElevationsDeg();

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "common/options.hpp"
 #include "synth/trajectory.hpp"
 #include "synth/world.hpp"
 
@@ -29,7 +30,24 @@ struct LidarOptions {
   bool skew = true;               // false: every firing at the frame time
   int snapshots = 16;             // moving-object poses per sweep when skewed, [1, 256]
 
-  bool IsValid(std::string* why) const;
+  static constexpr auto Fields() {
+    using O = LidarOptions;
+    using options::Field;
+    return std::tuple{
+        Field{"azimuth_steps", &O::azimuth_steps, options::Closed(360, 8192)},
+        Field{"max_range_m", &O::max_range_m, options::LeftOpen(0, 200)},
+        Field{"min_range_m", &O::min_range_m, options::Above(0)},
+        Field{"range_sigma_m", &O::range_sigma_m, options::Closed(0, 0.5)},
+        Field{"period_s", &O::period_s, options::Above(0)},
+        Field{"dropout", &O::dropout, options::Closed(0, 0.5)},
+        Field{"skew", &O::skew},
+        Field{"snapshots", &O::snapshots, options::Closed(1, 256)},
+    };
+  }
+  void CheckRelations(options::Check& check) const {
+    check.Require(max_range_m > min_range_m, "max_range_m", "must be > min_range_m");
+  }
+  bool IsValid(std::string* why) const { return options::Validate(*this, why); }
 };
 
 struct LidarSweep {

@@ -34,27 +34,6 @@ SynthCalibration KittiCalibration00() {
   return c;
 }
 
-bool SynthOptions::IsValid(std::string* why) const {
-  if (frames != 0 && frames < 2) {
-    if (why) *why = "frames must be >= 2 (got " + std::to_string(frames) + ")";
-    return false;
-  }
-  if (frames > 100000) {
-    if (why) *why = "frames must be <= 100000";
-    return false;
-  }
-  std::string sub;
-  if (!camera.IsValid(&sub)) {
-    if (why) *why = "camera." + sub;
-    return false;
-  }
-  if (!lidar.IsValid(&sub)) {
-    if (why) *why = "lidar." + sub;
-    return false;
-  }
-  return true;
-}
-
 int SynthOptions::num_frames() const { return frames > 0 ? frames : DefaultFrames(scenario); }
 
 SequenceGenerator::SequenceGenerator(const SynthOptions& options)

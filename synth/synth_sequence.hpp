@@ -30,7 +30,22 @@ struct SynthOptions {
   CameraOptions camera;
   LidarOptions lidar;                    // skew overridden by lidar_skew
 
-  bool IsValid(std::string* why) const;
+  static constexpr auto Fields() {
+    using O = SynthOptions;
+    using options::Field;
+    return std::tuple{
+        Field{"scenario", &O::scenario},
+        Field{"frames", &O::frames, options::Closed(0, 100000)},
+        Field{"seed", &O::seed},
+        Field{"lidar_skew", &O::lidar_skew},
+        Field{"camera", &O::camera},
+        Field{"lidar", &O::lidar},
+    };
+  }
+  void CheckRelations(options::Check& check) const {
+    check.Require(frames == 0 || frames >= 2, "frames", "must be >= 2 (or 0: the scenario's default)");
+  }
+  bool IsValid(std::string* why) const { return options::Validate(*this, why); }
   int num_frames() const;  // frames or the default
 };
 

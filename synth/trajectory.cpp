@@ -7,25 +7,11 @@
 
 namespace galimo::synth {
 
-bool MotionOptions::IsValid(std::string* why) const {
-  auto fail = [&](const char* message) {
-    if (why) *why = message;
-    return false;
-  };
-  if (!(start_s_m >= 0.0)) return fail("start_s_m must be >= 0");
-  if (!(cruise_min_mps > 0.0 && cruise_max_mps >= cruise_min_mps)) {
-    return fail("cruise_min_mps/cruise_max_mps must satisfy 0 < min <= max");
-  }
-  if (!(initial_speed_mps >= 0.0)) return fail("initial_speed_mps must be >= 0");
-  if (!(max_accel_mps2 > 0.0 && max_accel_mps2 <= 5.0)) return fail("max_accel_mps2 not in (0, 5]");
-  if (!(max_brake_mps2 > 0.0 && max_brake_mps2 <= 8.0)) return fail("max_brake_mps2 not in (0, 8]");
-  if (!(max_lateral_accel_mps2 > 0.0 && max_lateral_accel_mps2 <= 8.0)) {
-    return fail("max_lateral_accel_mps2 not in (0, 8]");
-  }
+void MotionOptions::CheckRelations(options::Check& check) const {
+  check.Require(cruise_max_mps >= cruise_min_mps, "cruise_max_mps", "must be >= cruise_min_mps");
   for (size_t i = 1; i < stops.size(); ++i) {
-    if (stops[i].s_m <= stops[i - 1].s_m) return fail("stops must be in increasing s_m");
+    check.Require(stops[i].s_m > stops[i - 1].s_m, "stops", "must be in increasing s_m");
   }
-  return true;
 }
 
 VehicleMotion::VehicleMotion(const RoadNetwork& roads, const MotionOptions& options,

@@ -12,6 +12,7 @@
 
 #include <Eigen/Geometry>
 
+#include "common/options.hpp"
 #include "synth/road_network.hpp"
 
 namespace galimo::synth {
@@ -33,7 +34,24 @@ struct MotionOptions {
   double velo_height_m = 1.73;       // LIDAR above the road [m]
   std::vector<StopPoint> stops;      // in increasing s
 
-  bool IsValid(std::string* why) const;
+  static constexpr auto Fields() {
+    using O = MotionOptions;
+    using options::Field;
+    return std::tuple{
+        Field{"start_s_m", &O::start_s_m, options::AtLeast(0)},
+        Field{"lane_offset_m", &O::lane_offset_m},
+        Field{"cruise_min_mps", &O::cruise_min_mps, options::Above(0)},
+        Field{"cruise_max_mps", &O::cruise_max_mps},
+        Field{"initial_speed_mps", &O::initial_speed_mps, options::AtLeast(0)},
+        Field{"max_accel_mps2", &O::max_accel_mps2, options::LeftOpen(0, 5)},
+        Field{"max_brake_mps2", &O::max_brake_mps2, options::LeftOpen(0, 8)},
+        Field{"max_lateral_accel_mps2", &O::max_lateral_accel_mps2, options::LeftOpen(0, 8)},
+        Field{"velo_height_m", &O::velo_height_m},
+        Field{"stops", &O::stops},
+    };
+  }
+  void CheckRelations(options::Check& check) const;
+  bool IsValid(std::string* why) const { return options::Validate(*this, why); }
 };
 
 class VehicleMotion {

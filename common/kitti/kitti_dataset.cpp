@@ -18,6 +18,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "common/hash.hpp"
+
 namespace galimo {
 namespace fs = std::filesystem;
 
@@ -261,25 +263,6 @@ StatusOr<std::vector<FrameFile>> ListFrameFiles(const fs::path& dir, const std::
   }
   return files;
 }
-
-// FNV-1a 64 (http://www.isthe.com/chongo/tech/comp/fnv/): stable across machines and compilers.
-class Fnv1a64 {
- public:
-  void Add(std::string_view bytes) {
-    for (const char c : bytes) {
-      hash_ ^= static_cast<unsigned char>(c);
-      hash_ *= 0x100000001b3ULL;
-    }
-  }
-  std::string Hex() const {
-    char buffer[17];
-    std::snprintf(buffer, sizeof(buffer), "%016llx", static_cast<unsigned long long>(hash_));
-    return buffer;
-  }
-
- private:
-  std::uint64_t hash_ = 0xcbf29ce484222325ULL;
-};
 
 // Everything Open learns from the files of a sequence (the small files are read once).
 struct SequenceIndex {

@@ -13,17 +13,6 @@ namespace galimo {
 
 namespace {
 
-bool Fail(std::string* why, std::string message) {
-  if (why != nullptr) *why = std::move(message);
-  return false;
-}
-
-std::string Num(double value) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%g", value);
-  return buffer;
-}
-
 std::vector<double> FitnessOf(std::span<const Individual> population) {
   std::vector<double> fitness(population.size());
   for (std::size_t i = 0; i < population.size(); ++i) fitness[i] = population[i].fitness;
@@ -67,34 +56,10 @@ StatusOr<GaMode> ParseGaMode(std::string_view text) {
                        "' (generational or steady_state)");
 }
 
-bool GaOptions::IsValid(std::string* why) const {
-  const auto n = std::to_string(population);
-  if (population < 2) return Fail(why, "population = " + n + " must be >= 2");
-  if (generations < 1) {
-    return Fail(why, "generations = " + std::to_string(generations) + " must be >= 1");
-  }
-  if (!(selection_pressure >= 1.0 && selection_pressure <= 2.0)) {
-    return Fail(why, "selection_pressure = " + Num(selection_pressure) + " must be in [1, 2]");
-  }
-  if (!(crossover_rate >= 0.0 && crossover_rate <= 1.0)) {
-    return Fail(why, "crossover_rate = " + Num(crossover_rate) + " must be in [0, 1]");
-  }
-  if (!(mutation_rate >= 0.0 && mutation_rate <= 1.0)) {
-    return Fail(why, "mutation_rate = " + Num(mutation_rate) + " must be in [0, 1]");
-  }
-  if (elitism < 0 || elitism >= population) {
-    return Fail(why, "elitism = " + std::to_string(elitism) + " must be in [0, population = " +
-                         n + ")");
-  }
-  if (pairs_per_iteration < 1) {
-    return Fail(why, "pairs_per_iteration = " + std::to_string(pairs_per_iteration) +
-                         " must be >= 1");
-  }
-  if (seed_chromosomes.size() > std::size_t(population)) {
-    return Fail(why, "seed_chromosomes holds " + std::to_string(seed_chromosomes.size()) +
-                         " chromosomes, more than population = " + n);
-  }
-  return true;
+void GaOptions::CheckRelations(options::Check& check) const {
+  check.Require(elitism < population, "elitism", "must be < population")
+      .Require(seed_chromosomes.size() <= std::size_t(population), "seed_chromosomes",
+               "holds more chromosomes than population");
 }
 
 std::vector<double> RankingProbabilities(std::span<const double> fitness,

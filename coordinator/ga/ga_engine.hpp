@@ -48,6 +48,7 @@
 #include <utility>
 #include <vector>
 
+#include "common/options.hpp"
 #include "common/params/limo_params.hpp"
 #include "common/random.hpp"
 #include "common/status.hpp"
@@ -64,18 +65,35 @@ std::string_view ToString(GaMode mode);
 StatusOr<GaMode> ParseGaMode(std::string_view text);
 
 struct GaOptions {
-  int population = 50;             // individuals per generation, >= 2
-  int generations = 50;            // generations including generation 0, >= 1
+  int population = 50;             // individuals per generation, [2, 100000]
+  int generations = 50;            // generations including generation 0, [1, 100000]
   GaMode mode = GaMode::kGenerational;
   double selection_pressure = 1.5; // SP of linear ranking selection, [1, 2] (1 = uniform)
   double crossover_rate = 1.0;     // probability that a pair is recombined, [0, 1]
   double mutation_rate = 0.1;      // flip probability per bit, [0, 1]
   int elitism = 1;                 // best individuals copied unchanged (generational), [0, population)
-  int pairs_per_iteration = 5;     // K of steady_state mode, >= 1
+  int pairs_per_iteration = 5;     // K of steady_state mode, [1, 100000]
   std::uint64_t seed = 1;          // seed of the engine's Rng
   std::vector<Chromosome> seed_chromosomes;  // placed first in generation 0, at most `population`
 
-  bool IsValid(std::string* why) const;
+  static constexpr auto Fields() {
+    using O = GaOptions;
+    using options::Field;
+    return std::tuple{
+        Field{"population", &O::population, options::Closed(2, 100000)},
+        Field{"generations", &O::generations, options::Closed(1, 100000)},
+        Field{"mode", &O::mode},
+        Field{"selection_pressure", &O::selection_pressure, options::Closed(1, 2)},
+        Field{"crossover_rate", &O::crossover_rate, options::Closed(0, 1)},
+        Field{"mutation_rate", &O::mutation_rate, options::Closed(0, 1)},
+        Field{"elitism", &O::elitism, options::AtLeast(0)},
+        Field{"pairs_per_iteration", &O::pairs_per_iteration, options::Closed(1, 100000)},
+        Field{"seed", &O::seed},
+        Field{"seed_chromosomes", &O::seed_chromosomes},
+    };
+  }
+  void CheckRelations(options::Check& check) const;
+  bool IsValid(std::string* why) const { return options::Validate(*this, why); }
 };
 
 struct Individual {

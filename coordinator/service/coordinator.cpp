@@ -37,22 +37,6 @@ std::string RandomId() {
 
 }  // namespace
 
-bool CoordinatorOptions::IsValid(std::string* why) const {
-  auto fail = [why](const char* text) {
-    if (why) *why = text;
-    return false;
-  };
-  if (worker_endpoint.empty()) return fail("worker_endpoint: empty");
-  if (control_endpoint.empty()) return fail("control_endpoint: empty");
-  if (state_dir.empty()) return fail("state_dir: empty");
-  if (heartbeat_ms < 10 || heartbeat_ms > 60000) return fail("heartbeat_ms: must be in [10, 60000]");
-  if (liveness < 1 || liveness > 100) return fail("liveness: must be in [1, 100]");
-  if (max_messages_per_pass < 1 || max_messages_per_pass > 1000000) {
-    return fail("max_messages_per_pass: must be in [1, 1000000]");
-  }
-  return true;
-}
-
 Coordinator::Coordinator(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Coordinator::~Coordinator() = default;
 

@@ -13,6 +13,7 @@
 #include <memory>
 #include <string>
 
+#include "common/options.hpp"
 #include "common/status.hpp"
 
 namespace zmq {
@@ -29,7 +30,24 @@ struct CoordinatorOptions {
   int liveness = 3;                  // missed heartbeats before a worker is dead, [1, 100]
   int max_messages_per_pass = 4096;  // messages read per socket per loop pass, [1, 1e6]
 
-  bool IsValid(std::string* why) const;
+  static constexpr auto Fields() {
+    using O = CoordinatorOptions;
+    using options::Field;
+    return std::tuple{
+        Field{"worker_endpoint", &O::worker_endpoint},
+        Field{"control_endpoint", &O::control_endpoint},
+        Field{"state_dir", &O::state_dir},
+        Field{"heartbeat_ms", &O::heartbeat_ms, options::Closed(10, 60000)},
+        Field{"liveness", &O::liveness, options::Closed(1, 100)},
+        Field{"max_messages_per_pass", &O::max_messages_per_pass, options::Closed(1, 1000000)},
+    };
+  }
+  void CheckRelations(options::Check& check) const {
+    check.Require(!worker_endpoint.empty(), "worker_endpoint", "empty")
+        .Require(!control_endpoint.empty(), "control_endpoint", "empty")
+        .Require(!state_dir.empty(), "state_dir", "empty");
+  }
+  bool IsValid(std::string* why) const { return options::Validate(*this, why); }
 };
 
 class Coordinator {

@@ -14,10 +14,20 @@ namespace {
 
 const std::set<std::string> kTopKeys = {"name", "dataset", "sequences", "holdout", "metric",
                                         "fitness", "ga", "evaluation"};
-const std::set<std::string> kGaKeys = {"population", "generations", "mode", "selection_pressure",
-                                       "crossover_rate", "mutation_rate", "elitism",
-                                       "pairs_per_iteration", "seed", "decoding", "seeds"};
-const std::set<std::string> kEvaluationKeys = {"task_timeout_s", "max_attempts"};
+// The YAML keys of a section: the field names of its options table (YAML keys equal field names)
+// but `without`, plus the keys the section reads itself.
+template <class O>
+std::set<std::string> KeysOf(std::initializer_list<const char*> extra, std::string_view without = {}) {
+  std::set<std::string> keys(extra.begin(), extra.end());
+  const O defaults;
+  options::ForEachField(defaults, [&](std::string_view name, const auto&, const options::Range&) {
+    if (name != without) keys.emplace(name);
+  });
+  return keys;
+}
+
+const std::set<std::string> kGaKeys = KeysOf<GaOptions>({"decoding", "seeds"}, "seed_chromosomes");
+const std::set<std::string> kEvaluationKeys = KeysOf<EvaluationOptions>({});
 
 // Collects problems while reading one file.
 class Reader {
@@ -46,6 +56,24 @@ class Reader {
     } catch (const YAML::Exception&) {
       Problem(path, "expected type " + TypeName<T>() + ", got '" + Text(node) + "'");
     }
+  }
+
+  // Every numeric field of `options` that the map names, by its table name.
+  template <class O>
+  void NumericFields(const YAML::Node& map, const std::string& prefix, O* options) {
+    options::ForEachField(*options, [&](std::string_view name, auto& value, const options::Range&) {
+      using T = std::remove_cvref_t<decltype(value)>;
+      if constexpr (std::is_arithmetic_v<T>) Scalar(map, std::string(name), prefix + std::string(name), &value);
+    });
+  }
+
+  // The problems of options::Check on `options`, under "<prefix>".
+  template <class O>
+  void Validate(const O& options, std::string_view prefix) {
+    options::Check root;
+    options::Check check = root.Nested(prefix);
+    check.Fields(options);
+    errors.insert(errors.end(), root.problems().begin(), root.problems().end());
   }
 
   std::vector<std::string> StringList(const YAML::Node& map, const std::string& key) {
@@ -78,13 +106,6 @@ class Reader {
     return node.IsSequence() ? "<list>" : "<map>";
   }
 };
-
-void CheckRange(Reader& r, const std::string& key, double value, double lo, double hi) {
-  if (!(value >= lo && value <= hi)) {
-    r.Problem(key, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
-                       std::to_string(value));
-  }
-}
 
 void ReadTop(Reader& r, const YAML::Node& root, JobSpec& spec) {
   r.Scalar(root, "name", "name", &spec.name);
@@ -138,14 +159,7 @@ void ReadSeeds(Reader& r, const YAML::Node& ga, JobSpec& spec) {
 void ReadGa(Reader& r, const YAML::Node& ga, JobSpec& spec) {
   r.CheckKeys(ga, kGaKeys, "ga.");
   GaOptions& o = spec.ga;
-  r.Scalar(ga, "population", "ga.population", &o.population);
-  r.Scalar(ga, "generations", "ga.generations", &o.generations);
-  r.Scalar(ga, "selection_pressure", "ga.selection_pressure", &o.selection_pressure);
-  r.Scalar(ga, "crossover_rate", "ga.crossover_rate", &o.crossover_rate);
-  r.Scalar(ga, "mutation_rate", "ga.mutation_rate", &o.mutation_rate);
-  r.Scalar(ga, "elitism", "ga.elitism", &o.elitism);
-  r.Scalar(ga, "pairs_per_iteration", "ga.pairs_per_iteration", &o.pairs_per_iteration);
-  r.Scalar(ga, "seed", "ga.seed", &o.seed);
+  r.NumericFields(ga, "ga.", &o);
   std::string mode = "generational", decoding = "scaled";
   r.Scalar(ga, "mode", "ga.mode", &mode);
   const StatusOr<GaMode> parsed_mode = ParseGaMode(mode);
@@ -156,29 +170,9 @@ void ReadGa(Reader& r, const YAML::Node& ga, JobSpec& spec) {
   ReadSeeds(r, ga, spec);
 }
 
-void CheckGa(Reader& r, const GaOptions& o) {
-  CheckRange(r, "ga.population", o.population, 2, 100000);
-  CheckRange(r, "ga.generations", o.generations, 1, 100000);
-  CheckRange(r, "ga.selection_pressure", o.selection_pressure, 1.0, 2.0);
-  CheckRange(r, "ga.crossover_rate", o.crossover_rate, 0.0, 1.0);
-  CheckRange(r, "ga.mutation_rate", o.mutation_rate, 0.0, 1.0);
-  CheckRange(r, "ga.pairs_per_iteration", o.pairs_per_iteration, 1, 100000);
-  if (o.elitism < 0 || o.elitism >= o.population) {
-    r.Problem("ga.elitism", "must be in [0, population), got " + std::to_string(o.elitism));
-  }
-  if (static_cast<int>(o.seed_chromosomes.size()) > o.population) {
-    r.Problem("ga.seeds", "more seed chromosomes than ga.population");
-  }
-}
-
 void ReadEvaluation(Reader& r, const YAML::Node& node, EvaluationOptions& e) {
   r.CheckKeys(node, kEvaluationKeys, "evaluation.");
-  r.Scalar(node, "task_timeout_s", "evaluation.task_timeout_s", &e.task_timeout_s);
-  r.Scalar(node, "max_attempts", "evaluation.max_attempts", &e.max_attempts);
-  if (!(e.task_timeout_s > 0.0 && e.task_timeout_s <= 1e6)) {
-    r.Problem("evaluation.task_timeout_s", "must be in (0, 1e6] seconds");
-  }
-  CheckRange(r, "evaluation.max_attempts", e.max_attempts, 1, 100);
+  r.NumericFields(node, "evaluation.", &e);
 }
 
 void ReadSection(Reader& r, const YAML::Node& root, const std::string& key,
@@ -215,9 +209,10 @@ JobSpecParse ParseJobSpec(std::string_view yaml_text) {
   ReadTop(r, root, spec);
   CheckTop(r, spec);
   ReadSection(r, root, "ga", [&](const YAML::Node& n) { ReadGa(r, n, spec); });
-  CheckGa(r, spec.ga);
+  r.Validate(spec.ga, "ga");
   ReadSection(r, root, "evaluation",
               [&](const YAML::Node& n) { ReadEvaluation(r, n, spec.evaluation); });
+  r.Validate(spec.evaluation, "evaluation");
   out.errors = std::move(r.errors);
   if (out.errors.empty()) out.spec = std::move(spec);
   return out;

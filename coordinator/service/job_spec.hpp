@@ -8,15 +8,22 @@
 #include <string_view>
 #include <vector>
 
+#include "common/options.hpp"
+#include "common/params/limo_params.hpp"
 #include "coordinator/ga/ga_engine.hpp"
 #include "coordinator/service/fitness.hpp"
-#include "common/params/limo_params.hpp"
 
 namespace galimo {
 
 struct EvaluationOptions {
   double task_timeout_s = 3600.0;  // lease of one task on a worker [s], (0, 1e6]
   int max_attempts = 3;            // dispatches of one task before it is final as failed, [1, 100]
+
+  static constexpr auto Fields() {
+    using O = EvaluationOptions;
+    return std::tuple{options::Field{"task_timeout_s", &O::task_timeout_s, options::LeftOpen(0, 1e6)},
+                      options::Field{"max_attempts", &O::max_attempts, options::Closed(1, 100)}};
+  }
 };
 
 struct JobSpec {

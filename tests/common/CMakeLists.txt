@@ -1,4 +1,5 @@
 galimo_add_test(params_test SOURCES params_test.cpp DEPS galimo_params)
+galimo_add_test(options_test SOURCES options_test.cpp DEPS galimo_common)
 galimo_add_test(kitti_dataset_test SOURCES kitti_dataset_test.cpp DEPS galimo_kitti galimo_common)
 galimo_add_test(odometry_metrics_test SOURCES odometry_metrics_test.cpp DEPS galimo_metrics galimo_kitti galimo_common)
 # Runs the real `galimo` executable (GALIMO_BINARY), so it must be built first.

@@ -7,6 +7,6 @@ galimo_add_test(frontend_core_test
 
 galimo_add_test(frontend_test
   SOURCES track_cache_test.cpp frontend_kitti_test.cpp frontend_cli_test.cpp frontend_synth_test.cpp
-  DEPS galimo_limo galimo_common nlohmann_json::nlohmann_json)
+  DEPS galimo_limo galimo_frontend galimo_common nlohmann_json::nlohmann_json)
 # frontend_cli_test and frontend_synth_test run the `galimo` executable.
 add_dependencies(frontend_test galimo)

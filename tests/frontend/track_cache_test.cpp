@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/common/options_testing.hpp"
 #include "tests/frontend/test_util.hpp"
+#include "worker/frontend/frontend_options.hpp"
 
 namespace galimo {
 namespace {
@@ -115,19 +117,20 @@ TEST(TrackCache, TruncatedOrCorruptFilesAreErrors) {
   EXPECT_FALSE(ReadTrackCache(dir.path() / "missing.tracks", "00112233aabbccdd", "opts").ok());
 }
 
-TEST(FrontendOptionsFingerprint, ChangesWithEveryStage) {
+TEST(FrontendOptionsFingerprint, ChangesWithEveryField) {
   const std::string base = FrontendOptionsFingerprint(FrontendOptions{});
   EXPECT_EQ(base.size(), 16u);
   EXPECT_EQ(base, FrontendOptionsFingerprint(FrontendOptions{}));
-  FrontendOptions a;
-  a.tracker.fb_max_error_px = 0.6;
-  FrontendOptions b;
-  b.labels.dilated_labels.pop_back();
-  FrontendOptions c;
-  c.depth.ground_ransac_seed += 1;
-  FrontendOptions d;
-  d.depth.max_depth_m = 30.000001;
-  for (const FrontendOptions& o : {a, b, c, d}) EXPECT_NE(FrontendOptionsFingerprint(o), base);
+  int fields = 0;
+  testing::ForEachPerturbedField<FrontendOptions>(
+      FrontendOptions{}, [&](const std::string& field, const FrontendOptions& changed) {
+        ++fields;
+        EXPECT_NE(FrontendOptionsFingerprint(changed), base) << field;
+      });
+  EXPECT_EQ(fields, 17 + 3 + 21);  // tracker, labels, depth
+  FrontendOptions labels;
+  labels.labels.dilated_labels.pop_back();
+  EXPECT_NE(FrontendOptionsFingerprint(labels), base);
 }
 
 }  // namespace

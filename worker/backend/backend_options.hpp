@@ -10,6 +10,8 @@
 #include <cstdint>
 #include <string>
 
+#include "common/options.hpp"
+
 namespace galimo {
 
 // The paper's frame-to-frame motion estimator (limo-decisions.md "Motion prior").
@@ -35,7 +37,30 @@ struct MotionPriorOptions {
   double prior_speed_mps = 5.0;        // speed of the 5-point fallback before two keyframes exist [m/s] (launch 5)
   std::uint64_t ransac_seed = 0x5eed;  // seed of OpenCV's RNG, reset before every RANSAC call
 
-  bool IsValid(std::string* why) const;
+  static constexpr auto Fields() {
+    using O = MotionPriorOptions;
+    using options::Field;
+    return std::tuple{
+        Field{"min_pnp_points", &O::min_pnp_points, options::AtLeast(4)},
+        Field{"min_pnp_inliers", &O::min_pnp_inliers, options::AtLeast(4)},
+        Field{"pnp_ransac_threshold_px", &O::pnp_ransac_threshold_px, options::Above(0)},
+        Field{"pnp_ransac_iterations", &O::pnp_ransac_iterations, options::AtLeast(1)},
+        Field{"pnp_ransac_confidence", &O::pnp_ransac_confidence, options::Open(0, 1)},
+        Field{"reprojection_loss_px", &O::reprojection_loss_px, options::Above(0)},
+        Field{"epipolar_loss_px", &O::epipolar_loss_px, options::Above(0)},
+        Field{"epipolar_weight", &O::epipolar_weight, options::AtLeast(0)},
+        Field{"max_epipolar_points", &O::max_epipolar_points, options::AtLeast(0)},
+        Field{"max_iterations", &O::max_iterations, options::AtLeast(1)},
+        Field{"min_refine_depth_points", &O::min_refine_depth_points, options::AtLeast(1)},
+        Field{"min_essential_points", &O::min_essential_points, options::AtLeast(5)},
+        Field{"essential_min_flow_px", &O::essential_min_flow_px, options::AtLeast(0)},
+        Field{"essential_threshold_px", &O::essential_threshold_px, options::Above(0)},
+        Field{"essential_confidence", &O::essential_confidence, options::Open(0, 1)},
+        Field{"prior_speed_mps", &O::prior_speed_mps, options::AtLeast(0)},
+        Field{"ransac_seed", &O::ransac_seed},
+    };
+  }
+  bool IsValid(std::string* why) const { return options::Validate(*this, why); }
 };
 
 // Keyframe selection and the sliding window (original 1.6 steps 1 and 3a).
@@ -47,7 +72,20 @@ struct KeyframeOptions {
   int min_window_size = 3;                   // the newest (min - 1) KFs always stay active, [2, max]
   int min_connecting_landmarks = 18;         // an active KF shares MORE than this many landmarks with the newest, [0, inf)
 
-  bool IsValid(std::string* why) const;
+  static constexpr auto Fields() {
+    using O = KeyframeOptions;
+    using options::Field;
+    return std::tuple{
+        Field{"min_mean_flow_px", &O::min_mean_flow_px, options::AtLeast(0)},
+        Field{"critical_rotation_rad", &O::critical_rotation_rad, options::Above(0)},
+        Field{"time_between_keyframes_s", &O::time_between_keyframes_s, options::Above(0)},
+        Field{"max_window_size", &O::max_window_size, options::AtLeast(3)},
+        Field{"min_window_size", &O::min_window_size, options::AtLeast(2)},
+        Field{"min_connecting_landmarks", &O::min_connecting_landmarks, options::AtLeast(0)},
+    };
+  }
+  void CheckRelations(options::Check& check) const;
+  bool IsValid(std::string* why) const { return options::Validate(*this, why); }
 };
 
 // Landmark creation and selection (original 1.6 steps 2 and 3c).
@@ -65,7 +103,26 @@ struct LandmarkOptions {
   double min_cheirality_z_m = 0.01;     // camera z a selected landmark needs in every active KF [m] (reprojection validity)
   std::uint64_t middle_bin_seed = 0x11110;  // seed of the middle-bin draw; mixed with the KF index
 
-  bool IsValid(std::string* why) const;
+  static constexpr auto Fields() {
+    using O = LandmarkOptions;
+    using options::Field;
+    return std::tuple{
+        Field{"forced_ground_per_keyframe", &O::forced_ground_per_keyframe, options::AtLeast(0)},
+        Field{"voxel_x_m", &O::voxel_x_m, options::Above(0)},
+        Field{"voxel_y_m", &O::voxel_y_m, options::Above(0)},
+        Field{"voxel_z_m", &O::voxel_z_m, options::Above(0)},
+        Field{"near_max_m", &O::near_max_m, options::Above(0)},
+        Field{"far_min_m", &O::far_min_m},
+        Field{"min_height_m", &O::min_height_m},
+        Field{"max_height_m", &O::max_height_m},
+        Field{"min_triangulation_rays", &O::min_triangulation_rays, options::AtLeast(2)},
+        Field{"min_triangulation_angle_rad", &O::min_triangulation_angle_rad, options::AtLeast(0)},
+        Field{"min_cheirality_z_m", &O::min_cheirality_z_m, options::AtLeast(0.01)},
+        Field{"middle_bin_seed", &O::middle_bin_seed},
+    };
+  }
+  void CheckRelations(options::Check& check) const;
+  bool IsValid(std::string* why) const { return options::Validate(*this, why); }
 };
 
 // Residuals, regularisers and the solver of the window bundle adjustment (original 1.6 d-g, 1.7, 1.8).
@@ -90,7 +147,32 @@ struct BundleAdjustmentOptions {
   double function_tolerance = 1e-4;       // Ceres function tolerance of every solve (our stop rule in place of the 0.4 s wall-clock limit; Ceres default 1e-6)
   int num_threads = 1;                    // fixed Ceres thread count (determinism)
 
-  bool IsValid(std::string* why) const;
+  static constexpr auto Fields() {
+    using O = BundleAdjustmentOptions;
+    using options::Field;
+    return std::tuple{
+        Field{"reprojection_loss_px", &O::reprojection_loss_px, options::Above(0)},
+        Field{"depth_loss_m", &O::depth_loss_m, options::Above(0)},
+        Field{"ground_huber_m", &O::ground_huber_m, options::Above(0)},
+        Field{"ground_weight", &O::ground_weight, options::AtLeast(0)},
+        Field{"ground_range_m", &O::ground_range_m, options::Above(0)},
+        Field{"camera_height_m", &O::camera_height_m, options::Above(0)},
+        Field{"scale_weight", &O::scale_weight, options::AtLeast(0)},
+        Field{"scale_observed_count", &O::scale_observed_count},
+        Field{"ground_count_no_scale", &O::ground_count_no_scale},
+        Field{"plane_regularization_weight", &O::plane_regularization_weight, options::AtLeast(0)},
+        Field{"min_depth_for_free_plane", &O::min_depth_for_free_plane},
+        Field{"trimming_rounds", &O::trimming_rounds, options::Closed(0, 10)},
+        Field{"trimming_iterations", &O::trimming_iterations, options::AtLeast(1)},
+        Field{"trimming_retry_iterations", &O::trimming_retry_iterations, options::AtLeast(1)},
+        Field{"min_landmarks_for_trimming", &O::min_landmarks_for_trimming},
+        Field{"min_groups_for_trimming", &O::min_groups_for_trimming, options::AtLeast(1)},
+        Field{"max_iterations", &O::max_iterations, options::AtLeast(1)},
+        Field{"function_tolerance", &O::function_tolerance, options::Above(0)},
+        Field{"num_threads", &O::num_threads, options::AtLeast(1)},
+    };
+  }
+  bool IsValid(std::string* why) const { return options::Validate(*this, why); }
 };
 
 enum class PoseOutput {
@@ -117,10 +199,26 @@ struct BackendOptions {
   // This many consecutive constant-velocity priors mean tracking is lost for good, [1, inf).
   int max_constant_velocity_frames = 30;
 
-  bool IsValid(std::string* why) const;
+  static constexpr auto Fields() {
+    using O = BackendOptions;
+    using options::Field;
+    return std::tuple{
+        Field{"prior", &O::prior},
+        Field{"keyframes", &O::keyframes},
+        Field{"landmarks", &O::landmarks},
+        Field{"ba", &O::ba},
+        Field{"apply_rosif_clamps", &O::apply_rosif_clamps},
+        Field{"max_speed_mps", &O::max_speed_mps, options::Above(0)},
+        Field{"max_rotation_rate_radps", &O::max_rotation_rate_radps, options::Above(0)},
+        Field{"max_constant_velocity_frames", &O::max_constant_velocity_frames, options::AtLeast(1)},
+    };
+  }
+  bool IsValid(std::string* why) const { return options::Validate(*this, why); }
 };
 
-// Every field of the options as text (exact doubles): equal strings <=> equal options.
-std::string BackendOptionsFingerprint(const BackendOptions& options);
+// Every field of the options as text (exact values): equal strings <=> equal options.
+inline std::string BackendOptionsFingerprint(const BackendOptions& options) {
+  return options::Fingerprint(options);
+}
 
 }  // namespace galimo

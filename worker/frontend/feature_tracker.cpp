@@ -10,11 +10,6 @@
 namespace galimo {
 namespace {
 
-bool Fail(std::string* why, const std::string& message) {
-  if (why != nullptr) *why = message;
-  return false;
-}
-
 bool IsOdd(int n) { return n % 2 == 1; }
 
 // 3x3 non-maximum suppression on the response image (u, v at least 1 px inside it).
@@ -247,35 +242,12 @@ bool RefineAffineWarp(const cv::Mat& image, const PatchTemplate& patch, int max_
   return true;
 }
 
-bool TrackerOptions::IsValid(std::string* why) const {
-  if (grid_cell_px < 4 || grid_cell_px > 200) return Fail(why, "grid_cell_px must be in [4, 200]");
-  if (border_px < 1 || border_px > 100) return Fail(why, "border_px must be in [1, 100]");
-  if (!(min_corner_response > 0.0)) return Fail(why, "min_corner_response must be > 0");
-  if (!IsOdd(corner_block_size) || corner_block_size < 3 || corner_block_size > 7) {
-    return Fail(why, "corner_block_size must be odd in [3, 7]");
-  }
-  if (!IsOdd(lk_window_px) || lk_window_px < 5 || lk_window_px > 41) {
-    return Fail(why, "lk_window_px must be odd in [5, 41]");
-  }
-  if (lk_pyramid_levels < 1 || lk_pyramid_levels > 6) return Fail(why, "lk_pyramid_levels must be in [1, 6]");
-  if (lk_max_iterations < 1 || lk_max_iterations > 100) return Fail(why, "lk_max_iterations must be in [1, 100]");
-  if (!(lk_epsilon_px > 0.0)) return Fail(why, "lk_epsilon_px must be > 0");
-  if (!(lk_min_eigen >= 0.0)) return Fail(why, "lk_min_eigen must be >= 0");
-  if (!(fb_max_error_px > 0.0)) return Fail(why, "fb_max_error_px must be > 0");
-  if (!(flow_tolerance_l1_px > 0.0)) return Fail(why, "flow_tolerance_l1_px must be > 0");
-  if (min_flow_supports < 0 || min_flow_supports > 20) return Fail(why, "min_flow_supports must be in [0, 20]");
-  if (max_track_length < 2) return Fail(why, "max_track_length must be >= 2");
-  if (!IsOdd(refine_window_px) || refine_window_px < 5 || refine_window_px > 41) {
-    return Fail(why, "refine_window_px must be odd in [5, 41]");
-  }
-  // The template (and its gradients) of a corner border_px inside must lie inside the image.
-  if (refine_window_px / 2 + 1 > border_px) return Fail(why, "refine_window_px must be < 2 border_px");
-  if (refine_max_iterations < 1 || refine_max_iterations > 100) {
-    return Fail(why, "refine_max_iterations must be in [1, 100]");
-  }
-  if (!(refine_epsilon_px > 0.0)) return Fail(why, "refine_epsilon_px must be > 0");
-  if (!(refine_max_shift_px > 0.0)) return Fail(why, "refine_max_shift_px must be > 0");
-  return true;
+void TrackerOptions::CheckRelations(options::Check& check) const {
+  check.Require(IsOdd(corner_block_size), "corner_block_size", "must be odd")
+      .Require(IsOdd(lk_window_px), "lk_window_px", "must be odd")
+      .Require(IsOdd(refine_window_px), "refine_window_px", "must be odd")
+      // The template (and its gradients) of a corner border_px inside must lie inside the image.
+      .Require(refine_window_px / 2 + 1 <= border_px, "refine_window_px", "must be < 2 border_px");
 }
 
 std::vector<bool> FilterByFlowConsistency(const std::vector<cv::Point2f>& prev,

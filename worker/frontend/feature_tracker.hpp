@@ -43,6 +43,8 @@
 #include <opencv2/core/matx.hpp>
 #include <opencv2/core/types.hpp>
 
+#include "common/options.hpp"
+
 namespace galimo {
 
 struct TrackerOptions {
@@ -64,7 +66,32 @@ struct TrackerOptions {
   double refine_epsilon_px = 0.03;     // refinement converged when its step is below [px], > 0
   double refine_max_shift_px = 3.0;    // a refinement moving the LK match farther fails [px], > 0
 
-  bool IsValid(std::string* why) const;
+  static constexpr auto Fields() {
+    using O = TrackerOptions;
+    using options::Field;
+    return std::tuple{
+        Field{"grid_cell_px", &O::grid_cell_px, options::Closed(4, 200)},
+        Field{"border_px", &O::border_px, options::Closed(1, 100)},
+        Field{"min_corner_response", &O::min_corner_response, options::Above(0)},
+        Field{"corner_block_size", &O::corner_block_size, options::Closed(3, 7)},
+        Field{"lk_window_px", &O::lk_window_px, options::Closed(5, 41)},
+        Field{"lk_pyramid_levels", &O::lk_pyramid_levels, options::Closed(1, 6)},
+        Field{"lk_max_iterations", &O::lk_max_iterations, options::Closed(1, 100)},
+        Field{"lk_epsilon_px", &O::lk_epsilon_px, options::Above(0)},
+        Field{"lk_min_eigen", &O::lk_min_eigen, options::AtLeast(0)},
+        Field{"fb_max_error_px", &O::fb_max_error_px, options::Above(0)},
+        Field{"flow_tolerance_l1_px", &O::flow_tolerance_l1_px, options::Above(0)},
+        Field{"min_flow_supports", &O::min_flow_supports, options::Closed(0, 20)},
+        Field{"max_track_length", &O::max_track_length, options::AtLeast(2)},
+        Field{"refine_window_px", &O::refine_window_px, options::Closed(5, 41)},
+        Field{"refine_max_iterations", &O::refine_max_iterations, options::Closed(1, 100)},
+        Field{"refine_epsilon_px", &O::refine_epsilon_px, options::Above(0)},
+        Field{"refine_max_shift_px", &O::refine_max_shift_px, options::Above(0)},
+    };
+  }
+  // Odd window sides; the refinement template of a corner border_px inside lies in the image.
+  void CheckRelations(options::Check& check) const;
+  bool IsValid(std::string* why) const { return options::Validate(*this, why); }
 };
 
 struct TrackedPoint {

@@ -1,22 +1,17 @@
 #include "worker/frontend/frontend_options.hpp"
 
-namespace galimo {
+#include "common/hash.hpp"
 
-bool FrontendOptions::IsValid(std::string* why) const {
-  std::string reason;
-  if (!tracker.IsValid(&reason)) {
-    if (why != nullptr) *why = "tracker." + reason;
-    return false;
-  }
-  if (!labels.IsValid(&reason)) {
-    if (why != nullptr) *why = "labels." + reason;
-    return false;
-  }
-  if (!depth.IsValid(&reason)) {
-    if (why != nullptr) *why = "depth." + reason;
-    return false;
-  }
-  return true;
+namespace galimo {
+namespace {
+
+// Bump when the frontend algorithm changes its output, so old caches become stale.
+constexpr const char* kFrontendAlgorithm = "galimo-frontend-2";
+
+}  // namespace
+
+std::string FrontendOptionsFingerprint(const FrontendOptions& options) {
+  return Fnv1aHex(std::string(kFrontendAlgorithm) + ";" + options::Fingerprint(options));
 }
 
 }  // namespace galimo

@@ -16,8 +16,18 @@ struct FrontendOptions {
   LabelOptions labels;     // label dilation and vote (used when labels_0/ exists)
   DepthOptions depth;      // LIDAR depth per observation
 
-  // Names the first bad field, e.g. "depth.max_depth_m must be > min_depth_m".
-  bool IsValid(std::string* why) const;
+  static constexpr auto Fields() {
+    using O = FrontendOptions;
+    using options::Field;
+    return std::tuple{Field{"tracker", &O::tracker}, Field{"labels", &O::labels},
+                      Field{"depth", &O::depth}};
+  }
+  // Names the first bad field, e.g. "depth.max_depth_m: must be > min_depth_m".
+  bool IsValid(std::string* why) const { return options::Validate(*this, why); }
 };
+
+// Identity of the options and of the frontend algorithm (a version string bumped when the
+// algorithm changes its output): 16 hex digits of every field's exact value.
+std::string FrontendOptionsFingerprint(const FrontendOptions& options);
 
 }  // namespace galimo

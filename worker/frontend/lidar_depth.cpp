@@ -14,11 +14,6 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-bool Fail(std::string* why, const char* message) {
-  if (why != nullptr) *why = message;
-  return false;
-}
-
 // Least-squares plane (weighted centroid, normal = smallest eigenvector of the weighted scatter).
 // `flatness` receives sqrt(middle / largest eigenvalue): near 0 when the points lie on a line.
 Plane FitPlane(const std::vector<Eigen::Vector3d>& points, const std::vector<double>& weights,
@@ -94,34 +89,6 @@ int RequiredIterations(double w, double p, int cap) {
 }
 
 }  // namespace
-
-bool DepthOptions::IsValid(std::string* why) const {
-  if (!(roi_width_px > 0 && roi_width_px <= 100)) return Fail(why, "roi_width_px must be in (0, 100]");
-  if (!(roi_height_px > 0 && roi_height_px <= 100)) return Fail(why, "roi_height_px must be in (0, 100]");
-  if (min_points < 3) return Fail(why, "min_points must be >= 3");
-  if (!(histogram_bin_m > 0)) return Fail(why, "histogram_bin_m must be > 0");
-  if (histogram_min_count < 1) return Fail(why, "histogram_min_count must be >= 1");
-  if (!(min_triangle_cross_norm >= 0 && min_triangle_cross_norm < 1)) {
-    return Fail(why, "min_triangle_cross_norm must be in [0, 1)");
-  }
-  if (!(min_ray_plane_cos >= 0 && min_ray_plane_cos < 1)) return Fail(why, "min_ray_plane_cos must be in [0, 1)");
-  if (!(local_band_fraction >= 0)) return Fail(why, "local_band_fraction must be >= 0");
-  if (!(min_depth_m >= 0)) return Fail(why, "min_depth_m must be >= 0");
-  if (!(max_depth_m > min_depth_m)) return Fail(why, "max_depth_m must be > min_depth_m");
-  if (!(ground_max_z_m > ground_min_z_m)) return Fail(why, "ground_max_z_m must be > ground_min_z_m");
-  if (!(ground_ransac_threshold_m > 0)) return Fail(why, "ground_ransac_threshold_m must be > 0");
-  if (ground_ransac_max_iterations < 1) return Fail(why, "ground_ransac_max_iterations must be >= 1");
-  if (!(ground_ransac_probability > 0 && ground_ransac_probability < 1)) {
-    return Fail(why, "ground_ransac_probability must be in (0, 1)");
-  }
-  if (!(ground_max_tilt_deg > 0 && ground_max_tilt_deg < 90)) {
-    return Fail(why, "ground_max_tilt_deg must be in (0, 90)");
-  }
-  if (!(ground_roi_width_scale >= 1)) return Fail(why, "ground_roi_width_scale must be >= 1");
-  if (!(ground_roi_height_scale >= 1)) return Fail(why, "ground_roi_height_scale must be >= 1");
-  if (!(ground_neighbour_distance_m > 0)) return Fail(why, "ground_neighbour_distance_m must be > 0");
-  return true;
-}
 
 std::optional<Plane> EstimateGroundPlane(const std::vector<Eigen::Vector3d>& points_velo,
                                          const DepthOptions& options, std::uint64_t seed) {

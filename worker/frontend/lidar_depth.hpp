@@ -27,6 +27,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "common/options.hpp"
 #include "common/sensors.hpp"
 #include "worker/frontend/tracks.hpp"
 
@@ -55,7 +56,38 @@ struct DepthOptions {
   double ground_roi_height_scale = 1.5;     //
   double ground_neighbour_distance_m = 0.2; // every ground-box point within this of the plane [m]
 
-  bool IsValid(std::string* why) const;
+  static constexpr auto Fields() {
+    using O = DepthOptions;
+    using options::Field;
+    return std::tuple{
+        Field{"roi_width_px", &O::roi_width_px, options::LeftOpen(0, 100)},
+        Field{"roi_height_px", &O::roi_height_px, options::LeftOpen(0, 100)},
+        Field{"min_points", &O::min_points, options::AtLeast(3)},
+        Field{"histogram_bin_m", &O::histogram_bin_m, options::Above(0)},
+        Field{"histogram_min_count", &O::histogram_min_count, options::AtLeast(1)},
+        Field{"min_triangle_cross_norm", &O::min_triangle_cross_norm, options::RightOpen(0, 1)},
+        Field{"min_ray_plane_cos", &O::min_ray_plane_cos, options::RightOpen(0, 1)},
+        Field{"local_band_fraction", &O::local_band_fraction, options::AtLeast(0)},
+        Field{"min_depth_m", &O::min_depth_m, options::AtLeast(0)},
+        Field{"max_depth_m", &O::max_depth_m},
+        Field{"use_ground_fallback", &O::use_ground_fallback},
+        Field{"ground_min_z_m", &O::ground_min_z_m},
+        Field{"ground_max_z_m", &O::ground_max_z_m},
+        Field{"ground_ransac_threshold_m", &O::ground_ransac_threshold_m, options::Above(0)},
+        Field{"ground_ransac_max_iterations", &O::ground_ransac_max_iterations, options::AtLeast(1)},
+        Field{"ground_ransac_probability", &O::ground_ransac_probability, options::Open(0, 1)},
+        Field{"ground_max_tilt_deg", &O::ground_max_tilt_deg, options::Open(0, 90)},
+        Field{"ground_ransac_seed", &O::ground_ransac_seed},
+        Field{"ground_roi_width_scale", &O::ground_roi_width_scale, options::AtLeast(1)},
+        Field{"ground_roi_height_scale", &O::ground_roi_height_scale, options::AtLeast(1)},
+        Field{"ground_neighbour_distance_m", &O::ground_neighbour_distance_m, options::Above(0)},
+    };
+  }
+  void CheckRelations(options::Check& check) const {
+    check.Require(max_depth_m > min_depth_m, "max_depth_m", "must be > min_depth_m")
+        .Require(ground_max_z_m > ground_min_z_m, "ground_max_z_m", "must be > ground_min_z_m");
+  }
+  bool IsValid(std::string* why) const { return options::Validate(*this, why); }
 };
 
 // A plane n . p + d = 0 with |n| = 1.

@@ -9,23 +9,12 @@
 
 namespace galimo {
 
-bool LabelOptions::IsValid(std::string* why) const {
-  auto fail = [why](const char* message) {
-    if (why != nullptr) *why = message;
-    return false;
-  };
-  if (dilation_half_kernel_px < 0 || dilation_half_kernel_px > 50) {
-    return fail("dilation_half_kernel_px must be in [0, 50]");
-  }
-  if (vote_window_px < 1 || vote_window_px > 15 || vote_window_px % 2 == 0) {
-    return fail("vote_window_px must be odd in [1, 15]");
-  }
-  for (const std::uint8_t label : dilated_labels) {
-    if (label == 255) return fail("dilated_labels: ids must be in [0, 254]");
-  }
-  return true;
+void LabelOptions::CheckRelations(options::Check& check) const {
+  check.Require(vote_window_px % 2 == 1, "vote_window_px", "must be odd");
+  const bool ids_ok = std::all_of(dilated_labels.begin(), dilated_labels.end(),
+                                  [](std::uint8_t label) { return label != 255; });
+  check.Require(ids_ok, "dilated_labels", "ids must be in [0, 254]");
 }
-
 cv::Mat DilateLabels(const cv::Mat& labels, const LabelOptions& options) {
   cv::Mat lut(1, 256, CV_8U, cv::Scalar(0));
   for (const std::uint8_t label : options.dilated_labels) lut.at<std::uint8_t>(label) = label + 1;

@@ -14,6 +14,8 @@
 
 #include <opencv2/core/mat.hpp>
 
+#include "common/options.hpp"
+
 namespace galimo {
 
 struct LabelOptions {
@@ -24,7 +26,17 @@ struct LabelOptions {
   std::vector<std::uint8_t> dilated_labels = {0,  1,  2,  3,  5,  24, 25, 26,
                                               27, 28, 29, 30, 31, 32, 33};
 
-  bool IsValid(std::string* why) const;
+  static constexpr auto Fields() {
+    using O = LabelOptions;
+    using options::Field;
+    return std::tuple{
+        Field{"dilation_half_kernel_px", &O::dilation_half_kernel_px, options::Closed(0, 50)},
+        Field{"vote_window_px", &O::vote_window_px, options::Closed(1, 15)},
+        Field{"dilated_labels", &O::dilated_labels},
+    };
+  }
+  void CheckRelations(options::Check& check) const;
+  bool IsValid(std::string* why) const { return options::Validate(*this, why); }
 };
 
 // labels: 8-bit label ids. Returns the label image with every class of dilated_labels grown by

@@ -6,6 +6,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "common/hash.hpp"
 #include "worker/frontend/frontend_pipeline.hpp"
 #include "worker/limo/track_cache.hpp"
 
@@ -41,11 +42,7 @@ StatusOr<FrontendSequence> RunFrontend(const KittiSequence& sequence, const Fron
 std::filesystem::path TrackCachePath(const std::filesystem::path& cache_dir,
                                      const KittiSequence& sequence, const FrontendOptions& options) {
   const std::string key = sequence.fingerprint() + "/" + FrontendOptionsFingerprint(options);
-  std::uint64_t h = 0xcbf29ce484222325ULL;
-  for (const char c : key) h = (h ^ static_cast<unsigned char>(c)) * 0x100000001b3ULL;
-  char digits[17];
-  std::snprintf(digits, sizeof(digits), "%016llx", static_cast<unsigned long long>(h));
-  return cache_dir / (sequence.name() + "_" + digits + ".tracks");
+  return cache_dir / (sequence.name() + "_" + Fnv1aHex(key) + ".tracks");
 }
 
 StatusOr<FrontendLoad> LoadOrBuildFrontend(const KittiSequence& sequence,

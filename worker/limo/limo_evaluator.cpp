@@ -7,6 +7,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "common/hash.hpp"
 #include "common/kitti/kitti_dataset.hpp"
 #include "common/metrics/odometry_metrics.hpp"
 #include "worker/limo/frontend.hpp"
@@ -17,14 +18,6 @@ namespace {
 
 // Bump when a change of the backend code changes its poses.
 constexpr const char* kPipelineVersion = "limo-v1";
-
-std::string HexDigest(const std::string& text) {  // FNV-1a 64
-  std::uint64_t h = 14695981039346656037ULL;
-  for (unsigned char c : text) h = (h ^ c) * 1099511628211ULL;
-  char buffer[17];
-  std::snprintf(buffer, sizeof buffer, "%016llx", static_cast<unsigned long long>(h));
-  return buffer;
-}
 
 double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -66,7 +59,7 @@ LimoEvaluator::LimoEvaluator(LimoEvaluatorOptions options) : options_(std::move(
 
 std::string LimoEvaluator::pipeline_hash() const {
   return std::string(kPipelineVersion) + "-" +
-         HexDigest(FrontendOptionsFingerprint(options_.frontend) + "|" +
+         Fnv1aHex(FrontendOptionsFingerprint(options_.frontend) + "|" +
                    BackendOptionsFingerprint(options_.backend) + "|" +
                    (options_.output == PoseOutput::kOnline ? "online" : "refined"));
 }

@@ -16,24 +16,7 @@ namespace {
 static_assert(std::endian::native == std::endian::little, "the cache format is little-endian");
 
 constexpr char kMagic[8] = {'G', 'L', 'M', 'T', 'R', 'A', 'C', 'K'};
-// Bump when the frontend algorithm changes its output, so old caches become stale.
-constexpr const char* kFrontendAlgorithm = "galimo-frontend-2";
 constexpr std::size_t kObservationBytes = 8 + 4 + 4 + 4 + 1 + 1;
-
-std::string Hex16(std::uint64_t value) {
-  char text[17];
-  std::snprintf(text, sizeof(text), "%016llx", static_cast<unsigned long long>(value));
-  return text;
-}
-
-std::uint64_t Fnv1a(const std::string& bytes) {
-  std::uint64_t h = 0xcbf29ce484222325ULL;
-  for (const char c : bytes) {
-    h ^= static_cast<unsigned char>(c);
-    h *= 0x100000001b3ULL;
-  }
-  return h;
-}
 
 // Word-wise checksum (any change of one 8-byte word changes it: xor and odd multiply are
 // bijective); fast enough for a 50 MB cache.
@@ -218,56 +201,7 @@ Status ReadFrames(ByteReader& r, const std::string& name, FrontendSequence* t) {
   return Status::Ok();
 }
 
-void AppendField(std::ostringstream& s, const char* name, double value) {
-  char text[64];
-  std::snprintf(text, sizeof(text), "%a", value);  // exact
-  s << name << '=' << text << ';';
-}
-
 }  // namespace
-
-std::string FrontendOptionsFingerprint(const FrontendOptions& o) {
-  std::ostringstream s;
-  s << kFrontendAlgorithm << ';';
-  const TrackerOptions& t = o.tracker;
-  for (const auto& [name, value] : std::initializer_list<std::pair<const char*, double>>{
-           {"grid_cell_px", t.grid_cell_px}, {"border_px", t.border_px},
-           {"min_corner_response", t.min_corner_response}, {"corner_block_size", t.corner_block_size},
-           {"lk_window_px", t.lk_window_px}, {"lk_pyramid_levels", t.lk_pyramid_levels},
-           {"lk_max_iterations", t.lk_max_iterations}, {"lk_epsilon_px", t.lk_epsilon_px},
-           {"lk_min_eigen", t.lk_min_eigen}, {"fb_max_error_px", t.fb_max_error_px},
-           {"flow_tolerance_l1_px", t.flow_tolerance_l1_px},
-           {"min_flow_supports", t.min_flow_supports}, {"max_track_length", t.max_track_length},
-           {"refine_window_px", t.refine_window_px}, {"refine_max_iterations", t.refine_max_iterations},
-           {"refine_epsilon_px", t.refine_epsilon_px}, {"refine_max_shift_px", t.refine_max_shift_px}}) {
-    AppendField(s, name, value);
-  }
-  AppendField(s, "dilation_half_kernel_px", o.labels.dilation_half_kernel_px);
-  AppendField(s, "vote_window_px", o.labels.vote_window_px);
-  s << "dilated_labels=";
-  for (const std::uint8_t label : o.labels.dilated_labels) s << int(label) << ',';
-  const DepthOptions& d = o.depth;
-  for (const auto& [name, value] : std::initializer_list<std::pair<const char*, double>>{
-           {"roi_width_px", d.roi_width_px}, {"roi_height_px", d.roi_height_px},
-           {"min_points", d.min_points}, {"histogram_bin_m", d.histogram_bin_m},
-           {"histogram_min_count", d.histogram_min_count},
-           {"min_triangle_cross_norm", d.min_triangle_cross_norm},
-           {"min_ray_plane_cos", d.min_ray_plane_cos}, {"local_band_fraction", d.local_band_fraction},
-           {"min_depth_m", d.min_depth_m}, {"max_depth_m", d.max_depth_m},
-           {"use_ground_fallback", d.use_ground_fallback}, {"ground_min_z_m", d.ground_min_z_m},
-           {"ground_max_z_m", d.ground_max_z_m},
-           {"ground_ransac_threshold_m", d.ground_ransac_threshold_m},
-           {"ground_ransac_max_iterations", d.ground_ransac_max_iterations},
-           {"ground_ransac_probability", d.ground_ransac_probability},
-           {"ground_max_tilt_deg", d.ground_max_tilt_deg},
-           {"ground_roi_width_scale", d.ground_roi_width_scale},
-           {"ground_roi_height_scale", d.ground_roi_height_scale},
-           {"ground_neighbour_distance_m", d.ground_neighbour_distance_m}}) {
-    AppendField(s, name, value);
-  }
-  s << "ground_ransac_seed=" << d.ground_ransac_seed << ';';
-  return Hex16(Fnv1a(s.str()));
-}
 
 Status WriteTrackCache(const std::filesystem::path& file, const FrontendSequence& tracks,
                        const std::string& options_fingerprint) {

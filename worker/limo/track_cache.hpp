@@ -18,10 +18,6 @@ namespace galimo {
 
 inline constexpr std::uint32_t kTrackCacheVersion = 1;
 
-// Identity of the options and of the frontend algorithm (a version string bumped when the
-// algorithm changes): 16 hex digits.
-std::string FrontendOptionsFingerprint(const FrontendOptions& options);
-
 // Writes `tracks` (whose dataset_fingerprint is stored) with the options fingerprint.
 Status WriteTrackCache(const std::filesystem::path& file, const FrontendSequence& tracks,
                        const std::string& options_fingerprint);

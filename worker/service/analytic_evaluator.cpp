@@ -4,19 +4,12 @@
 #include <cstdint>
 #include <thread>
 
+#include "common/hash.hpp"
+
 namespace galimo {
 namespace {
 
 constexpr double kWeights[kNumParams] = {3.0, 1.0, 1.0, 0.5, 2.0};
-
-std::uint64_t Fnv1a(const std::string& text) {
-  std::uint64_t h = 1469598103934665603ULL;
-  for (unsigned char c : text) {
-    h ^= c;
-    h *= 1099511628211ULL;
-  }
-  return h;
-}
 
 // Byte k of the hash as a fraction in [0, 1].
 double HashFraction(std::uint64_t h, int k) { return double((h >> (8 * k)) & 0xFF) / 255.0; }
@@ -34,14 +27,6 @@ double WeightedDistance(const LimoParams& params, const LimoParams& target) {
 }
 
 }  // namespace
-
-bool AnalyticEvaluatorOptions::IsValid(std::string* why) const {
-  if (delay_ms < 0 || delay_ms > 3600000) {
-    if (why) *why = "delay_ms: must be in [0, 3600000]";
-    return false;
-  }
-  return true;
-}
 
 AnalyticOptimum AnalyticOptimumOf(const std::string& sequence) {
   const std::uint64_t h = Fnv1a(sequence);

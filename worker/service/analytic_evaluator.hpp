@@ -14,12 +14,18 @@
 #include <string>
 
 #include "common/evaluation/evaluation.hpp"
+#include "common/options.hpp"
 
 namespace galimo {
 
 struct AnalyticEvaluatorOptions {
   int delay_ms = 0;  // time each evaluation takes [ms], [0, 3600000]
-  bool IsValid(std::string* why) const;
+
+  static constexpr auto Fields() {
+    return std::tuple{options::Field{"delay_ms", &AnalyticEvaluatorOptions::delay_ms,
+                                     options::Closed(0, 3600000)}};
+  }
+  bool IsValid(std::string* why) const { return options::Validate(*this, why); }
 };
 
 struct AnalyticOptimum {
@@ -35,7 +41,7 @@ class AnalyticEvaluator : public Evaluator {
  public:
   explicit AnalyticEvaluator(AnalyticEvaluatorOptions options) : options_(options) {}
   std::string name() const override { return "analytic"; }
-  std::string pipeline_hash() const override { return "analytic-v1"; }
+  std::string pipeline_hash() const override { return "analytic-v2"; }
   EvaluationResult Evaluate(const EvaluationRequest& request,
                             const ProgressCallback& progress) override;
 

@@ -6,21 +6,11 @@
 #include <filesystem>
 #include <sstream>
 
+#include "common/hash.hpp"
 #include "common/kitti/kitti_dataset.hpp"
 
 namespace galimo {
 namespace {
-
-std::string Digest(const std::string& text) {
-  std::uint64_t h = 1469598103934665603ULL;
-  for (unsigned char c : text) {
-    h ^= c;
-    h *= 1099511628211ULL;
-  }
-  char out[32];
-  std::snprintf(out, sizeof out, "virtual-%016llx", static_cast<unsigned long long>(h));
-  return out;
-}
 
 StatusOr<WorkerDataset> LoadVirtual(const std::string& name, const std::string& list) {
   WorkerDataset dataset{name, "", true, {}};
@@ -38,7 +28,7 @@ StatusOr<WorkerDataset> LoadVirtual(const std::string& name, const std::string& 
                            "' must read SEQ=FRAMES with FRAMES >= 1");
     }
     const std::string sequence = item.substr(0, eq);
-    dataset.sequences.push_back({sequence, Digest(sequence + "=" + std::to_string(frames)), frames});
+    dataset.sequences.push_back({sequence, "virtual-" + Fnv1aHex(sequence + "=" + std::to_string(frames)), frames});
   }
   if (dataset.sequences.empty()) return Status::Error("--dataset " + name + ": no sequences");
   return dataset;

@@ -30,22 +30,6 @@ std::string SoftwareVersion() { return "galimo 0.1.0"; }
 
 }  // namespace
 
-bool WorkerOptions::IsValid(std::string* why) const {
-  auto fail = [why](const char* text) {
-    if (why) *why = text;
-    return false;
-  };
-  if (coordinator_endpoint.empty()) return fail("coordinator_endpoint: empty");
-  if (heartbeat_ms < 10 || heartbeat_ms > 60000) return fail("heartbeat_ms: must be in [10, 60000]");
-  if (liveness < 1 || liveness > 100) return fail("liveness: must be in [1, 100]");
-  if (reconnect_initial_ms < 1 || reconnect_initial_ms > 600000) {
-    return fail("reconnect_initial_ms: must be in [1, 600000]");
-  }
-  if (reconnect_max_ms < reconnect_initial_ms) return fail("reconnect_max_ms: below reconnect_initial_ms");
-  if (!(stop_grace_s >= 0.0)) return fail("stop_grace_s: must be >= 0");
-  return true;
-}
-
 class WorkerService::Impl {
  public:
   Impl(WorkerOptions options, std::vector<WorkerDataset> datasets,

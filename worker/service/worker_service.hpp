@@ -18,6 +18,7 @@
 
 #include "common/status.hpp"
 #include "common/evaluation/evaluation.hpp"
+#include "common/options.hpp"
 #include "worker/service/worker_dataset.hpp"
 
 namespace zmq {
@@ -36,7 +37,26 @@ struct WorkerOptions {
   double stop_grace_s = 30.0;          // on stop, wait this long for the task in hand [s], >= 0
   std::uint32_t protocol_version = 0;  // 0 = ours; other values only to test the Reject path
 
-  bool IsValid(std::string* why) const;
+  static constexpr auto Fields() {
+    using O = WorkerOptions;
+    using options::Field;
+    return std::tuple{
+        Field{"coordinator_endpoint", &O::coordinator_endpoint},
+        Field{"worker_id", &O::worker_id},
+        Field{"heartbeat_ms", &O::heartbeat_ms, options::Closed(10, 60000)},
+        Field{"liveness", &O::liveness, options::Closed(1, 100)},
+        Field{"reconnect_initial_ms", &O::reconnect_initial_ms, options::Closed(1, 600000)},
+        Field{"reconnect_max_ms", &O::reconnect_max_ms},
+        Field{"stop_grace_s", &O::stop_grace_s, options::AtLeast(0)},
+        Field{"protocol_version", &O::protocol_version},
+    };
+  }
+  void CheckRelations(options::Check& check) const {
+    check.Require(!coordinator_endpoint.empty(), "coordinator_endpoint", "empty")
+        .Require(reconnect_max_ms >= reconnect_initial_ms, "reconnect_max_ms",
+                 "must be >= reconnect_initial_ms");
+  }
+  bool IsValid(std::string* why) const { return options::Validate(*this, why); }
 };
 
 struct WorkerOutcome {
