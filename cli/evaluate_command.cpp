@@ -22,24 +22,15 @@ namespace {
 
 struct EvaluateOptions {
   std::string dataset;
-  std::string sequences;
+  std::vector<std::string> sequences;
   std::string values;
   std::string chromosome;
-  std::string decoding = "scaled";
-  std::string output = "online";
+  Decoding decoding = Decoding::kScaled;
+  PoseOutput output = PoseOutput::kOnline;
   std::string poses_out;
   std::string cache_dir = "frontend-cache";
   bool json = false;
 };
-
-std::vector<std::string> SplitComma(const std::string& text) {
-  std::vector<std::string> parts;
-  std::stringstream stream(text);
-  for (std::string part; std::getline(stream, part, ',');) {
-    if (!part.empty()) parts.push_back(part);
-  }
-  return parts;
-}
 
 // Stock parameters unless --values or --chromosome gives others.
 StatusOr<LimoParams> ParamsFrom(const EvaluateOptions& opt) {
@@ -52,11 +43,9 @@ StatusOr<LimoParams> ParamsFrom(const EvaluateOptions& opt) {
     return p;
   }
   if (!opt.chromosome.empty()) {
-    const StatusOr<Decoding> decoding = ParseDecoding(opt.decoding);
-    if (!decoding.ok()) return Status::Error("--decoding: " + decoding.message());
     const StatusOr<Chromosome> c = Chromosome::Parse(opt.chromosome);
     if (!c.ok()) return Status::Error("--chromosome: " + c.message());
-    return Decode(*c, *decoding);
+    return Decode(*c, opt.decoding);
   }
   return LimoParams{};
 }
@@ -127,19 +116,19 @@ void PrintTable(const nlohmann::json& doc) {
 int RunEvaluate(const EvaluateOptions& opt) {
   const StatusOr<LimoParams> params = ParamsFrom(opt);
   if (!params.ok()) return Fail("evaluate", params.message(), kExitUsage);
-  if (opt.output != "online" && opt.output != "refined") {
-    return Fail("evaluate", "--output must be online or refined", kExitUsage);
+  std::vector<std::string> names;
+  for (const std::string& name : opt.sequences) {
+    if (!name.empty()) names.push_back(name);
   }
-  const std::vector<std::string> names = SplitComma(opt.sequences);
   if (names.empty()) return Fail("evaluate", "--sequences names no sequence", kExitUsage);
   LimoEvaluatorOptions evaluator_options;
   evaluator_options.cache_dir = opt.cache_dir;
-  evaluator_options.output = opt.output == "online" ? PoseOutput::kOnline : PoseOutput::kRefined;
+  evaluator_options.output = opt.output;
   LimoEvaluator evaluator(evaluator_options);
   nlohmann::json doc;
   doc["params"] = ParamsJson(*params);
   doc["params_text"] = FormatValues(*params);
-  doc["output"] = opt.output;
+  doc["output"] = NameOf(kPoseOutputNames, opt.output);
   doc["sequences"] = nlohmann::json::array();
   // Means over the sequences that define the error: a sequence with no 100 m segment has no KITTI
   // error (it still has an APE) and is not a failure; a failed sequence is.
@@ -186,14 +175,17 @@ void AddEvaluateCommand(CLI::App& app, int& exit_code) {
   cmd->add_option("--dataset", opt->dataset, "KITTI odometry root (sequences/NN/..., poses/NN.txt)")
       ->required();
   cmd->add_option("--sequences", opt->sequences, "comma-separated sequence names, e.g. 04,01")
-      ->required();
+      ->required()
+      ->delimiter(',');
   cmd->add_option("--values", opt->values,
                   "the five parameters d,near,middle,far,mu (default stock 0.95,400,400,400,0.9)");
   cmd->add_option("--chromosome", opt->chromosome, "55 characters of 0/1, decoded with --decoding");
-  cmd->add_option("--decoding", opt->decoding, "chromosome decoding: scaled (default) or reference");
+  cmd->add_option("--decoding", opt->decoding, "chromosome decoding: scaled (default) or reference")
+      ->transform(EnumNames(kDecodingNames));
   cmd->add_option("--output", opt->output,
                   "scored trajectory: online (default; KFs as optimised when newest, other frames "
-                  "their prior) or refined (final KF poses, frames re-chained)");
+                  "their prior) or refined (final KF poses, frames re-chained)")
+      ->transform(EnumNames(kPoseOutputNames));
   cmd->add_option("--poses-out", opt->poses_out, "write the scored poses as DIR/NN.txt (KITTI format)");
   cmd->add_option("--cache-dir", opt->cache_dir,
                   "frontend track cache directory (default frontend-cache; built when missing)");

@@ -20,7 +20,7 @@ namespace {
 struct MetricOptions {
   std::vector<std::string> gt_files;
   std::vector<std::string> est_files;
-  std::string align = "se3";
+  Alignment align = Alignment::kSe3;
   bool json = false;
 };
 
@@ -134,8 +134,7 @@ Status EvaluateSequence(SequenceResult* s, Alignment alignment) {
 }
 
 int RunMetric(const MetricOptions& opt) {
-  const StatusOr<Alignment> alignment = ParseAlignment(opt.align);
-  if (!alignment.ok()) return Fail("metric", "--align: " + alignment.message(), kExitUsage);
+  const Alignment alignment = opt.align;
   if (opt.gt_files.size() != opt.est_files.size()) {
     return Fail("metric", "give one --est per --gt (got " + std::to_string(opt.gt_files.size()) +
                               " --gt and " + std::to_string(opt.est_files.size()) + " --est)",
@@ -146,7 +145,7 @@ int RunMetric(const MetricOptions& opt) {
   std::vector<TrajectoryPair> pairs;
   double ape_sum_m = 0.0;
   for (SequenceResult& s : *sequences) {
-    if (Status status = EvaluateSequence(&s, *alignment); !status.ok()) {
+    if (Status status = EvaluateSequence(&s, alignment); !status.ok()) {
       return Fail("metric", status.message());
     }
     pairs.push_back({s.ground_truth, s.estimate});
@@ -156,9 +155,9 @@ int RunMetric(const MetricOptions& opt) {
   if (!pooled.ok()) return Fail("metric", pooled.message());
   const double ape_rmse_m = ape_sum_m / static_cast<double>(sequences->size());
   if (opt.json) {
-    PrintJson(ResultJson(*pooled, ape_rmse_m, *alignment, *sequences));
+    PrintJson(ResultJson(*pooled, ape_rmse_m, alignment, *sequences));
   } else {
-    PrintTable(*pooled, ape_rmse_m, *alignment, *sequences);
+    PrintTable(*pooled, ape_rmse_m, alignment, *sequences);
   }
   return kExitOk;
 }
@@ -178,7 +177,8 @@ void AddMetricCommand(CLI::App& app, int& exit_code) {
       ->required();
   cmd->add_option("--align", opt->align,
                   "APE alignment of the estimate onto the ground truth: se3 (default, Umeyama "
-                  "rotation + translation, as evo_ape -a), sim3 (with scale, evo_ape -a -s) or none");
+                  "rotation + translation, as evo_ape -a), sim3 (with scale, evo_ape -a -s) or none")
+      ->transform(EnumNames(kAlignmentNames));
   cmd->add_flag("--json", opt->json,
                 "print JSON: t_err_pct, r_err_deg_per_m, ape_rmse_m, align, segments, frames, "
                 "per_length {\"100\": {n, t_err_pct, r_err_deg_per_m}, ...} and, with several "

@@ -17,7 +17,7 @@ namespace {
 struct ParamsOptions {
   std::string chromosome;
   std::string values;
-  std::string decoding = "scaled";
+  Decoding decoding = Decoding::kScaled;
   bool json = false;
 };
 
@@ -45,8 +45,7 @@ void PrintTable(const Chromosome& chromosome, const LimoParams& params, Decoding
 }
 
 int RunParams(const ParamsOptions& opt) {
-  const StatusOr<Decoding> decoding = ParseDecoding(opt.decoding);
-  if (!decoding.ok()) return Fail("params", decoding.message(), kExitUsage);
+  const Decoding decoding = opt.decoding;
   if (opt.chromosome.empty() == opt.values.empty()) {
     return Fail("params", "give exactly one of --chromosome or --values", kExitUsage);
   }
@@ -56,18 +55,18 @@ int RunParams(const ParamsOptions& opt) {
     if (!parsed.ok()) return Fail("params", "--chromosome: " + parsed.message(), kExitUsage);
     chromosome = *parsed;
   } else {
-    if (*decoding != Decoding::kScaled) {
+    if (decoding != Decoding::kScaled) {
       return Fail("params", "--values encodes with the scaled decoding only", kExitUsage);
     }
     StatusOr<LimoParams> values = ParseValues(opt.values);
     if (!values.ok()) return Fail("params", "--values: " + values.message(), kExitUsage);
     chromosome = EncodeNearest(*values);
   }
-  const LimoParams params = Decode(chromosome, *decoding);
+  const LimoParams params = Decode(chromosome, decoding);
   if (opt.json) {
     PrintJson(ParamsJson(chromosome, params));
   } else {
-    PrintTable(chromosome, params, *decoding);
+    PrintTable(chromosome, params, decoding);
   }
   return kExitOk;
 }
@@ -93,7 +92,8 @@ void AddParamsCommand(CLI::App& app, int& exit_code) {
   cmd->add_option("--chromosome", opt->chromosome, "55 characters of 0/1 to decode");
   cmd->add_option("--values", opt->values,
                   "d,near,middle,far,mu (e.g. 0.95,400,400,400,0.9): print the nearest chromosome");
-  cmd->add_option("--decoding", opt->decoding, "scaled (default) or reference");
+  cmd->add_option("--decoding", opt->decoding, "scaled (default) or reference")
+      ->transform(EnumNames(kDecodingNames));
   cmd->add_flag("--json", opt->json, "print JSON (keys: chromosome and the parameter names)");
   cmd->footer(ParameterTableHelp());
   cmd->callback([opt, &exit_code] { exit_code = RunParams(*opt); });

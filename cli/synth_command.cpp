@@ -59,30 +59,26 @@ class StopOnSignals {
   struct sigaction previous_[2] {};
 };
 
+inline constexpr EnumName<bool> kOnOffNames[] = {{true, "on"}, {false, "off"}};
+
 struct SynthCliOptions {
-  std::string scenario = "urban";
+  synth::Scenario scenario = synth::Scenario::kUrban;
   std::string out;
   std::string sequence = "00";
   int frames = 0;
   std::uint64_t seed = 1;
-  std::string lidar_skew = "on";
+  bool lidar_skew = true;
   int threads = 2;
   bool json = false;
 };
 
 // Validates the command line into generator options; returns an error message or "".
 std::string ToOptions(const SynthCliOptions& cli, synth::SynthOptions* out) {
-  if (!synth::ParseScenario(cli.scenario, &out->scenario)) {
-    return "--scenario: unknown scenario '" + cli.scenario + "' (expected urban, highway or suburban)";
-  }
-  if (cli.lidar_skew != "on" && cli.lidar_skew != "off") {
-    return "--lidar-skew: expected on or off, got '" + cli.lidar_skew + "'";
-  }
+  out->scenario = cli.scenario;
   if (cli.frames < 0 || cli.frames == 1) return "--frames: must be >= 2 (got " + std::to_string(cli.frames) + ")";
-  if (cli.threads < 1 || cli.threads > 64) return "--threads: must be in [1, 64] (got " + std::to_string(cli.threads) + ")";
   out->frames = cli.frames;
   out->seed = cli.seed;
-  out->lidar_skew = cli.lidar_skew == "on";
+  out->lidar_skew = cli.lidar_skew;
   std::string why;
   if (!out->IsValid(&why)) return why;
   return "";
@@ -140,7 +136,7 @@ int RunSynth(const SynthCliOptions& cli) {
   }
   if (!summary.ok()) return Fail("synth", summary.message(), kExitFailure);
   nlohmann::json j = SummaryJson(*summary);
-  j["scenario"] = cli.scenario;
+  j["scenario"] = NameOf(synth::kScenarioNames, cli.scenario);
   j["sequence"] = cli.sequence;
   j["root"] = cli.out;
   j["seed"] = cli.seed;
@@ -167,11 +163,14 @@ const char* kSynthFooter =
     "in the same ROOT. Exit: 0 ok, 1 I/O failure, 2 bad options, 128 + signal when interrupted.\n";
 
 void AddCommonOptions(CLI::App* cmd, SynthCliOptions* opt) {
-  cmd->add_option("--scenario", opt->scenario, "urban | highway | suburban (default urban)");
+  cmd->add_option("--scenario", opt->scenario, "urban | highway | suburban (default urban)")
+      ->transform(EnumNames(synth::kScenarioNames));
   cmd->add_option("--frames", opt->frames, "number of frames, >= 2 (default: the scenario's)");
   cmd->add_option("--seed", opt->seed, "world, drive and noise seed (default 1)");
-  cmd->add_option("--threads", opt->threads, "frames rendered at once, 1..64 (default 2; output does not depend on it)");
-  cmd->add_option("--lidar-skew", opt->lidar_skew, "on | off: skew the sweep by the car's motion (default on)");
+  cmd->add_option("--threads", opt->threads, "frames rendered at once, 1..64 (default 2; output does not depend on it)")
+      ->check(CLI::Range(1, 64));
+  cmd->add_option("--lidar-skew", opt->lidar_skew, "on | off: skew the sweep by the car's motion (default on)")
+      ->transform(EnumNames(kOnOffNames));
   cmd->add_flag("--json", opt->json, "print a JSON summary on stdout");
 }
 
@@ -220,7 +219,7 @@ int RunBench(const SynthCliOptions& cli) {
   if (!summary.ok()) return Fail("bench synth", summary.message(), kExitFailure);
   const BenchResult stages = StageTimes(generator, cli.threads);
   nlohmann::json j = SummaryJson(*summary);
-  j["scenario"] = cli.scenario;
+  j["scenario"] = NameOf(synth::kScenarioNames, cli.scenario);
   j["threads"] = cli.threads;
   j["world_build_s"] = build_s;
   j["camera_ms_per_frame"] = stages.camera_ms;
@@ -231,7 +230,7 @@ int RunBench(const SynthCliOptions& cli) {
   if (cli.json) {
     PrintJson(j);
   } else {
-    std::cout << "bench synth (" << cli.scenario << ", " << summary->frames << " frames, all outputs): "
+    std::cout << "bench synth (" << NameOf(synth::kScenarioNames, cli.scenario) << ", " << summary->frames << " frames, all outputs): "
               << j["frames_per_s"].get<double>() << " frames/s, peak RSS " << j["peak_rss_mib"].get<double>()
               << " MiB, " << static_cast<int>(summary->points_mean) << " points per scan, corners per image "
               << j["corners_per_image"]["mean"].get<double>() << " (camera " << stages.camera_ms

@@ -15,12 +15,10 @@ struct CameraIntrinsics {
   double cx = 0.0;  // principal point [px]
   double cy = 0.0;
 
-  // The point at camera depth z [m] seen at pixel (u, v), in the camera frame.
-  Eigen::Vector3d BackProject(double u, double v, double z) const {
-    return {(u - cx) * z / fx, (v - cy) * z / fy, z};
-  }
-  // The normalised image ray (z = 1) through pixel (u, v).
+  // The image ray through pixel (u, v) at camera depth 1 (not unit length).
   Eigen::Vector3d Ray(double u, double v) const { return {(u - cx) / fx, (v - cy) / fy, 1.0}; }
+  // The camera-frame point at camera depth z [m] seen at pixel (u, v): Ray(u, v) * z.
+  Eigen::Vector3d BackProject(double u, double v, double z) const { return Ray(u, v) * z; }
   // The pixel of a camera-frame point (precondition: p.z() != 0).
   Eigen::Vector2d Project(const Eigen::Vector3d& p) const {
     return {fx * p.x() / p.z() + cx, fy * p.y() / p.z() + cy};

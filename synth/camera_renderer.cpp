@@ -60,7 +60,7 @@ bool ImageRect(const Aabb& box, const Eigen::Isometry3d& T_cam_world, const Pinh
     corner[k] = T_cam_world * w;
   }
   auto add = [&](const Eigen::Vector3d& p) {
-    rect->extend(Eigen::Vector2d(cam.fx * p.x() / p.z() + cam.cx, cam.fy * p.y() / p.z() + cam.cy));
+    rect->extend(cam.k.Project(p));
   };
   rect->setEmpty();
   for (int k = 0; k < 8; ++k) {
@@ -151,7 +151,7 @@ double CameraRenderer::Response(double linear) const {
 }
 
 Eigen::Vector3d CameraRenderer::PixelRay(double u, double v) const {
-  return Eigen::Vector3d((u - camera_.cx) / camera_.fx, (v - camera_.cy) / camera_.fy, 1.0).normalized();
+  return camera_.k.Ray(u, v).normalized();
 }
 
 double CameraRenderer::SkyRadiance(const Eigen::Vector3d& dir) const {
@@ -167,7 +167,7 @@ double CameraRenderer::PixelRadiance(const RayHit& hit, const Ray& ray, const Sc
   const double cos_incidence = std::max(std::abs(hit.normal.dot(ray.dir)), 0.02);
   // Footprint of the pixel on the surface: distance x pixel angle, widened by the obliquity
   // (geometric mean of the two footprint axes).
-  const double footprint = hit.t / camera_.fx / std::sqrt(cos_incidence);
+  const double footprint = hit.t / camera_.k.fx / std::sqrt(cos_incidence);
   const ShadeSample shade = Shade(hit.point, world_->profile(), footprint, snapshot.time_s);
   const double sun_cos = hit.normal.dot(world_->sun_dir());
   double sun = 0.0;

@@ -16,16 +16,14 @@
 #include <Eigen/Geometry>
 
 #include "common/options.hpp"
+#include "common/sensors.hpp"
 #include "synth/world.hpp"
 
 namespace galimo::synth {
 
 struct PinholeCamera {
-  double fx = 718.856;  // [px], KITTI sequences 00-02
-  double fy = 718.856;
-  double cx = 607.1928;
-  double cy = 185.2157;
-  int width = 1241;
+  CameraIntrinsics k{718.856, 718.856, 607.1928, 185.2157};  // [px], KITTI sequences 00-02
+  int width = 1241;   // [px]
   int height = 376;
 };
 

@@ -33,23 +33,6 @@ bool MissesSphere(const Ray& ray, const Eigen::Vector4d& sphere, double t_max) {
 
 }  // namespace
 
-bool ParseScenario(const std::string& name, Scenario* scenario) {
-  if (name == "urban") *scenario = Scenario::kUrban;
-  else if (name == "highway") *scenario = Scenario::kHighway;
-  else if (name == "suburban") *scenario = Scenario::kSuburban;
-  else return false;
-  return true;
-}
-
-std::string ScenarioName(Scenario scenario) {
-  switch (scenario) {
-    case Scenario::kUrban: return "urban";
-    case Scenario::kHighway: return "highway";
-    case Scenario::kSuburban: return "suburban";
-  }
-  return "?";
-}
-
 int DefaultFrames(Scenario scenario) {
   switch (scenario) {
     case Scenario::kUrban: return 271;      // like KITTI 04

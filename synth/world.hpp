@@ -16,6 +16,7 @@
 
 #include <Eigen/Core>
 
+#include "common/enum_names.hpp"
 #include "synth/bvh.hpp"
 #include "synth/road_network.hpp"
 #include "synth/scene.hpp"
@@ -26,9 +27,8 @@ namespace galimo::synth {
 
 enum class Scenario { kUrban, kHighway, kSuburban };
 
-// "urban" | "highway" | "suburban"; false for anything else.
-bool ParseScenario(const std::string& name, Scenario* scenario);
-std::string ScenarioName(Scenario scenario);
+inline constexpr EnumName<Scenario> kScenarioNames[] = {
+    {Scenario::kUrban, "urban"}, {Scenario::kHighway, "highway"}, {Scenario::kSuburban, "suburban"}};
 int DefaultFrames(Scenario scenario);
 
 // A vehicle driving along the route on its own.

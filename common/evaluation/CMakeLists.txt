@@ -1,1 +1,1 @@
-galimo_add_library(galimo_evaluation DEPS galimo_params)
+galimo_add_library(galimo_evaluation DEPS galimo_common galimo_params)

@@ -9,6 +9,7 @@
 #include <optional>
 #include <string>
 
+#include "common/enum_names.hpp"
 #include "common/params/limo_params.hpp"
 
 namespace galimo {
@@ -26,6 +27,9 @@ enum class EvaluationStatus {
   kTimeout,   // stopped by the task timeout
   kRejected,  // the worker cannot do this task (unknown dataset, fingerprint mismatch)
 };
+inline constexpr EnumName<EvaluationStatus> kEvaluationStatusNames[] = {
+    {EvaluationStatus::kOk, "ok"}, {EvaluationStatus::kFailed, "failed"},
+    {EvaluationStatus::kTimeout, "timeout"}, {EvaluationStatus::kRejected, "rejected"}};
 
 struct EvaluationResult {
   EvaluationStatus status = EvaluationStatus::kFailed;

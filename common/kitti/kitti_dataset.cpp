@@ -564,40 +564,28 @@ fs::path KittiSequence::depth_path(int frame) const {
 }
 
 
-StatusOr<cv::Mat> KittiSequence::LoadImage(int frame) const {
+// One PNG of the sequence: IMREAD_UNCHANGED and a type and size check rather than a silent
+// conversion of a colour or 16-bit image. `present` is false when the folder does not exist.
+StatusOr<cv::Mat> KittiSequence::LoadPng(const std::filesystem::path& file, int frame, int type,
+                                         bool present) const {
+  if (!present) return FileError(file.parent_path(), "missing directory");
   if (Status s = CheckFrameIndex(directory(), frame, num_frames()); !s.ok()) return s;
-  // IMREAD_UNCHANGED and a type check rather than a silent conversion of a colour or 16-bit image.
-  StatusOr<cv::Mat> image = ReadImageFile(image_path(frame), frame, cv::IMREAD_UNCHANGED);
+  StatusOr<cv::Mat> image = ReadImageFile(file, frame, cv::IMREAD_UNCHANGED);
   if (!image.ok()) return image.status();
-  if (Status s = CheckImage(image_path(frame), frame, *image, CV_8UC1, image_rows_, image_cols_);
-      !s.ok()) {
-    return s;
-  }
+  if (Status s = CheckImage(file, frame, *image, type, image_rows_, image_cols_); !s.ok()) return s;
   return image;
 }
 
+StatusOr<cv::Mat> KittiSequence::LoadImage(int frame) const {
+  return LoadPng(image_path(frame), frame, CV_8UC1, true);
+}
+
 StatusOr<cv::Mat> KittiSequence::LoadLabels(int frame) const {
-  if (!has_labels_) return FileError(directory() / "labels_0", "missing directory");
-  if (Status s = CheckFrameIndex(directory(), frame, num_frames()); !s.ok()) return s;
-  StatusOr<cv::Mat> labels = ReadImageFile(label_path(frame), frame, cv::IMREAD_UNCHANGED);
-  if (!labels.ok()) return labels.status();
-  if (Status s = CheckImage(label_path(frame), frame, *labels, CV_8UC1, image_rows_, image_cols_);
-      !s.ok()) {
-    return s;
-  }
-  return labels;
+  return LoadPng(label_path(frame), frame, CV_8UC1, has_labels_);
 }
 
 StatusOr<cv::Mat> KittiSequence::LoadDepth(int frame) const {
-  if (!has_depth_) return FileError(directory() / "depth_0", "missing directory");
-  if (Status s = CheckFrameIndex(directory(), frame, num_frames()); !s.ok()) return s;
-  StatusOr<cv::Mat> depth = ReadImageFile(depth_path(frame), frame, cv::IMREAD_UNCHANGED);
-  if (!depth.ok()) return depth.status();
-  if (Status s = CheckImage(depth_path(frame), frame, *depth, CV_16UC1, image_rows_, image_cols_);
-      !s.ok()) {
-    return s;
-  }
-  return depth;
+  return LoadPng(depth_path(frame), frame, CV_16UC1, has_depth_);
 }
 
 StatusOr<LidarScan> KittiSequence::LoadScan(int frame) const {

@@ -104,6 +104,9 @@ class KittiSequence {
   const std::string& fingerprint() const { return fingerprint_; }
 
  private:
+  StatusOr<cv::Mat> LoadPng(const std::filesystem::path& file, int frame, int type,
+                            bool present) const;
+
   std::filesystem::path root_;
   std::string name_;
   KittiCalibration calibration_;

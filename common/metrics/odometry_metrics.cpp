@@ -174,21 +174,7 @@ StatusOr<KittiErrors> ComputeKittiErrors(const Trajectory& ground_truth, const T
   return ComputeKittiErrors(std::span<const TrajectoryPair>(&pair, 1));
 }
 
-std::string_view ToString(Alignment alignment) {
-  switch (alignment) {
-    case Alignment::kSe3: return "se3";
-    case Alignment::kSim3: return "sim3";
-    case Alignment::kNone: return "none";
-  }
-  return "?";
-}
 
-StatusOr<Alignment> ParseAlignment(std::string_view text) {
-  for (Alignment a : {Alignment::kSe3, Alignment::kSim3, Alignment::kNone}) {
-    if (text == ToString(a)) return a;
-  }
-  return Status::Error("unknown alignment '" + std::string(text) + "' (se3, sim3 or none)");
-}
 
 StatusOr<PositionAlignment> AlignPositions(const Trajectory& ground_truth,
                                            const Trajectory& estimate, Alignment alignment) {

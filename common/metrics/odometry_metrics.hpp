@@ -10,6 +10,7 @@
 #include <string_view>
 #include <vector>
 
+#include "common/enum_names.hpp"
 #include "common/geometry.hpp"
 #include "common/status.hpp"
 
@@ -57,8 +58,12 @@ enum class Alignment {
   kNone,
 };
 
-std::string_view ToString(Alignment alignment);           // "se3", "sim3", "none"
-StatusOr<Alignment> ParseAlignment(std::string_view text);  // the inverse; error names the text
+inline constexpr EnumName<Alignment> kAlignmentNames[] = {
+    {Alignment::kSe3, "se3"}, {Alignment::kSim3, "sim3"}, {Alignment::kNone, "none"}};
+inline std::string_view ToString(Alignment alignment) { return NameOf(kAlignmentNames, alignment); }
+inline StatusOr<Alignment> ParseAlignment(std::string_view text) {
+  return ParseEnum(kAlignmentNames, text, "alignment");
+}
 
 // p_gt ~ scale * R_gt_est * p_est + t_gt_est: the Umeyama alignment of the estimate's positions onto
 // the ground truth's (scale 1 for kSe3; identity for kNone). Same errors as ComputeApeRmse.

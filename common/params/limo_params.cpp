@@ -163,15 +163,7 @@ std::string Chromosome::ToString() const {
   return text;
 }
 
-std::string_view ToString(Decoding decoding) {
-  return decoding == Decoding::kScaled ? "scaled" : "reference";
-}
 
-StatusOr<Decoding> ParseDecoding(std::string_view text) {
-  if (text == "scaled") return Decoding::kScaled;
-  if (text == "reference") return Decoding::kReference;
-  return Status::Error("unknown decoding '" + std::string(text) + "' (scaled or reference)");
-}
 
 LimoParams Decode(const Chromosome& c, Decoding decoding) {
   LimoParams p;

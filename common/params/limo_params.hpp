@@ -10,6 +10,7 @@
 #include <string>
 #include <string_view>
 
+#include "common/enum_names.hpp"
 #include "common/status.hpp"
 
 namespace galimo {
@@ -92,8 +93,12 @@ enum class Decoding {
   kReference,  // what the seed paper's published ga.py really does (10/11/10/10/10-bit slices, clamps)
 };
 
-std::string_view ToString(Decoding decoding);
-StatusOr<Decoding> ParseDecoding(std::string_view text);
+inline constexpr EnumName<Decoding> kDecodingNames[] = {{Decoding::kScaled, "scaled"},
+                                                       {Decoding::kReference, "reference"}};
+inline std::string_view ToString(Decoding decoding) { return NameOf(kDecodingNames, decoding); }
+inline StatusOr<Decoding> ParseDecoding(std::string_view text) {
+  return ParseEnum(kDecodingNames, text, "decoding");
+}
 
 LimoParams Decode(const Chromosome& chromosome, Decoding decoding = Decoding::kScaled);
 

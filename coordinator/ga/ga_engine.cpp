@@ -45,16 +45,7 @@ GaState InitialState(const GaOptions& options) {
 
 }  // namespace
 
-std::string_view ToString(GaMode mode) {
-  return mode == GaMode::kGenerational ? "generational" : "steady_state";
-}
 
-StatusOr<GaMode> ParseGaMode(std::string_view text) {
-  if (text == "generational") return GaMode::kGenerational;
-  if (text == "steady_state") return GaMode::kSteadyState;
-  return Status::Error("unknown GA mode '" + std::string(text) +
-                       "' (generational or steady_state)");
-}
 
 void GaOptions::CheckRelations(options::Check& check) const {
   check.Require(elitism < population, "elitism", "must be < population")

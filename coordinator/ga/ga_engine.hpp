@@ -48,6 +48,7 @@
 #include <utility>
 #include <vector>
 
+#include "common/enum_names.hpp"
 #include "common/options.hpp"
 #include "common/params/limo_params.hpp"
 #include "common/random.hpp"
@@ -61,8 +62,12 @@ enum class GaMode {
 };
 
 // "generational" / "steady_state" (the YAML spelling), and back; the message lists the choices.
-std::string_view ToString(GaMode mode);
-StatusOr<GaMode> ParseGaMode(std::string_view text);
+inline constexpr EnumName<GaMode> kGaModeNames[] = {{GaMode::kGenerational, "generational"},
+                                                    {GaMode::kSteadyState, "steady_state"}};
+inline std::string_view ToString(GaMode mode) { return NameOf(kGaModeNames, mode); }
+inline StatusOr<GaMode> ParseGaMode(std::string_view text) {
+  return ParseEnum(kGaModeNames, text, "GA mode");
+}
 
 struct GaOptions {
   int population = 50;             // individuals per generation, [2, 100000]

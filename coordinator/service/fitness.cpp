@@ -6,16 +6,7 @@
 
 namespace galimo {
 
-std::string_view ToString(FitnessKind kind) {
-  return kind == FitnessKind::kInverseMeanError ? "inverse_mean_error" : "mean_inverse_error";
-}
 
-StatusOr<FitnessKind> ParseFitnessKind(std::string_view text) {
-  if (text == "inverse_mean_error") return FitnessKind::kInverseMeanError;
-  if (text == "mean_inverse_error") return FitnessKind::kMeanInverseError;
-  return Status::Error("unknown fitness '" + std::string(text) +
-                       "' (expected inverse_mean_error or mean_inverse_error)");
-}
 
 double ComputeFitness(FitnessKind kind, std::span<const std::optional<double>> errors) {
   if (errors.empty()) return 0.0;

@@ -10,6 +10,7 @@
 #include <span>
 #include <string_view>
 
+#include "common/enum_names.hpp"
 #include "common/status.hpp"
 
 namespace galimo {
@@ -19,8 +20,13 @@ enum class FitnessKind {
   kMeanInverseError,  // mean_s(1 / e_s), the paper's text
 };
 
-std::string_view ToString(FitnessKind kind);
-StatusOr<FitnessKind> ParseFitnessKind(std::string_view text);
+inline constexpr EnumName<FitnessKind> kFitnessKindNames[] = {
+    {FitnessKind::kInverseMeanError, "inverse_mean_error"},
+    {FitnessKind::kMeanInverseError, "mean_inverse_error"}};
+inline std::string_view ToString(FitnessKind kind) { return NameOf(kFitnessKindNames, kind); }
+inline StatusOr<FitnessKind> ParseFitnessKind(std::string_view text) {
+  return ParseEnum(kFitnessKindNames, text, "fitness");
+}
 
 // Errors smaller than this are treated as this value, so a perfect sequence gives a large but
 // finite fitness.

@@ -37,23 +37,6 @@ CREATE TABLE IF NOT EXISTS task_results (
 CREATE INDEX IF NOT EXISTS task_results_job ON task_results (job_id);
 )sql";
 
-const char* StatusText(EvaluationStatus status) {
-  switch (status) {
-    case EvaluationStatus::kOk: return "ok";
-    case EvaluationStatus::kFailed: return "failed";
-    case EvaluationStatus::kTimeout: return "timeout";
-    case EvaluationStatus::kRejected: return "rejected";
-  }
-  return "failed";
-}
-
-EvaluationStatus StatusFromText(const std::string& text) {
-  if (text == "ok") return EvaluationStatus::kOk;
-  if (text == "timeout") return EvaluationStatus::kTimeout;
-  if (text == "rejected") return EvaluationStatus::kRejected;
-  return EvaluationStatus::kFailed;
-}
-
 void BindText(sqlite3_stmt* s, int i, const std::string& text) {
   sqlite3_bind_text(s, i, text.data(), static_cast<int>(text.size()), SQLITE_TRANSIENT);
 }
@@ -75,7 +58,7 @@ std::optional<double> ColumnOptional(sqlite3_stmt* s, int i) {
 // Binds status, message and the 11 measurement columns, then worker_id, from index `first`.
 void BindEvaluation(sqlite3_stmt* s, int first, const StoredEvaluation& e) {
   const EvaluationResult& r = e.result;
-  BindText(s, first, StatusText(r.status));
+  BindText(s, first, std::string(NameOf(kEvaluationStatusNames, r.status)));
   BindText(s, first + 1, r.message);
   sqlite3_bind_int(s, first + 2, r.frames);
   sqlite3_bind_int(s, first + 3, r.segments);
@@ -93,7 +76,9 @@ void BindEvaluation(sqlite3_stmt* s, int first, const StoredEvaluation& e) {
 StoredEvaluation ColumnEvaluation(sqlite3_stmt* s, int first) {
   StoredEvaluation e;
   EvaluationResult& r = e.result;
-  r.status = StatusFromText(ColumnText(s, first));
+  const StatusOr<EvaluationStatus> status =
+      ParseEnum(kEvaluationStatusNames, ColumnText(s, first), "evaluation status");
+  r.status = status.ok() ? *status : EvaluationStatus::kFailed;
   r.message = ColumnText(s, first + 1);
   r.frames = sqlite3_column_int(s, first + 2);
   r.segments = sqlite3_column_int(s, first + 3);

@@ -97,7 +97,7 @@ TEST(BackendTest, DivergingConfigurationFinishesWithAStatusAndNPoses) {
     for (const auto& pose : result.online_poses) ASSERT_TRUE(pose.matrix().allFinite());
     EXPECT_EQ(result.status == BackendStatus::kOk, result.message.empty());
     std::printf("quantile 0.01, 0 landmarks, clamps %d: %s %s, drift %.2f %%\n", clamps,
-                ToString(result.status).c_str(), result.message.c_str(),
+                std::string(ToString(result.status)).c_str(), result.message.c_str(),
                 SegmentDriftPct(Scene().ground_truth, result.online_poses, 50.0));
   }
 }

@@ -41,7 +41,7 @@ KittiSequence* FrontendKitti::sequence_ = nullptr;
 FrontendSequence* FrontendKitti::tracks_ = nullptr;
 
 Eigen::Vector3d Point(const TrackObservation& o, const CameraIntrinsics& k) {
-  return o.depth_m * Eigen::Vector3d((o.u - k.cx) / k.fx, (o.v - k.cy) / k.fy, 1.0);
+  return k.BackProject(o.u, o.v, o.depth_m);
 }
 
 // Kabsch: T minimising sum |a_i - T b_i|^2.

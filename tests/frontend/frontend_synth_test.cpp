@@ -169,7 +169,7 @@ TEST_F(FrontendSynth, TracksFollowTheTrueProjectionOfStaticPoints) {
           left_out.insert(o.track_id);
           continue;
         }
-        const Eigen::Vector3d p_cam = z * Eigen::Vector3d((o.u - k.cx) / k.fx, (o.v - k.cy) / k.fy, 1);
+        const Eigen::Vector3d p_cam = k.BackProject(o.u, o.v, z);
         starts[o.track_id] = {f, label, T_w_cam[f] * p_cam};
         continue;
       }

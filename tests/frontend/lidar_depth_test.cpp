@@ -36,7 +36,7 @@ void AddSurface(DepthAt depth_at, double u0, double u1, double v0, double v1, do
   const CameraIntrinsics k = Intrinsics();
   for (double v = v0; v <= v1; v += step_v) {
     for (double u = u0; u <= u1; u += step_u) {
-      const Eigen::Vector3d ray((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);
+      const Eigen::Vector3d ray = k.Ray(u, v);
       const double z = depth_at(ray);
       AddCameraPoint(z * ray, scan);
     }
@@ -68,7 +68,7 @@ TEST(LidarDepth, TiltedPlaneGivesTheExactDepth) {
     const DepthEstimate d = estimator.Estimate(u, v);
     ASSERT_EQ(d.kind, DepthKind::kObjectPlane) << u << "," << v;
     const CameraIntrinsics k = Intrinsics();
-    EXPECT_NEAR(d.depth_m, depth({(u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0}), 1e-3);
+    EXPECT_NEAR(d.depth_m, depth(k.Ray(u, v)), 1e-3);
   }
   // Outside the scanned area there are no points: no depth.
   EXPECT_EQ(estimator.Estimate(100, 100).kind, DepthKind::kNone);

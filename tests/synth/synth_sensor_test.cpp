@@ -88,7 +88,7 @@ TEST_F(UrbanFrame, DepthAndLabelsEqualTheRayCastThroughTheBvhAtEveryPixel) {
   for (int v = 0; v < cam.height; ++v) {
     RayHints hints;
     for (int u = 0; u < cam.width; ++u) {
-      const Eigen::Vector3d d_cam = Eigen::Vector3d((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0).normalized();
+      const Eigen::Vector3d d_cam = cam.k.Ray(u, v).normalized();
       Ray ray;
       ray.origin = T.translation();
       ray.dir = (T.linear() * d_cam).normalized();
@@ -120,7 +120,8 @@ TEST_F(UrbanFrame, LidarPointsLandOnTheirOwnSurfaceInImageAndDepth) {
     const Eigen::Vector4f& p = frame_->lidar.points[i];
     const Eigen::Vector3d pc = calib.T_cam0_velo * Eigen::Vector3d(p.x(), p.y(), p.z());
     if (pc.z() < 1.0) continue;
-    const double u = cam.fx * pc.x() / pc.z() + cam.cx, v = cam.fy * pc.y() / pc.z() + cam.cy;
+    const Eigen::Vector2d uv = cam.k.Project(pc);
+    const double u = uv.x(), v = uv.y();
     const int u0 = static_cast<int>(std::floor(u)), v0 = static_cast<int>(std::floor(v));
     if (u0 < 2 || v0 < 2 || u0 + 3 > cam.width || v0 + 3 > cam.height) continue;
     ++in_image;

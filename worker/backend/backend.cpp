@@ -31,14 +31,6 @@
 
 namespace galimo {
 
-std::string ToString(BackendStatus status) {
-  switch (status) {
-    case BackendStatus::kOk: return "ok";
-    case BackendStatus::kDiverged: return "diverged";
-    case BackendStatus::kBadInput: return "bad_input";
-  }
-  return "unknown";
-}
 
 LimoParams ClampLikeLimo(const LimoParams& params, const BackendOptions& options) {
   if (!options.apply_rosif_clamps) return params;
@@ -233,8 +225,7 @@ class BackendRun {
       }
       Eigen::Vector3d p_world;
       if (obs.depth_kind != DepthKind::kNone && obs.depth_m > 0.0f) {
-        const Eigen::Vector3d ray((obs.u - c.cx) / c.fx, (obs.v - c.cy) / c.fy, 1.0);
-        p_world = T_world_cam * (ray * obs.depth_m);
+        p_world = T_world_cam * c.BackProject(obs.u, obs.v, obs.depth_m);
       } else if (!Triangulate(obs.track_id, &p_world)) {
         continue;
       }
@@ -259,9 +250,7 @@ class BackendRun {
       const TrackObservation* obs = keyframes_[a].Find(id);
       if (!obs) continue;
       const Eigen::Isometry3d T_world_cam = keyframes_[a].T_cam_world().inverse();
-      const Eigen::Vector3d r =
-          (T_world_cam.linear() * Eigen::Vector3d((obs->u - c.cx) / c.fx, (obs->v - c.cy) / c.fy, 1.0))
-              .normalized();
+      const Eigen::Vector3d r = (T_world_cam.linear() * c.Ray(obs->u, obs->v)).normalized();
       const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - r * r.transpose();
       A += P;
       b += P * T_world_cam.translation();

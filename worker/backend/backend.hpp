@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "common/enum_names.hpp"
 #include "common/geometry.hpp"
 #include "common/params/limo_params.hpp"
 #include "worker/backend/backend_options.hpp"
@@ -22,7 +23,10 @@ enum class BackendStatus {
   kBadInput,    // empty sequence, invalid options or parameters (no poses)
 };
 
-std::string ToString(BackendStatus status);
+inline constexpr EnumName<BackendStatus> kBackendStatusNames[] = {
+    {BackendStatus::kOk, "ok"}, {BackendStatus::kDiverged, "diverged"},
+    {BackendStatus::kBadInput, "bad_input"}};
+inline std::string_view ToString(BackendStatus status) { return NameOf(kBackendStatusNames, status); }
 
 // Which estimator produced a frame's motion prior.
 enum class PriorKind : int {

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <string>
 
+#include "common/enum_names.hpp"
 #include "common/options.hpp"
 
 namespace galimo {
@@ -179,6 +180,8 @@ enum class PoseOutput {
   kOnline,   // what the original wrote: each KF as optimised when newest, other frames their prior
   kRefined,  // final optimised KF poses, in-between frames re-chained on their online motion
 };
+inline constexpr EnumName<PoseOutput> kPoseOutputNames[] = {{PoseOutput::kOnline, "online"},
+                                                           {PoseOutput::kRefined, "refined"}};
 
 struct BackendOptions {
   MotionPriorOptions prior;

@@ -43,7 +43,8 @@ std::optional<MotionPriorResult> PnpPrior(const std::vector<PriorCorrespondence>
     const PriorCorrespondence& c = correspondences[i];
     if (c.depth_prev_m <= 0.0) continue;
     const double d = c.depth_prev_m;
-    points_prev.emplace_back((c.uv_prev.x() - k.cx) / k.fx * d, (c.uv_prev.y() - k.cy) / k.fy * d, d);
+    const Eigen::Vector3d p = k.BackProject(c.uv_prev.x(), c.uv_prev.y(), d);
+    points_prev.emplace_back(p.x(), p.y(), p.z());
     pixels_cur.emplace_back(c.uv_cur.x(), c.uv_cur.y());
     index.push_back(i);
   }
@@ -80,8 +81,8 @@ std::optional<double> ScaleFromDepth(const std::vector<PriorCorrespondence>& cor
   for (const PriorCorrespondence& c : correspondences) {
     if (c.depth_prev_m <= 0.0) continue;
     const double d = c.depth_prev_m;
-    const Eigen::Vector3d X((c.uv_prev.x() - k.cx) / k.fx * d, (c.uv_prev.y() - k.cy) / k.fy * d, d);
-    const Eigen::Vector3d x((c.uv_cur.x() - k.cx) / k.fx, (c.uv_cur.y() - k.cy) / k.fy, 1.0);
+    const Eigen::Vector3d X = k.BackProject(c.uv_prev.x(), c.uv_prev.y(), d);
+    const Eigen::Vector3d x = k.Ray(c.uv_cur.x(), c.uv_cur.y());
     const Eigen::Vector3d a = x.cross(R * X), b = x.cross(t);
     // A ray along t (near the epipole) says nothing about the length.
     if (b.squaredNorm() < 1e-6 * x.squaredNorm()) continue;

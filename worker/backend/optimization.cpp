@@ -176,16 +176,12 @@ ceres::LossFunction* Weighted(ceres::LossFunction* loss, double weight) {
 // ---------------------------------------------------------------------------------------------
 // Motion refinement.
 
-Eigen::Vector3d Normalised(const Eigen::Vector2d& uv, const CameraIntrinsics& k) {
-  return {(uv.x() - k.cx) / k.fx, (uv.y() - k.cy) / k.fy, 1.0};
-}
-
 void AddPriorResiduals(const std::vector<PriorCorrespondence>& correspondences,
                        const std::vector<int>& pnp_inliers, const CameraIntrinsics& k,
                        const MotionPriorOptions& options, double* aa, double* t,
                        ceres::Problem& problem) {
   auto add_reprojection = [&](const PriorCorrespondence& c) {
-    const Eigen::Vector3d p_prev = Normalised(c.uv_prev, k) * c.depth_prev_m;
+    const Eigen::Vector3d p_prev = k.BackProject(c.uv_prev.x(), c.uv_prev.y(), c.depth_prev_m);
     problem.AddResidualBlock(
         new ceres::AutoDiffCostFunction<PriorReprojectionCost, 2, 3, 3>(
             new PriorReprojectionCost(p_prev, c.uv_cur, k)),
@@ -210,7 +206,8 @@ void AddPriorResiduals(const std::vector<PriorCorrespondence>& correspondences,
     if (c.depth_prev_m > 0.0 || (index++ % stride) != 0) continue;
     problem.AddResidualBlock(
         new ceres::AutoDiffCostFunction<PriorEpipolarCost, 1, 3, 3>(
-            new PriorEpipolarCost(Normalised(c.uv_prev, k), Normalised(c.uv_cur, k), focal_px)),
+            new PriorEpipolarCost(k.Ray(c.uv_prev.x(), c.uv_prev.y()), k.Ray(c.uv_cur.x(), c.uv_cur.y()),
+                                  focal_px)),
         Weighted(new ceres::CauchyLoss(options.epipolar_loss_px), options.epipolar_weight), aa, t);
   }
 }

@@ -169,10 +169,9 @@ void LidarDepthEstimator::Project(const LidarScan& scan) {
     const Eigen::Vector3d p_velo(p.x, p.y, p.z);
     const Eigen::Vector3d p_cam = T_cam0_velo_ * p_velo;
     if (!(p_cam.z() > 0.0)) continue;
-    const double u = intrinsics_.fx * p_cam.x() / p_cam.z() + intrinsics_.cx;
-    const double v = intrinsics_.fy * p_cam.y() / p_cam.z() + intrinsics_.cy;
-    const long col = std::lround(u);
-    const long row = std::lround(v);
+    const Eigen::Vector2d uv = intrinsics_.Project(p_cam);
+    const long col = std::lround(uv.x());
+    const long row = std::lround(uv.y());
     if (col < 0 || row < 0 || col >= width_ || row >= height_) continue;
     const std::int32_t pixel = static_cast<std::int32_t>(row * width_ + col);
     if (pixel_point_[pixel] >= 0) continue;
@@ -193,10 +192,6 @@ DepthEstimate LidarDepthEstimator::Estimate(float u, float v) const {
     }
   }
   return {};
-}
-
-Eigen::Vector3d LidarDepthEstimator::Ray(float u, float v) const {
-  return {(u - intrinsics_.cx) / intrinsics_.fx, (v - intrinsics_.cy) / intrinsics_.fy, 1.0};
 }
 
 std::vector<int> LidarDepthEstimator::PointsInBox(float u, float v, double width_px,
@@ -305,7 +300,7 @@ std::optional<double> LidarDepthEstimator::ObjectDepth(float u, float v) const {
   if (!IsWellShaped(a, b, c, options_.min_triangle_cross_norm)) return std::nullopt;
   const std::optional<Plane> plane = PlaneThrough(a, b, c);
   if (!plane) return std::nullopt;
-  const Eigen::Vector3d ray = Ray(u, v);
+  const Eigen::Vector3d ray = intrinsics_.Ray(u, v);
   const double n_dot_ray = plane->normal.dot(ray);
   if (std::abs(n_dot_ray) < options_.min_ray_plane_cos * ray.norm()) return std::nullopt;
   // Point on the ray: t * ray with ray.z = 1, so t is the camera z (the depth).
@@ -339,7 +334,7 @@ std::optional<double> LidarDepthEstimator::GroundDepth(float u, float v) const {
     plane = ground_plane_cam_;
     plane.offset -= heights[heights.size() / 2];
   }
-  const Eigen::Vector3d ray = Ray(u, v);
+  const Eigen::Vector3d ray = intrinsics_.Ray(u, v);
   const double n_dot_ray = plane.normal.dot(ray);
   if (std::abs(n_dot_ray) < 1e-9) return std::nullopt;
   const double depth_m = -plane.offset / n_dot_ray;

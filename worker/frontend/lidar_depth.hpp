@@ -136,7 +136,6 @@ class LidarDepthEstimator {
   std::optional<double> ObjectDepth(float u, float v) const;
   std::optional<double> GroundDepth(float u, float v) const;
   bool PassesDepthChecks(double depth_m, const std::vector<int>& points) const;
-  Eigen::Vector3d Ray(float u, float v) const;  // (x/z, y/z, 1) of the pixel
 
   DepthOptions options_;
   Eigen::Isometry3d T_cam0_velo_;

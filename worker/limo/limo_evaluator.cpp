@@ -61,7 +61,7 @@ std::string LimoEvaluator::pipeline_hash() const {
   return std::string(kPipelineVersion) + "-" +
          Fnv1aHex(FrontendOptionsFingerprint(options_.frontend) + "|" +
                    BackendOptionsFingerprint(options_.backend) + "|" +
-                   (options_.output == PoseOutput::kOnline ? "online" : "refined"));
+                   std::string(NameOf(kPoseOutputNames, options_.output)));
 }
 
 EvaluationResult LimoEvaluator::Evaluate(const EvaluationRequest& request,
@@ -125,7 +125,7 @@ LimoEvaluation LimoEvaluator::EvaluateOrThrow(const EvaluationRequest& request,
   evaluation.poses = backend.poses(options_.output);
   if (backend.status != BackendStatus::kOk) {
     result.status = EvaluationStatus::kFailed;
-    result.message = ToString(backend.status) + ": " + backend.message;
+    result.message = std::string(ToString(backend.status)) + ": " + backend.message;
     spdlog::info("limo {}: {}", request.sequence, result.message);
     return evaluation;
   }
