@@ -4,7 +4,7 @@
 #include <cmath>
 #include <string>
 
-#include <Eigen/SVD>
+#include <Eigen/Geometry>
 
 namespace galimo {
 namespace {
@@ -119,30 +119,20 @@ KittiErrors Summarise(const SegmentSums& sums, int frames) {
   return errors;
 }
 
-// Umeyama (1991) as evo does it (ga-and-metrics.md B.3): cross-covariance of the centred positions,
-// SVD U D V^T, S = diag(1, 1, -1) when det(U) det(V) < 0, R = U S V^T, c = trace(D S) / var(x),
-// t = mean(y) - c R mean(x). x = estimate, y = ground truth.
+// Umeyama (1991) as evo does it (docs/design.md, "Metrics"), by Eigen::umeyama: cross-covariance
+// of the centred positions, SVD U D V^T, S = diag(1, 1, -1) when det(U) det(V) < 0, R = U S V^T,
+// c = trace(D S) / var(x), t = mean(y) - c R mean(x). x = estimate, y = ground truth. Eigen does
+// not report the degenerate Sim(3) case (every estimated position equal, var(x) = 0): we do.
 StatusOr<PositionAlignment> Umeyama(const Eigen::Matrix3Xd& x, const Eigen::Matrix3Xd& y,
                                     bool with_scale) {
-  const double n = static_cast<double>(x.cols());
-  const Eigen::Vector3d mean_x = x.rowwise().mean();
-  const Eigen::Vector3d mean_y = y.rowwise().mean();
-  const Eigen::Matrix3Xd x_centred = x.colwise() - mean_x;
-  const Eigen::Matrix3Xd y_centred = y.colwise() - mean_y;
-  const Eigen::Matrix3d sigma = y_centred * x_centred.transpose() / n;
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(sigma, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Vector3d s = Eigen::Vector3d::Ones();
-  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0.0) s(2) = -1.0;
-  PositionAlignment alignment;
-  alignment.R_gt_est = svd.matrixU() * s.asDiagonal() * svd.matrixV().transpose();
-  if (with_scale) {
-    const double variance_x = x_centred.squaredNorm() / n;
-    if (!(variance_x > 0.0)) {
-      return Status::Error("Sim(3) alignment: the estimate's positions are all equal");
-    }
-    alignment.scale = svd.singularValues().dot(s) / variance_x;
+  if (with_scale && !((x.colwise() - x.rowwise().mean()).squaredNorm() > 0.0)) {
+    return Status::Error("Sim(3) alignment: the estimate's positions are all equal");
   }
-  alignment.t_gt_est = mean_y - alignment.scale * alignment.R_gt_est * mean_x;
+  const Eigen::Matrix4d T_gt_est = Eigen::umeyama(x, y, with_scale);
+  PositionAlignment alignment;
+  alignment.scale = with_scale ? T_gt_est.topLeftCorner<3, 3>().col(0).norm() : 1.0;
+  alignment.R_gt_est = T_gt_est.topLeftCorner<3, 3>() / alignment.scale;
+  alignment.t_gt_est = T_gt_est.topRightCorner<3, 1>();
   return alignment;
 }
 

@@ -130,11 +130,11 @@ TEST(GroundPlane, RansacFindsTheGroundAndIsSeeded) {
   for (const LidarPoint& p : GroundScan()) points.emplace_back(p.x, p.y, p.z);
   const std::optional<Plane> plane = EstimateGroundPlane(points, DepthOptions{}, 1);
   ASSERT_TRUE(plane.has_value());
-  EXPECT_NEAR(plane->normal.z(), 1.0, 1e-6);
-  EXPECT_NEAR(plane->offset, 1.73, 1e-4);
+  EXPECT_NEAR(plane->normal().z(), 1.0, 1e-6);
+  EXPECT_NEAR(plane->offset(), 1.73, 1e-4);
   const std::optional<Plane> again = EstimateGroundPlane(points, DepthOptions{}, 1);
-  EXPECT_EQ(plane->offset, again->offset);
-  EXPECT_EQ(plane->normal, again->normal);
+  EXPECT_EQ(plane->offset(), again->offset());
+  EXPECT_EQ(plane->coeffs(), again->coeffs());
 }
 
 TEST(LidarDepth, FarGroundFallsBackToTheGroundPlane) {

@@ -35,10 +35,7 @@ Plane FitPlane(const std::vector<Eigen::Vector3d>& points, const std::vector<dou
     const double largest = std::max(solver.eigenvalues()(2), 1e-300);
     *flatness = std::sqrt(std::max(solver.eigenvalues()(1), 0.0) / largest);
   }
-  Plane plane;
-  plane.normal = solver.eigenvectors().col(0).normalized();
-  plane.offset = -plane.normal.dot(centroid);
-  return plane;
+  return Plane(solver.eigenvectors().col(0).normalized(), centroid);  // offset -n . centroid
 }
 
 // Plane through three points, empty when they are (nearly) collinear.
@@ -47,10 +44,7 @@ std::optional<Plane> PlaneThrough(const Eigen::Vector3d& a, const Eigen::Vector3
   const Eigen::Vector3d n = (b - a).cross(c - a);
   const double norm = n.norm();
   if (!(norm > 1e-12)) return std::nullopt;
-  Plane plane;
-  plane.normal = n / norm;
-  plane.offset = -plane.normal.dot(a);
-  return plane;
+  return Plane(Eigen::Vector3d(n / norm), a);
 }
 
 // Least-squares plane of the points within `threshold` of `plane`, from running sums (no copy).
@@ -59,7 +53,7 @@ Plane FitInliers(const std::vector<Eigen::Vector3d>& points, const Plane& plane,
   Eigen::Matrix3d sum_outer = Eigen::Matrix3d::Zero();
   double n = 0;
   for (const Eigen::Vector3d& p : points) {
-    if (std::abs(plane.Distance(p)) > threshold) continue;
+    if (std::abs(plane.signedDistance(p)) > threshold) continue;
     sum += p;
     sum_outer += p * p.transpose();
     n += 1;
@@ -67,15 +61,12 @@ Plane FitInliers(const std::vector<Eigen::Vector3d>& points, const Plane& plane,
   const Eigen::Vector3d centroid = sum / n;
   const Eigen::Matrix3d scatter = sum_outer / n - centroid * centroid.transpose();
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(scatter);
-  Plane fitted;
-  fitted.normal = solver.eigenvectors().col(0).normalized();
-  fitted.offset = -fitted.normal.dot(centroid);
-  return fitted;
+  return Plane(solver.eigenvectors().col(0).normalized(), centroid);
 }
 
 int CountInliers(const std::vector<Eigen::Vector3d>& points, const Plane& plane, double threshold) {
   int count = 0;
-  for (const Eigen::Vector3d& p : points) count += std::abs(plane.Distance(p)) <= threshold;
+  for (const Eigen::Vector3d& p : points) count += std::abs(plane.signedDistance(p)) <= threshold;
   return count;
 }
 
@@ -113,7 +104,7 @@ std::optional<Plane> FitGroundPlaneRansac(const std::vector<Eigen::Vector3d>& ba
     const std::uint64_t k = rng.UniformIndex(band.size());
     if (i == j || j == k || i == k) continue;
     const std::optional<Plane> plane = PlaneThrough(band[i], band[j], band[k]);
-    if (!plane || std::abs(plane->normal.z()) < min_normal_z) continue;
+    if (!plane || std::abs(plane->normal().z()) < min_normal_z) continue;
     const int count = CountInliers(band, *plane, options.ground_ransac_threshold_m);
     if (count <= best_count) continue;
     best = plane;
@@ -124,8 +115,8 @@ std::optional<Plane> FitGroundPlaneRansac(const std::vector<Eigen::Vector3d>& ba
   if (!best) return std::nullopt;
   // Least-squares refinement on the inliers (the original's ransac_plane_use_refinement).
   Plane refined = FitInliers(band, *best, options.ground_ransac_threshold_m);
-  if (refined.normal.z() < 0) refined = {-refined.normal, -refined.offset};
-  if (refined.normal.z() < min_normal_z) return best;
+  if (refined.normal().z() < 0) refined = Plane(-refined.normal(), -refined.offset());
+  if (refined.normal().z() < min_normal_z) return best;
   return refined;
 }
 
@@ -153,9 +144,9 @@ void LidarDepthEstimator::SetScan(const LidarScan& scan) {
   ground_plane_velo_ = FitGroundPlaneRansac(band_velo_, options_, options_.ground_ransac_seed);
   if (ground_plane_velo_) {
     // n_velo . R^T (p_cam - t) + d = (R n_velo) . p_cam - (R n_velo) . t + d.
-    ground_plane_cam_.normal = T_cam0_velo_.linear() * ground_plane_velo_->normal;
-    ground_plane_cam_.offset =
-        ground_plane_velo_->offset - ground_plane_cam_.normal.dot(T_cam0_velo_.translation());
+    const Eigen::Vector3d normal_cam = T_cam0_velo_.linear() * ground_plane_velo_->normal();
+    ground_plane_cam_ = Plane(normal_cam, ground_plane_velo_->offset() -
+                                              normal_cam.dot(T_cam0_velo_.translation()));
   }
 }
 
@@ -301,10 +292,10 @@ std::optional<double> LidarDepthEstimator::ObjectDepth(float u, float v) const {
   const std::optional<Plane> plane = PlaneThrough(a, b, c);
   if (!plane) return std::nullopt;
   const Eigen::Vector3d ray = intrinsics_.Ray(u, v);
-  const double n_dot_ray = plane->normal.dot(ray);
+  const double n_dot_ray = plane->normal().dot(ray);
   if (std::abs(n_dot_ray) < options_.min_ray_plane_cos * ray.norm()) return std::nullopt;
   // Point on the ray: t * ray with ray.z = 1, so t is the camera z (the depth).
-  const double depth_m = -plane->offset / n_dot_ray;
+  const double depth_m = -plane->offset() / n_dot_ray;
   if (!PassesDepthChecks(depth_m, foreground)) return std::nullopt;
   return depth_m;
 }
@@ -317,7 +308,7 @@ std::optional<double> LidarDepthEstimator::GroundDepth(float u, float v) const {
   std::vector<Eigen::Vector3d> points;
   std::vector<double> weights;
   for (const int i : box) {
-    const double distance = std::abs(ground_plane_velo_->Distance(points_velo_[i]));
+    const double distance = std::abs(ground_plane_velo_->signedDistance(points_velo_[i]));
     if (distance > options_.ground_neighbour_distance_m) return std::nullopt;
     points.push_back(points_cam_[i]);
     weights.push_back(1.0 / std::max(distance, 1e-3));
@@ -329,15 +320,15 @@ std::optional<double> LidarDepthEstimator::GroundDepth(float u, float v) const {
   Plane plane = FitPlane(points, weights, &flatness);
   if (flatness < 0.1) {
     std::vector<double> heights;
-    for (const Eigen::Vector3d& p : points) heights.push_back(ground_plane_cam_.Distance(p));
+    for (const Eigen::Vector3d& p : points) heights.push_back(ground_plane_cam_.signedDistance(p));
     std::nth_element(heights.begin(), heights.begin() + heights.size() / 2, heights.end());
     plane = ground_plane_cam_;
-    plane.offset -= heights[heights.size() / 2];
+    plane.offset() -= heights[heights.size() / 2];
   }
   const Eigen::Vector3d ray = intrinsics_.Ray(u, v);
-  const double n_dot_ray = plane.normal.dot(ray);
+  const double n_dot_ray = plane.normal().dot(ray);
   if (std::abs(n_dot_ray) < 1e-9) return std::nullopt;
-  const double depth_m = -plane.offset / n_dot_ray;
+  const double depth_m = -plane.offset() / n_dot_ray;
   if (!PassesDepthChecks(depth_m, box)) return std::nullopt;
   return depth_m;
 }

@@ -90,12 +90,8 @@ struct DepthOptions {
   bool IsValid(std::string* why) const { return options::Validate(*this, why); }
 };
 
-// A plane n . p + d = 0 with |n| = 1.
-struct Plane {
-  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
-  double offset = 0.0;
-  double Distance(const Eigen::Vector3d& p) const { return normal.dot(p) + offset; }
-};
+// A plane n . p + d = 0 with |n| = 1 (normal(), offset(), signedDistance(p)).
+using Plane = Eigen::Hyperplane<double, 3>;
 
 // RANSAC ground plane in the LIDAR frame over every point in the z band, seeded by `seed`.
 // Empty when fewer than 3 band points or no sample meets the tilt limit.
@@ -148,7 +144,7 @@ class LidarDepthEstimator {
   std::vector<std::int32_t> point_pixel_;     // pixel of each projected point (to reset the table)
   std::vector<Eigen::Vector3d> band_velo_;    // scan points in the ground z band
   std::optional<Plane> ground_plane_velo_;
-  Plane ground_plane_cam_;  // the same plane in the camera-0 frame (valid with ground_plane_velo_)
+  Plane ground_plane_cam_{Eigen::Vector3d::UnitZ(), 0.0};  // the same plane in the camera-0 frame (valid with ground_plane_velo_)
 };
 
 }  // namespace galimo
