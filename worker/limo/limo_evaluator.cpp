@@ -17,7 +17,7 @@ namespace galimo {
 namespace {
 
 // Bump when a change of the backend code changes its poses.
-constexpr const char* kPipelineVersion = "limo-v1";
+constexpr const char* kPipelineVersion = "limo-v2";
 
 double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
