@@ -10,7 +10,6 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <arpa/inet.h>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -19,8 +18,6 @@
 #include <iostream>
 #include <map>
 #include <sstream>
-#include <netinet/in.h>
-#include <sys/socket.h>
 #include <thread>
 
 #include <CLI/CLI.hpp>
@@ -32,6 +29,7 @@
 #include "cli/control_client.hpp"
 #include "cli/commands.hpp"
 #include "coordinator/service/state_store.hpp"
+#include "proto/endpoint_file.hpp"
 #include "worker/service/analytic_evaluator.hpp"
 #include "worker/service/worker_service.hpp"
 
@@ -51,18 +49,6 @@ struct BenchOptions {
   int scaling_generations = 4;
   bool json = false;
 };
-
-int FreePort() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  ::bind(fd, reinterpret_cast<sockaddr*>(&address), sizeof address);
-  socklen_t length = sizeof address;
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&address), &length);
-  ::close(fd);
-  return ntohs(address.sin_port);
-}
 
 std::string VirtualDataset(int sequences) {
   std::string spec = "bench=virtual:";
@@ -86,8 +72,6 @@ class BenchCluster {
     dir_ = std::filesystem::temp_directory_path() / ("galimo-bench-" + std::to_string(::getpid()));
     std::filesystem::remove_all(dir_);
     std::filesystem::create_directories(dir_);
-    worker_endpoint_ = "tcp://127.0.0.1:" + std::to_string(FreePort());
-    control_ = "tcp://127.0.0.1:" + std::to_string(FreePort());
     StartCoordinator();
     const std::string dataset = VirtualDataset(sequences);
     for (int i = 0; i < workers; ++i) {
@@ -158,15 +142,27 @@ class BenchCluster {
   void StartCoordinator() {
     const std::string state = (dir_ / "state").string();
     const std::string log = (dir_ / "coordinator.log").string();
+    const std::string endpoint_file = (dir_ / "endpoints").string();
     pid_ = ::fork();
     if (pid_ == 0) {
       std::FILE* out = std::fopen(log.c_str(), "w");
       ::dup2(fileno(out), 1);
       ::dup2(fileno(out), 2);
       ::setenv("SPDLOG_LEVEL", "warn", 1);
-      ::execl("/proc/self/exe", "galimo", "coordinator", "--listen", worker_endpoint_.c_str(),
-              "--control", control_.c_str(), "--state-dir", state.c_str(), nullptr);
+      ::execl("/proc/self/exe", "galimo", "coordinator", "--listen", "tcp://127.0.0.1:*",
+              "--control", "tcp://127.0.0.1:*", "--endpoint-file", endpoint_file.c_str(),
+              "--state-dir", state.c_str(), nullptr);
       std::_Exit(127);
+    }
+    // The ports the OS chose, from the coordinator's endpoint file.
+    for (int i = 0; i < 400 && worker_endpoint_.empty(); ++i) {
+      const StatusOr<wire::CoordinatorEndpoints> published = wire::ReadEndpointFile(endpoint_file);
+      if (published.ok() && published->pid == pid_) {
+        worker_endpoint_ = published->worker;
+        control_ = published->control;
+      } else {
+        std::this_thread::sleep_for(std::chrono::milliseconds(25));
+      }
     }
   }
 

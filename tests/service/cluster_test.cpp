@@ -1,11 +1,13 @@
 // End-to-end tests of the service: real `galimo coordinator` and `galimo worker` processes on
-// 127.0.0.1 (free ports), the analytic evaluator, short heartbeats (200 ms, dead after 600 ms).
+// 127.0.0.1 (ports the OS chooses, published in the coordinator's endpoint file), the analytic
+// evaluator, short heartbeats (200 ms, dead after 600 ms).
 
 #include <gtest/gtest.h>
 #include <zmq.hpp>
 #include <zmq_addon.hpp>
 
 #include "common/random.hpp"
+#include "proto/endpoint_file.hpp"
 #include "proto/wire.hpp"
 #include "tests/service/service_test_util.hpp"
 
@@ -18,9 +20,7 @@ class Cluster {
  public:
   explicit Cluster(const std::string& name)
       : dir_(std::filesystem::temp_directory_path() /
-             ("galimo-cluster-" + name + "-" + std::to_string(::getpid()))),
-        workers_(Endpoint(FreePort())),
-        control_(Endpoint(FreePort())) {
+             ("galimo-cluster-" + name + "-" + std::to_string(::getpid()))) {
     std::filesystem::remove_all(dir_);
     std::filesystem::create_directories(dir_);
   }
@@ -33,11 +33,27 @@ class Cluster {
     std::filesystem::remove_all(dir_);
   }
 
+  // The first start binds ports the OS chooses and reads them from the endpoint file; a restart
+  // binds the same ones again, as a restarted coordinator does.
   pid_t StartCoordinator() {
-    coordinator_ = Start({GALIMO_BINARY, "coordinator", "--listen", workers_, "--control", control_,
+    const std::string endpoint_file = (dir_ / "endpoints").string();
+    const bool first = workers_.empty();
+    coordinator_ = Start({GALIMO_BINARY, "coordinator", "--listen",
+                          first ? "tcp://127.0.0.1:*" : workers_, "--control",
+                          first ? "tcp://127.0.0.1:*" : control_, "--endpoint-file", endpoint_file,
                           "--state-dir", (dir_ / "state").string(), "--heartbeat-ms",
                           std::to_string(kHeartbeatMs)},
                          "coordinator");
+    const pid_t pid = coordinator_;
+    EXPECT_TRUE(WaitFor(
+        [&] {
+          const StatusOr<wire::CoordinatorEndpoints> published = wire::ReadEndpointFile(endpoint_file);
+          if (!published.ok() || published->pid != pid) return false;
+          workers_ = published->worker;
+          control_ = published->control;
+          return true;
+        },
+        10000));
     EXPECT_TRUE(WaitFor([this] { return Status(control_, "").contains("jobs"); }, 10000));
     return coordinator_;
   }
@@ -313,7 +329,8 @@ TEST(Cluster, ResumeRunsMoreGenerationsAndForksFromACheckpoint) {
 
 TEST(Cluster, NoCoordinatorMeansAClearErrorAfterTheTimeout) {
   const std::string log = (std::filesystem::temp_directory_path() / ("galimo-nocoord-" + std::to_string(::getpid()))).string();
-  const pid_t status = Spawn({GALIMO_BINARY, "status", "--control", Endpoint(FreePort())}, log);
+  const SilentListener nobody;
+  const pid_t status = Spawn({GALIMO_BINARY, "status", "--control", nobody.endpoint()}, log);
   EXPECT_EQ(WaitExit(status, 15000), 1);
   EXPECT_NE(ReadText(log).find("no coordinator answered"), std::string::npos);
   std::filesystem::remove(log);

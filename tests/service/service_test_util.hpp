@@ -1,5 +1,5 @@
 #pragma once
-// Helpers of the service tests: free ports, child processes, control calls, the reference run.
+// Helpers of the service tests: child processes, control calls, the reference run.
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -30,21 +30,29 @@ namespace galimo::testing {
 
 using nlohmann::json;
 
-inline int FreePort() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  address.sin_port = 0;
-  ::bind(fd, reinterpret_cast<sockaddr*>(&address), sizeof address);
-  socklen_t length = sizeof address;
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&address), &length);
-  const int port = ntohs(address.sin_port);
-  ::close(fd);
-  return port;
-}
+// A TCP listener on 127.0.0.1 that never accepts: a peer that connects to it is never answered
+// (the kernel completes the handshake, nobody speaks ZMTP). Closed with the object.
+class SilentListener {
+ public:
+  SilentListener() : fd_(::socket(AF_INET, SOCK_STREAM, 0)) {
+    sockaddr_in address{};
+    address.sin_family = AF_INET;
+    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ::bind(fd_, reinterpret_cast<sockaddr*>(&address), sizeof address);
+    ::listen(fd_, 16);
+    socklen_t length = sizeof address;
+    ::getsockname(fd_, reinterpret_cast<sockaddr*>(&address), &length);
+    endpoint_ = "tcp://127.0.0.1:" + std::to_string(ntohs(address.sin_port));
+  }
+  ~SilentListener() { ::close(fd_); }
+  SilentListener(const SilentListener&) = delete;
+  SilentListener& operator=(const SilentListener&) = delete;
+  const std::string& endpoint() const { return endpoint_; }
 
-inline std::string Endpoint(int port) { return "tcp://127.0.0.1:" + std::to_string(port); }
+ private:
+  int fd_;
+  std::string endpoint_;
+};
 
 inline pid_t Spawn(const std::vector<std::string>& args, const std::string& log_path) {
   const pid_t pid = ::fork();

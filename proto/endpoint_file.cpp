@@ -1,0 +1,78 @@
+#include "proto/endpoint_file.hpp"
+
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <system_error>
+
+namespace galimo::wire {
+namespace {
+
+Status FileError(const std::filesystem::path& file, const std::string& what) {
+  return Status::Error(file.string() + ": " + what);
+}
+
+}  // namespace
+
+Status WriteEndpointFile(const std::filesystem::path& file, const CoordinatorEndpoints& endpoints) {
+  std::ostringstream text;
+  text << "# galimo coordinator endpoints (rewritten at every start)\n"
+       << "worker=" << endpoints.worker << "\ncontrol=" << endpoints.control << '\n';
+  if (!endpoints.public_key.empty()) text << "public_key=" << endpoints.public_key << '\n';
+  text << "host=" << endpoints.host << "\npid=" << endpoints.pid << '\n';
+  std::error_code error;
+  if (file.has_parent_path()) std::filesystem::create_directories(file.parent_path(), error);
+  const std::filesystem::path temporary = file.string() + ".tmp." + std::to_string(::getpid());
+  {
+    std::ofstream out(temporary, std::ios::trunc);
+    out << text.str();
+    out.flush();
+    if (!out) return FileError(temporary, std::string("cannot write: ") + std::strerror(errno));
+  }
+  std::filesystem::rename(temporary, file, error);
+  if (error) {
+    std::filesystem::remove(temporary, error);
+    return FileError(file, "cannot replace: " + error.message());
+  }
+  return Status::Ok();
+}
+
+StatusOr<CoordinatorEndpoints> ReadEndpointFile(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  if (!in) {
+    return FileError(file, std::string("cannot read the coordinator's endpoint file (") +
+                               std::strerror(errno) + "): is the coordinator running?");
+  }
+  CoordinatorEndpoints endpoints;
+  std::string line;
+  for (int number = 1; std::getline(in, line); ++number) {
+    if (line.empty() || line[0] == '#') continue;
+    const std::size_t eq = line.find('=');
+    const std::string where = "line " + std::to_string(number) + ": ";
+    if (eq == std::string::npos) return FileError(file, where + "expected key=value");
+    const std::string key = line.substr(0, eq), value = line.substr(eq + 1);
+    if (key == "worker") endpoints.worker = value;
+    else if (key == "control") endpoints.control = value;
+    else if (key == "public_key") endpoints.public_key = value;
+    else if (key == "host") endpoints.host = value;
+    else if (key == "pid") endpoints.pid = std::atoll(value.c_str());
+    else return FileError(file, where + "unknown key '" + key + "'");
+  }
+  if (endpoints.worker.empty() || endpoints.control.empty()) {
+    return FileError(file, "names no worker= or no control= endpoint (half written?)");
+  }
+  return endpoints;
+}
+
+std::string AdvertisedEndpoint(const std::string& bound, const std::string& host) {
+  for (const char* wildcard : {"tcp://0.0.0.0:", "tcp://*:"}) {
+    const std::string prefix = wildcard;
+    if (bound.rfind(prefix, 0) == 0) return "tcp://" + host + ":" + bound.substr(prefix.size());
+  }
+  return bound;
+}
+
+}  // namespace galimo::wire
