@@ -46,26 +46,37 @@ double ThreadCpuSeconds() {
   return t.tv_sec + 1e-9 * t.tv_nsec;
 }
 
-int RunBench(const BenchOptions& opt) {
-  if (opt.dataset.empty() || opt.sequence.empty()) {
-    return Fail("bench backend", "give --dataset and --sequence (e.g. one made by galimo synth)",
-                kExitUsage);
-  }
+double Median(std::vector<double> values) {
+  std::sort(values.begin(), values.end());
+  return values[values.size() / 2];
+}
+
+// The medians of `opt.runs` evaluations of a cached sequence, after a first one as a fresh worker
+// does it (cache load + backend + metrics).
+struct BackendTimes {
+  int frames = 0;
+  EvaluationResult first;
+  double first_evaluation_s = 0.0;
+  double backend_s = 0.0;     // wall
+  double cpu_s = 0.0;         // thread CPU of a whole evaluation
+  double evaluation_s = 0.0;  // wall of a whole evaluation
+};
+
+StatusOr<BackendTimes> MeasureBackend(const BenchOptions& opt) {
   StatusOr<KittiSequence> sequence = KittiSequence::Open(opt.dataset, opt.sequence);
-  if (!sequence.ok()) return Fail("bench backend", sequence.message());
+  if (!sequence.ok()) return sequence.status();
   // Make sure the cache exists, so the evaluations below measure a cached sequence.
   StatusOr<FrontendLoad> load = LoadOrBuildFrontend(*sequence, FrontendOptions{}, opt.cache_dir);
-  if (!load.ok()) return Fail("bench backend", load.message());
-  const int frames = static_cast<int>(load->tracks.frames.size());
-
-  // One evaluation as a fresh worker does it: cache load + backend + metrics.
+  if (!load.ok()) return load.status();
+  BackendTimes times;
+  times.frames = static_cast<int>(load->tracks.frames.size());
   LimoEvaluatorOptions evaluator_options;
   evaluator_options.cache_dir = opt.cache_dir;
   LimoEvaluator evaluator(evaluator_options);
   const EvaluationRequest request{"", opt.dataset, opt.sequence, LimoParams{}};
   auto start = std::chrono::steady_clock::now();
-  const LimoEvaluation first = evaluator.EvaluateDetailed(request, {});
-  const double first_evaluation_s = Seconds(start);
+  times.first = evaluator.EvaluateDetailed(request, {}).result;
+  times.first_evaluation_s = Seconds(start);
   std::vector<double> evaluation_s, backend_s, cpu_s;
   for (int run = 0; run < opt.runs; ++run) {  // later tasks on the same sequence (in memory)
     start = std::chrono::steady_clock::now();
@@ -75,53 +86,72 @@ int RunBench(const BenchOptions& opt) {
     evaluation_s.push_back(Seconds(start));
     backend_s.push_back(e.result.backend_s);
   }
-  std::sort(evaluation_s.begin(), evaluation_s.end());
-  std::sort(backend_s.begin(), backend_s.end());
-  std::sort(cpu_s.begin(), cpu_s.end());
-  const double median_cpu_s = cpu_s[cpu_s.size() / 2];
-  const double cpu_fps = frames / median_cpu_s;
-  const double median_backend_s = backend_s[backend_s.size() / 2];
-  const double median_evaluation_s = evaluation_s[evaluation_s.size() / 2];
-  const double fps = frames / median_backend_s;
+  times.backend_s = Median(backend_s);
+  times.cpu_s = Median(cpu_s);
+  times.evaluation_s = Median(evaluation_s);
+  return times;
+}
+
+nlohmann::json BenchJson(const BenchOptions& opt, const BackendTimes& t) {
+  const double cpu_fps = t.frames / t.cpu_s;
   // Projected from the CPU time per evaluation (one evaluation per core, 16 at a time).
   const double per_evaluation_s = kPaperFrames / cpu_fps;
-  const double projected_h = kPaperEvaluations * per_evaluation_s / kMachineCores / 3600.0;
-
   nlohmann::json out;
   out["sequence"] = opt.sequence;
-  out["frames"] = frames;
-  out["status"] = first.result.status == EvaluationStatus::kOk ? "ok" : "failed";
-  out["message"] = first.result.message;
-  out["t_err_pct"] = first.result.t_err_pct ? nlohmann::json(*first.result.t_err_pct) : nlohmann::json(nullptr);
+  out["frames"] = t.frames;
+  out["status"] = t.first.status == EvaluationStatus::kOk ? "ok" : "failed";
+  out["message"] = t.first.message;
+  out["t_err_pct"] = t.first.t_err_pct ? nlohmann::json(*t.first.t_err_pct) : nlohmann::json(nullptr);
   out["runs"] = opt.runs;
-  out["backend_s"] = median_backend_s;
-  out["backend_fps_wall"] = fps;
-  out["evaluation_cpu_s"] = median_cpu_s;
+  out["backend_s"] = t.backend_s;
+  out["backend_fps_wall"] = t.frames / t.backend_s;
+  out["evaluation_cpu_s"] = t.cpu_s;
   out["evaluation_fps_per_core"] = cpu_fps;
-  out["first_evaluation_s"] = first_evaluation_s;
-  out["evaluation_s"] = median_evaluation_s;
-  out["evaluation_s_per_271_frames"] = median_evaluation_s * 271.0 / frames;
+  out["first_evaluation_s"] = t.first_evaluation_s;
+  out["evaluation_s"] = t.evaluation_s;
+  out["evaluation_s_per_271_frames"] = t.evaluation_s * 271.0 / t.frames;
   out["peak_rss_mb"] = PeakRssMiB();
   out["paper_experiment_evaluations"] = kPaperEvaluations;
   out["paper_experiment_frames_per_evaluation"] = kPaperFrames;
   out["paper_experiment_cores"] = kMachineCores;
-  out["paper_experiment_projected_hours"] = projected_h;
+  out["paper_experiment_projected_hours"] =
+      kPaperEvaluations * per_evaluation_s / kMachineCores / 3600.0;
+  return out;
+}
+
+void PrintBench(const nlohmann::json& out) {
+  const std::string t_err =
+      out["t_err_pct"].is_null() ? "-" : std::to_string(out["t_err_pct"].get<double>());
+  std::printf("sequence %s, %d frames, stock parameters (%s, t_err %s %%)\n",
+              out["sequence"].get<std::string>().c_str(), out["frames"].get<int>(),
+              out["status"].get<std::string>().c_str(), t_err.c_str());
+  std::printf("backend             %.3f s wall (%.1f frames/s, median of %d)\n",
+              out["backend_s"].get<double>(), out["backend_fps_wall"].get<double>(),
+              out["runs"].get<int>());
+  std::printf("evaluation CPU      %.3f s  (%.1f frames/s per core: backend + metrics)\n",
+              out["evaluation_cpu_s"].get<double>(), out["evaluation_fps_per_core"].get<double>());
+  std::printf("evaluation          %.3f s  (%.3f s per 271 frames; first, with cache load: %.3f s)\n",
+              out["evaluation_s"].get<double>(), out["evaluation_s_per_271_frames"].get<double>(),
+              out["first_evaluation_s"].get<double>());
+  std::printf("peak RSS            %.1f MB\n", out["peak_rss_mb"].get<double>());
+  std::printf("paper experiment    %d evaluations x %d frames on %d cores: %.2f h projected\n",
+              kPaperEvaluations, kPaperFrames, kMachineCores,
+              out["paper_experiment_projected_hours"].get<double>());
+}
+
+int RunBench(const BenchOptions& opt) {
+  if (opt.dataset.empty() || opt.sequence.empty()) {
+    return Fail("bench backend", "give --dataset and --sequence (e.g. one made by galimo synth)",
+                kExitUsage);
+  }
+  const StatusOr<BackendTimes> times = MeasureBackend(opt);
+  if (!times.ok()) return Fail("bench backend", times.message());
+  const nlohmann::json out = BenchJson(opt, *times);
   if (opt.json) {
     PrintJson(out);
-    return kExitOk;
+  } else {
+    PrintBench(out);
   }
-  std::printf("sequence %s, %d frames, stock parameters (%s, t_err %s %%)\n", opt.sequence.c_str(),
-              frames, out["status"].get<std::string>().c_str(),
-              out["t_err_pct"].is_null() ? "-" : std::to_string(*first.result.t_err_pct).c_str());
-  std::printf("backend             %.3f s wall (%.1f frames/s, median of %d)\n", median_backend_s,
-              fps, opt.runs);
-  std::printf("evaluation CPU      %.3f s  (%.1f frames/s per core: backend + metrics)\n",
-              median_cpu_s, cpu_fps);
-  std::printf("evaluation          %.3f s  (%.3f s per 271 frames; first, with cache load: %.3f s)\n",
-              median_evaluation_s, median_evaluation_s * 271.0 / frames, first_evaluation_s);
-  std::printf("peak RSS            %.1f MB\n", PeakRssMiB());
-  std::printf("paper experiment    %d evaluations x %d frames on %d cores: %.2f h projected\n",
-              kPaperEvaluations, kPaperFrames, kMachineCores, projected_h);
   return kExitOk;
 }
 

@@ -267,29 +267,31 @@ CLI::App* AddCommand(CLI::App& app, const std::string& name, const std::string& 
   return cmd;
 }
 
-}  // namespace
-
-void AddControlCommands(CLI::App& app, int& exit_code) {
+void AddSubmitCommand(CLI::App& app, int& exit_code) {
   auto submit = std::make_shared<ControlOptions>();
   CLI::App* cmd = AddCommand(app, "submit", "Submit a job file (prints the job id); an invalid "
                                             "file is refused with every problem listed", submit);
   cmd->add_option("job_file", submit->file, "the job YAML (see configs/jobs/example.yaml)")->required();
   cmd->callback([submit, &exit_code] { exit_code = RunSubmit(*submit); });
+}
 
+void AddStatusCommand(CLI::App& app, int& exit_code) {
   auto status = std::make_shared<ControlOptions>();
-  cmd = AddCommand(app, "status", "Progress of one job or of all", status);
+  CLI::App* cmd = AddCommand(app, "status", "Progress of one job or of all", status);
   cmd->add_option("job", status->job, "job id (default: every job)");
   cmd->add_flag("--watch", status->watch, "redraw every --interval-s until the job ends");
   cmd->add_option("--interval-s", status->interval_s, "redraw period of --watch [s]")->capture_default_str();
-  cmd->footer("JSON of one job: job, name, state (queued|running|done|cancelled|failed), generation "
+  cmd->footer("JSON of one job: job, name, state (queued|running|done|cancelled), generation "
               "(completed), generations, phase, tasks {done, running, queued}, best_fitness, "
               "mean_fitness, workers, rate_tasks_per_s, eta_s, message. Without JOB: {jobs: [...], "
               "workers, service {tasks_dispatched, results_accepted, late_results, "
               "messages_dropped, latency_p50_ms, latency_p99_ms, uptime_s}}.");
   cmd->callback([status, &exit_code] { exit_code = RunStatus(*status); });
+}
 
+void AddResultsCommand(CLI::App& app, int& exit_code) {
   auto results = std::make_shared<ControlOptions>();
-  cmd = AddCommand(app, "results", "Best chromosome and parameters, best vs stock per sequence "
+  CLI::App* cmd = AddCommand(app, "results", "Best chromosome and parameters, best vs stock per sequence "
                                    "and on the holdout, per-generation history", results);
   cmd->add_option("job", results->job, "job id")->required();
   cmd->add_option("--export", results->export_dir,
@@ -299,18 +301,22 @@ void AddControlCommands(CLI::App& app, int& exit_code) {
               "holdout {best, stock}, history [{generation, best_fitness, mean_fitness, "
               "best_chromosome}], metric, fitness, sequences, holdout_sequences.");
   cmd->callback([results, &exit_code] { exit_code = RunResults(*results); });
+}
 
+void AddCancelCommand(CLI::App& app, int& exit_code) {
   auto cancel = std::make_shared<ControlOptions>();
-  cmd = AddCommand(app, "cancel", "Stop a running job (resume continues it)", cancel);
+  CLI::App* cmd = AddCommand(app, "cancel", "Stop a running job (resume continues it)", cancel);
   cmd->add_option("job", cancel->job, "job id")->required();
   cmd->callback([cancel, &exit_code] {
     wire::ControlRequest request;
     request.mutable_cancel()->set_job_id(cancel->job);
     exit_code = RunSimple("cancel", *cancel, request, "cancelled job");
   });
+}
 
+void AddResumeCommand(CLI::App& app, int& exit_code) {
   auto resume = std::make_shared<ControlOptions>();
-  cmd = AddCommand(app, "resume", "Continue a finished or cancelled job, or fork a new job from "
+  CLI::App* cmd = AddCommand(app, "resume", "Continue a finished or cancelled job, or fork a new job from "
                                   "a generation's checkpoint", resume);
   cmd->add_option("job", resume->job, "job id")->required();
   cmd->add_option("--generations", resume->generations,
@@ -325,13 +331,26 @@ void AddControlCommands(CLI::App& app, int& exit_code) {
     request.mutable_resume()->set_from_generation(std::max(0, resume->from_generation));
     exit_code = RunSimple("resume", *resume, request, "running job");
   });
+}
 
+void AddWorkersCommand(CLI::App& app, int& exit_code) {
   auto workers = std::make_shared<ControlOptions>();
-  cmd = AddCommand(app, "workers", "The workers connected to the coordinator", workers);
+  CLI::App* cmd = AddCommand(app, "workers", "The workers connected to the coordinator", workers);
   cmd->footer("JSON: {workers: [{id, evaluator, pipeline_hash, version, capacity, state, tasks, "
               "progress, tasks_done, last_seen_s, connected_s, datasets {NAME: {SEQ: "
               "{fingerprint, frames}}}}]}");
   cmd->callback([workers, &exit_code] { exit_code = RunWorkers(*workers); });
+}
+
+}  // namespace
+
+void AddControlCommands(CLI::App& app, int& exit_code) {
+  AddSubmitCommand(app, exit_code);
+  AddStatusCommand(app, exit_code);
+  AddResultsCommand(app, exit_code);
+  AddCancelCommand(app, exit_code);
+  AddResumeCommand(app, exit_code);
+  AddWorkersCommand(app, exit_code);
 }
 
 }  // namespace galimo::cli

@@ -2,7 +2,7 @@
 // The interface between a worker and whatever computes a fitness: one chromosome's decoded
 // parameters on one sequence in, the per-sequence errors out. Implementations:
 //   analytic  (worker/service/analytic_evaluator.hpp): closed-form, for testing the service;
-//   limo      (worker/backend/limo_evaluator.hpp): our LIMO pipeline on KITTI-format data.
+//   limo      (worker/limo/limo_evaluator.hpp): our LIMO pipeline on KITTI-format data.
 
 #include <functional>
 #include <memory>

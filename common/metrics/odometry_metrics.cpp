@@ -13,7 +13,7 @@ constexpr int kNumLengths = static_cast<int>(kKittiSegmentLengthsM.size());
 constexpr double kRadToDeg = 180.0 / M_PI;
 
 // Sums over the segments of each length, pooled over sequences (the devkit's final mean is
-// unweighted over all segments, ga-and-metrics.md B.1).
+// unweighted over all segments, docs/design.md, "Metrics").
 struct SegmentSums {
   std::array<int, kNumLengths> count{};
   std::array<double, kNumLengths> t_err_per_m{};    // sum of t_err / length
@@ -112,7 +112,7 @@ KittiErrors Summarise(const SegmentSums& sums, int frames) {
     t_sum += sums.t_err_per_m[k];
     r_sum += sums.r_err_rad_per_m[k];
   }
-  if (errors.segments > 0) {  // otherwise both stay empty: no 0/0 NaN (B.1 edge cases)
+  if (errors.segments > 0) {  // otherwise both stay empty: no 0/0 NaN (docs/design.md, "Metrics")
     errors.t_err_pct = 100.0 * t_sum / errors.segments;
     errors.r_err_deg_per_m = kRadToDeg * r_sum / errors.segments;
   }

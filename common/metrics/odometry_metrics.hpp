@@ -16,7 +16,8 @@
 
 namespace galimo {
 
-// The devkit's fixed parameters (ga-and-metrics.md B.1): segment lengths [m] and start step [frames].
+// The devkit's fixed parameters (docs/design.md, "Metrics"): segment lengths [m] and start step
+// [frames].
 inline constexpr std::array<double, 8> kKittiSegmentLengthsM = {100, 200, 300, 400,
                                                                 500, 600, 700, 800};
 inline constexpr int kKittiStepFrames = 10;
@@ -43,7 +44,7 @@ struct TrajectoryPair {
   const Trajectory& estimate;
 };
 
-// The KITTI devkit metric, exactly (ga-and-metrics.md B.1). Error if a pair has unequal counts
+// The KITTI devkit metric, exactly (docs/design.md, "Metrics"). Error if a pair has unequal counts
 // (the message names the sequence index and both counts) or a non-finite pose.
 // Segment selection reproduces the devkit bit for bit: GT-only path distances accumulated in
 // float, a start every 10 frames, last frame = first frame whose distance exceeds start + length
@@ -65,8 +66,8 @@ inline StatusOr<Alignment> ParseAlignment(std::string_view text) {
   return ParseEnum(kAlignmentNames, text, "alignment");
 }
 
-// p_gt ~ scale * R_gt_est * p_est + t_gt_est: the Umeyama alignment of the estimate's positions onto
-// the ground truth's (scale 1 for kSe3; identity for kNone). Same errors as ComputeApeRmse.
+// p_gt ~ scale * R_gt_est * p_est + t_gt_est: the Umeyama alignment of the estimate's positions
+// onto the ground truth's (scale 1 for kSe3; identity for kNone). Same errors as ComputeApeRmse.
 struct PositionAlignment {
   Eigen::Matrix3d R_gt_est = Eigen::Matrix3d::Identity();
   Eigen::Vector3d t_gt_est = Eigen::Vector3d::Zero();  // [m]
@@ -76,9 +77,9 @@ StatusOr<PositionAlignment> AlignPositions(const Trajectory& ground_truth,
                                            const Trajectory& estimate, Alignment alignment);
 
 // RMSE of the position errors after aligning the estimate onto the ground truth [m], as evo_ape
-// with -r trans_part (ga-and-metrics.md B.3): Umeyama est -> gt on positions, reflection-corrected.
-// Error on unequal or zero counts, non-finite poses, or (Sim(3)) an estimate whose positions are all
-// equal.
+// with -r trans_part (docs/design.md, "Metrics"): Umeyama est -> gt on positions,
+// reflection-corrected. Error on unequal or zero counts, non-finite poses, or (Sim(3)) an estimate
+// whose positions are all equal.
 StatusOr<double> ComputeApeRmse(const Trajectory& ground_truth, const Trajectory& estimate,
                                 Alignment alignment = Alignment::kSe3);
 

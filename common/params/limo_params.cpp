@@ -172,7 +172,7 @@ LimoParams Decode(const Chromosome& c, Decoding decoding) {
     return p;
   }
   // ga.py: genome[0:10], [11:22], [23:33], [34:44], [45:55]; bits 10, 22, 33, 44 unused
-  // (ga-and-metrics.md A.2).
+  // (docs/design.md, "The five parameters and the chromosome").
   p.outlier_rejection_quantile = std::min(c.BitsAsInt(0, 10) / 1000.0, 1.0);
   p.max_number_landmarks_near_bin = int(std::min<std::uint32_t>(c.BitsAsInt(11, 11), 999));
   p.max_number_landmarks_middle_bin = int(std::min<std::uint32_t>(c.BitsAsInt(23, 10), 999));

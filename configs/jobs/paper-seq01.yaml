@@ -1,10 +1,10 @@
 # The seed paper's single-sequence experiment on KITTI 01 (Table II): population 50, 50 generations,
 # linear ranking, uniform crossover, flip mutation 0.1, fitness 1 / mean error. Workers must offer
-# the real KITTI odometry root as dataset `kitti` (label images in sequences/01/labels_0 are optional;
-# without them shrubbery_weight has no effect):
+# the real KITTI odometry root as dataset `kitti` (label images in sequences/01/labels_0 are
+# optional; without them shrubbery_weight has no effect):
 #   galimo worker --coordinator tcp://HOST:5555 --dataset kitti=/data/kitti
-# The paper's code optimised SE(3)-aligned APE RMSE (ga-and-metrics.md A.4); set `metric: ape_rmse`
-# to reproduce that, or keep the KITTI devkit error the paper's text names.
+# The paper's code optimised SE(3)-aligned APE RMSE (docs/design.md, "Metrics"); set `metric:
+# ape_rmse` to reproduce that, or keep the KITTI devkit error the paper's text names.
 name: paper-seq01
 dataset: kitti
 sequences: ["01"]

@@ -62,7 +62,7 @@ std::vector<double> RankingProbabilities(std::span<const double> fitness,
   std::iota(order.begin(), order.end(), std::size_t{0});
   std::stable_sort(order.begin(), order.end(),
                    [&](std::size_t a, std::size_t b) { return fitness[a] < fitness[b]; });
-  // Linear ranking (ga-and-metrics.md E.3): p_i = (2 - SP + 2 (SP - 1) r_i / (N - 1)) / N.
+  // Linear ranking (docs/design.md, "GA"): p_i = (2 - SP + 2 (SP - 1) r_i / (N - 1)) / N.
   const double sp = selection_pressure;
   std::vector<double> probabilities(n);
   for (std::size_t rank = 0; rank < n; ++rank) {
@@ -120,7 +120,7 @@ void GaEngine::Complete(std::vector<Individual> evaluated) {
     next.insert(next.end(), evaluated.begin(), evaluated.end());
     population = std::move(next);
   } else {
-    // Steady state (ga-and-metrics.md A.3): each child, in order, replaces the current worst
+    // Steady state (docs/design.md, "GA"): each child, in order, replaces the current worst
     // member only when strictly better.
     for (Individual& child : evaluated) {
       const std::size_t worst = WorstIndex(population);

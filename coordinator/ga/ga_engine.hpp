@@ -27,7 +27,7 @@
 //     is odd the last pair's second child is dropped.
 //   steady_state, generation g > 0: 2 K children of K pairs, bred from the population as it was
 //     after generation g - 1. The first parent is drawn by ranking, its mate by ranking among the
-//     other members (the seed code's scheme, ga-and-metrics.md A.3); if the two parents have the
+//     other members (the seed code's scheme, docs/design.md, "GA"); if the two parents have the
 //     same chromosome both are replaced by random chromosomes (the seed's allow_random_parent).
 //     Crossover (crossover_rate, default 1 as in the seed) and mutation as above.
 //     After Tell, child by child in order, a child replaces the current worst member only when
@@ -178,8 +178,8 @@ class GaEngine {
   Rng rng_;
 };
 
-// Linear ranking probabilities (pure, exposed for tests): p_i = (2 - SP + 2 (SP - 1) r_i / (N - 1)) / N
-// with r_i = 0 for the worst; equal fitness is ranked by index (the lower index ranks lower).
+// Linear ranking probabilities (pure, exposed for tests): p_i = (2 - SP + 2 (SP - 1) r_i / (N - 1))
+// / N with r_i = 0 for the worst; equal fitness is ranked by index (the lower index ranks lower).
 std::vector<double> RankingProbabilities(std::span<const double> fitness, double selection_pressure);
 
 }  // namespace galimo

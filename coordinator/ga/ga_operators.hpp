@@ -25,7 +25,7 @@ std::size_t SampleIndexExcept(std::span<const double> weights, std::size_t exclu
 // 55 fair coins (the top 55 bits of one NextU64()).
 Chromosome RandomChromosome(Rng& rng);
 
-// Uniform crossover (mixing ratio 0.5, ga-and-metrics.md A.3): bit i of the first child comes
+// Uniform crossover (mixing ratio 0.5, docs/design.md, "GA"): bit i of the first child comes
 // from `a` or `b` by a fair coin, the second child takes the other parent's bit (complementary
 // children). One NextU64() draw.
 std::pair<Chromosome, Chromosome> UniformCrossover(const Chromosome& a, const Chromosome& b,

@@ -5,7 +5,7 @@
 // on one sequence, dispatches them (longest sequence first, jobs served round robin) to workers
 // that hold the job's pinned data, leases them, and advances a job once every task of its
 // generation has a committed final result. Protocol: proto/galimo.proto; design notes:
-// tuning-systems.md section 3 ("Majordomo-lite plus leases").
+// docs/design.md, "Protocol and the life of a task".
 
 #include <atomic>
 #include <cstdint>

@@ -1,10 +1,10 @@
 #pragma once
 // Fitness of one chromosome from its per-sequence errors (pure).
 //
-// The seed code's fitness is 1 / mean error over the fitness sequences (ga-and-metrics.md A.3:
-// `1/rmse_avg`, the mean taken per sequence as in E.1); the paper's Algorithm 1 describes the
-// mean of the inverse errors instead. Both are offered. A sequence whose evaluation failed (or
-// has no value for the job's metric) gives the chromosome fitness 0 (E.4).
+// The seed code's fitness is 1 / mean error over the fitness sequences (its `1/rmse_avg`, the mean
+// taken per sequence); the paper's Algorithm 1 describes the mean of the inverse errors instead.
+// Both are offered. A sequence whose evaluation failed (or has no value for the job's metric)
+// gives the chromosome fitness 0. See docs/design.md, "Fitness".
 
 #include <optional>
 #include <span>

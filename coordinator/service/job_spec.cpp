@@ -144,8 +144,8 @@ void ReadSeeds(Reader& r, const YAML::Node& ga, JobSpec& spec) {
   for (const std::string& text : seeds) {
     if (text == "stock") {
       if (spec.decoding != Decoding::kScaled) {
-        r.Problem("ga.seeds", "'stock' needs decoding: scaled (the reference decoding cannot "
-                              "represent the stock values)");
+        r.Problem("ga.seeds", "'stock' needs decoding: scaled (the stock chromosome comes from the "
+                              "scaled encoder; its bits mean other values under reference)");
       }
       spec.ga.seed_chromosomes.push_back(StockChromosome());
       continue;

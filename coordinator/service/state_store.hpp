@@ -29,7 +29,7 @@ struct JobRow {
   std::int64_t id = 0;
   std::string name;
   std::string yaml;              // the submitted text, verbatim
-  std::string state = "queued";  // queued | running | done | cancelled | failed
+  std::string state = "queued";  // queued | running | done | cancelled
   std::string dataset;
   std::string metric;
   std::string fitness;
@@ -41,7 +41,7 @@ struct JobRow {
   std::int64_t cache_hits = 0;   // as of the last generation checkpoint
   std::int64_t retried = 0;
   double created_unix_s = 0.0;
-  std::string message;           // why it failed, if it did
+  std::string message;           // a note on the job's state for `status` ("" when none)
 };
 
 struct GenerationRow {

@@ -38,7 +38,7 @@ Eigen::Isometry3d SomeRigidTransform() {
   return T;
 }
 
-// Segment counts of ga-and-metrics.md B.4 / the fixture README (GT vs GT, devkit rules).
+// Segment counts of docs/design.md, "Segment counts" / the fixture README (GT vs GT, devkit rules).
 struct ReadmeRow {
   const char* sequence;
   int frames;

@@ -348,7 +348,7 @@ TEST(SteadyState, EvaluationCountIsPopulationPlusTwoKPerIteration) {
   GaOptions options = SteadyOptions();
   GaEngine engine(options);
   EXPECT_EQ(RunToEnd(&engine, Target), 20 + 11 * 2 * 5);
-  // The seed's configuration: 50 + 50 x 5 x 2 = 550 (ga-and-metrics.md A.3), with G = 51.
+  // The seed's configuration: 50 + 50 x 5 x 2 = 550 (docs/design.md, "GA"), with G = 51.
   options.population = 50;
   options.generations = 51;
   GaEngine seed_like(options);

@@ -1,7 +1,8 @@
 // The backend driver: per frame prior -> keyframe decision -> landmark creation -> (timed) window
-// solve -> output (limo-original.md 1.5-1.6, with the choices of limo-decisions.md).
+// solve -> output (docs/design.md, "The pipeline, stage by stage").
 //
-// Where the notes are silent or we deviate on purpose (each is also commented at its code):
+// Where the original is silent or we deviate on purpose (docs/design.md, "The pipeline, stage by
+// stage") (each is also commented at its code):
 //  - Everything lives in camera-0 coordinates; the ground plane is n . p_cam + d with n up (-y),
 //    d starting at the KITTI camera height 1.65 m, and a new KF inherits the newest KF's plane.
 //  - Prior: the paper's estimator between consecutive frames (not vs the last KF); RANSAC PnP
@@ -16,7 +17,8 @@
 //    KF path; the [-20, 100] m window applies to the height (-y) in the newest KF.
 //  - Stop rule: Ceres function tolerance 1e-4 and iteration caps, no wall-clock limit.
 //  - A frame with no track in common with the last KF is not "standstill" (it may become a KF).
-//  - Divergence: a non-finite pose, a motion above 80 m/s, or 30 constant-velocity priors in a row.
+//  - Divergence: a non-finite pose, a motion above 80 m/s, or more than 30 constant-velocity
+//    priors in a row.
 
 #include "worker/backend/backend.hpp"
 
@@ -109,7 +111,7 @@ class BackendRun {
   }
 
  private:
-  // One frame: the algorithm of limo-original.md 1.6 "Per frame".
+  // One frame: the algorithm of docs/design.md, "Keyframes and the window".
   void ProcessFrame(int k) {
     const MotionPriorResult prior = EstimatePrior(k);
     ++result_.prior_kinds[static_cast<int>(prior.kind)];
@@ -129,7 +131,8 @@ class BackendRun {
 
   MotionPriorResult EstimatePrior(int k) const {
     std::vector<PriorCorrespondence> correspondences;
-    // Semantic outliers (moving classes, sky) carry no ego-motion (original 1.5 excludes 23..26).
+    // Semantic outliers (moving classes, sky) carry no ego-motion (the original's prior excludes
+    // 23..26; docs/design.md, "Motion prior").
     ForCommonTracks(tracks_.frames[k - 1].observations, tracks_.frames[k].observations,
                     [&](const TrackObservation& prev, const TrackObservation& cur) {
                       if (IsOutlierLabel(cur.label)) return;
@@ -267,7 +270,7 @@ class BackendRun {
     return true;
   }
 
-  // Original 1.6 step 3: deactivate, update labels, select, solve.
+  // docs/design.md, "Keyframes and the window": deactivate, update labels, select, solve.
   void SolveWindow(int k) {
     last_solve_time_s_ = tracks_.frames[k].time_s;
     UpdateWindow();

@@ -19,7 +19,7 @@ namespace galimo {
 
 enum class BackendStatus {
   kOk,
-  kDiverged,    // non-finite or implausible pose; the remaining frames repeat the last good motion
+  kDiverged,    // non-finite or implausible pose; the remaining frames repeat the last good pose
   kBadInput,    // empty sequence, invalid options or parameters (no poses)
 };
 

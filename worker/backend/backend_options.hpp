@@ -1,6 +1,6 @@
 #pragma once
 // Options of the LIMO backend stages (pure). Defaults are the original's 2018 launch values
-// (limo-original.md 2.1, launch 2018-2019-04 column) and its hard-coded constants; the five tuned
+// (docs/design.md, "Launch values") and its hard-coded constants; the five tuned
 // values are NOT here: they come only from galimo::LimoParams (common/params/limo_params.hpp).
 //
 // Frames: everything is expressed in camera-0 coordinates (x right, y down, z forward). The
@@ -15,10 +15,10 @@
 
 namespace galimo {
 
-// The paper's frame-to-frame motion estimator (limo-decisions.md "Motion prior").
+// The paper's frame-to-frame motion estimator (docs/design.md, "Motion prior").
 struct MotionPriorOptions {
-  int min_pnp_points = 8;              // features with depth needed to try PnP, [6, inf)
-  int min_pnp_inliers = 6;             // RANSAC PnP inliers needed to accept it, [6, inf)
+  int min_pnp_points = 8;              // features with depth needed to try PnP, [4, inf)
+  int min_pnp_inliers = 6;             // RANSAC PnP inliers needed to accept it, [4, inf)
   double pnp_ransac_threshold_px = 2.0;  // RANSAC inlier threshold [px], (0, inf)
   // RANSAC iteration cap (no time limit), [1, inf). RANSAC stops adaptively at the confidence
   // below, so the cap only binds at low inlier ratios: on the highway (1/3 inliers, 4-point EPnP
@@ -32,7 +32,9 @@ struct MotionPriorOptions {
   int max_iterations = 20;             // Ceres iterations of the refinement, [1, inf)
   int min_refine_depth_points = 3;     // 5-point fallback: length from, and refinement with, this many depth features, [1, inf)
   int min_essential_points = 8;        // correspondences needed for the 5-point fallback, [5, inf)
-  double essential_min_flow_px = 5.0;  // below this mean flow the 5-point fallback gives zero motion (original 1.5 step 2)
+  // Below this mean flow the 5-point fallback gives zero motion, as the original (docs/design.md,
+  // "Motion prior") [px].
+  double essential_min_flow_px = 5.0;
   double essential_threshold_px = 2.0;   // RANSAC threshold of findEssentialMat [px] (original)
   double essential_confidence = 0.999;   // RANSAC confidence of findEssentialMat (original)
   double prior_speed_mps = 5.0;        // speed of the 5-point fallback before two keyframes exist [m/s] (launch 5)
@@ -64,7 +66,7 @@ struct MotionPriorOptions {
   bool IsValid(std::string* why) const { return options::Validate(*this, why); }
 };
 
-// Keyframe selection and the sliding window (original 1.6 steps 1 and 3a).
+// Keyframe selection and the sliding window (docs/design.md, "Keyframes and the window").
 struct KeyframeOptions {
   double min_mean_flow_px = 5.0;             // "min_median_flow": mean flow vs the last KF must exceed this [px]
   double critical_rotation_rad = 0.03;       // rotation vs the last KF that makes a KF [rad]
@@ -89,7 +91,8 @@ struct KeyframeOptions {
   bool IsValid(std::string* why) const { return options::Validate(*this, why); }
 };
 
-// Landmark creation and selection (original 1.6 steps 2 and 3c).
+// Landmark creation and selection (docs/design.md, "Keyframes and the window" and "Landmark
+// selection").
 struct LandmarkOptions {
   int forced_ground_per_keyframe = 50;  // "AddDepth": nearest ground landmarks kept per active KF, [0, inf)
   double voxel_x_m = 0.5;               // voxel edge along camera x [m] (vehicle y)
@@ -100,7 +103,9 @@ struct LandmarkOptions {
   double min_height_m = -20.0;          // candidates' height (-y in the newest KF) must be in [min, max] [m]
   double max_height_m = 100.0;
   int min_triangulation_rays = 2;       // rays (active KFs) needed to triangulate a landmark without depth, [2, inf)
-  double min_triangulation_angle_rad = 0.002;  // our guard: widest ray pair must exceed this (original: none)
+  // Our guard (the original has none): the rays of the oldest and the newest active KF that see
+  // the landmark must differ by more than this [rad], [0, inf).
+  double min_triangulation_angle_rad = 0.002;
   double min_cheirality_z_m = 0.01;     // camera z a selected landmark needs in every active KF [m] (reprojection validity)
   std::uint64_t middle_bin_seed = 0x11110;  // seed of the middle-bin draw; mixed with the KF index
 
@@ -126,7 +131,8 @@ struct LandmarkOptions {
   bool IsValid(std::string* why) const { return options::Validate(*this, why); }
 };
 
-// Residuals, regularisers and the solver of the window bundle adjustment (original 1.6 d-g, 1.7, 1.8).
+// Residuals, regularisers and the solver of the window bundle adjustment (docs/design.md, "Bundle
+// adjustment and trimming").
 struct BundleAdjustmentOptions {
   double reprojection_loss_px = 1.6;      // "robust_loss_reprojection_thres": Cauchy scale [px]
   double depth_loss_m = 0.16;             // "robust_loss_depth_thres": Cauchy scale [m]
@@ -188,9 +194,10 @@ struct BackendOptions {
   KeyframeOptions keyframes;
   LandmarkOptions landmarks;
   BundleAdjustmentOptions ba;
-  // LIMO's own clamps of the tuned values (MonoLidar.rosif, ga-and-metrics.md A.2): bins to
-  // [10, 5000], quantile to [0.01, 1]. The original applied them to everything the GA sent, so a
-  // decoded 0 landmarks means 10 there; set false to run the raw values.
+  // LIMO's own clamps of the tuned values (MonoLidar.rosif, docs/design.md, "The five parameters
+  // and the chromosome"): bins to [10, 5000], quantile to [0.01, 1]. The original applied them to
+  // everything the GA sent, so a decoded 0 landmarks means 10 there; set false to run the raw
+  // values.
   bool apply_rosif_clamps = true;
   // A frame whose motion exceeds this speed is a divergence (the run stops estimating) [m/s].
   double max_speed_mps = 80.0;
@@ -199,7 +206,8 @@ struct BackendOptions {
   // s); 1 rad/s is 5.7 degrees per KITTI frame. On the generated highway a few wrong PnP
   // rotations of 8-180 degrees per frame got through without it (t_err 48 % instead of 1.7 %).
   double max_rotation_rate_radps = 1.0;
-  // This many consecutive constant-velocity priors mean tracking is lost for good, [1, inf).
+  // More than this many consecutive constant-velocity priors mean tracking is lost for good,
+  // [1, inf).
   int max_constant_velocity_frames = 30;
 
   static constexpr auto Fields() {

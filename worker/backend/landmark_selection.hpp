@@ -1,5 +1,5 @@
 #pragma once
-// Landmark selection for one window solve (pure, internal; limo-original.md 1.6 step 3c):
+// Landmark selection for one window solve (pure, internal; docs/design.md, "Landmark selection"):
 // semantic outliers out, cheirality, forced ground landmarks, then a voxel grid and the near /
 // middle / far bins capped by the three tuned maxima.
 
@@ -24,7 +24,8 @@ struct SelectionCounts {
 };
 
 // Ids of the selected landmarks, ascending. `active` lists the active KFs oldest first;
-// `draw_index` (the newest KF's index) seeds the middle-bin draw together with options.middle_bin_seed.
+// `draw_index` (the newest KF's index) seeds the middle-bin draw together with
+// options.middle_bin_seed.
 std::vector<std::uint64_t> SelectLandmarks(const std::vector<Keyframe>& keyframes,
                                            const std::vector<int>& active,
                                            const LandmarkMap& landmarks, const BinLimits& limits,

@@ -95,8 +95,8 @@ std::optional<double> ScaleFromDepth(const std::vector<PriorCorrespondence>& cor
   return *middle;
 }
 
-// 5-point essential matrix (original 1.5). The original scales the translation by the recent KF
-// speed; ours takes the length from the features with depth when at least
+// 5-point essential matrix (docs/design.md, "Motion prior"). The original scales the translation by
+// the recent KF speed; ours takes the length from the features with depth when at least
 // min_refine_depth_points of them give one (a highway start at 5 m/s prior speed was 4x short and
 // the window kept that scale), else the KF speed.
 std::optional<MotionPriorResult> EssentialPrior(

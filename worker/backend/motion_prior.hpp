@@ -1,7 +1,7 @@
 #pragma once
 // The per-frame motion prior (pure, internal): the paper's PnP + epipolar estimator initialised by
 // RANSAC PnP, with the 5-point essential-matrix and constant-velocity fallbacks
-// (limo-decisions.md "Motion prior").
+// (docs/design.md, "Motion prior").
 
 #include <limits>
 #include <optional>

@@ -97,7 +97,8 @@ void CameraCenter(const T* pose, T* center) {
   for (int i = 0; i < 3; ++i) center[i] = -center[i];
 }
 
-// Height of a ground landmark over the KF's local plane: n . p_cam + d (second row 0, see DepthCost).
+// Height of a ground landmark over the KF's local plane: n . p_cam + d (second row 0, see
+// DepthCost).
 struct GroundPlaneCost {
   template <class T>
   bool operator()(const T* pose, const T* normal, const T* distance, const T* p_world,
@@ -447,7 +448,8 @@ class WindowProblem {
          id});
   }
 
-  // The active KF nearest to the landmark carries its plane residual (original 1.6 d).
+  // The active KF nearest to the landmark carries its plane residual (docs/design.md, "Bundle
+  // adjustment and trimming").
   void AddGroundResidual(const Landmark& landmark, double* p) {
     int nearest = -1;
     double nearest_m = options_.ground_range_m;
@@ -517,8 +519,8 @@ class WindowProblem {
     }
   }
 
-  // The oldest active KF is the gauge: pose, normal and distance constant (original 1.6 f).
-  // Fewer than 10 depth residuals: every plane distance constant.
+  // The oldest active KF is the gauge: pose, normal and distance constant (docs/design.md, "Bundle
+  // adjustment and trimming"). Fewer than 10 depth residuals: every plane distance constant.
   void FixGaugeAndPlanes() {
     for (double* p : {x_.pose(0), x_.normal(0), x_.distance(0)}) {
       if (problem_->HasParameterBlock(p)) problem_->SetParameterBlockConstant(p);
@@ -570,7 +572,8 @@ WindowSummary SolveWindow(const WindowInput& input, const BundleAdjustmentOption
   WindowProblem problem(input, options, keyframes, landmarks, parameters);
   problem.Build();
   std::set<std::uint64_t> excluded;
-  // Original solveTrimmed (limo-original.md 1.7): only with > 100 selected landmarks.
+  // Original solveTrimmed (docs/design.md, "Bundle adjustment and trimming"): only with > 100
+  // selected landmarks.
   const bool trim = static_cast<int>(input.selected.size()) > options.min_landmarks_for_trimming &&
                     input.quantile < 1.0;
   for (int round = 0; trim && round < options.trimming_rounds; ++round) {

@@ -50,9 +50,9 @@ struct WindowSummary {
   bool usable = false;  // the final problem had residuals and Ceres returned a usable solution
 };
 
-// The window bundle adjustment (limo-original.md 1.6 d-g, 1.7): updates the poses and planes of
-// the active keyframes and the positions of the selected landmarks in place (only when the
-// solution is usable). The oldest active KF is held fixed.
+// The window bundle adjustment (docs/design.md, "Bundle adjustment and trimming"): updates the
+// poses and planes of the active keyframes and the positions of the selected landmarks in place
+// (only when the solution is usable). The oldest active KF is held fixed.
 WindowSummary SolveWindow(const WindowInput& input, const BundleAdjustmentOptions& options,
                           std::vector<Keyframe>& keyframes, LandmarkMap& landmarks);
 

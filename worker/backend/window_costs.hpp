@@ -21,7 +21,8 @@ namespace galimo::backend {
 void WorldToCameraWithJacobians(const double* pose, const double* p_world, double* p_cam,
                                 double* d_pose, double* d_point);
 
-// limo-original.md 1.6 d: pinhole reprojection error [px]; fails when |z| < 0.01 as in the original.
+// docs/design.md, "Bundle adjustment and trimming": pinhole reprojection error [px]; fails when |z|
+// < 0.01 as in the original.
 class ReprojectionCost final : public ceres::SizedCostFunction<2, 7, 3> {
  public:
   ReprojectionCost(double u, double v, const CameraIntrinsics& k) : u_(u), v_(v), k_(k) {}

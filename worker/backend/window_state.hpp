@@ -1,6 +1,7 @@
 #pragma once
 // The backend's state between frames (pure, internal): keyframes with their poses and ground
-// planes, and persistent landmarks. Poses are stored as Ceres parameter blocks.
+// planes, and persistent landmarks. Poses are kept in Ceres's parameter order (q w, x, y, z; then
+// t); the window solve copies them into its own buffer.
 
 #include <algorithm>
 #include <array>
@@ -14,10 +15,10 @@
 
 namespace galimo::backend {
 
-// Cityscapes label sets (limo-decisions.md "Backend"; limo-original.md 1.4).
+// Cityscapes label sets (docs/design.md, "Labels").
 inline bool IsOutlierLabel(std::uint8_t label) {
   // unlabeled, ego vehicle, rectification border, out of roi, dynamic, sky (23, our choice per
-  // limo-decisions.md), person .. license plate. kNoLabel (255) is an ordinary landmark.
+  // docs/design.md, "Labels"), person .. license plate. kNoLabel (255) is an ordinary landmark.
   return label <= 3 || label == 5 || (label >= 23 && label <= 33);
 }
 inline bool IsShrubberyLabel(std::uint8_t label) { return label == 21 || label == 22; }
@@ -69,8 +70,8 @@ struct Landmark {
   Eigen::Vector3d position() const { return {p_world[0], p_world[1], p_world[2]}; }
 };
 
-// Landmarks by id: ordered, so every iteration is deterministic; nodes are stable, so Ceres can
-// point at p_world.
+// Landmarks by id: ordered, so every iteration is deterministic. The window solve works on a copy
+// in its own buffer (optimization.cpp, WindowParameters), never on the map's nodes.
 using LandmarkMap = std::map<std::uint64_t, Landmark>;
 
 }  // namespace galimo::backend

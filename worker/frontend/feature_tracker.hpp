@@ -1,7 +1,7 @@
 #pragma once
 // Monocular feature tracking on image_0 (pure: cv::Mat in, plain values out).
 //
-// The original uses libviso2's flow matcher (limo-original.md 1.2); limo-decisions.md (Frontend)
+// The original uses libviso2's flow matcher (docs/design.md, "Tracking"); our design
 // allows pyramidal Lucas-Kanade instead. What we keep from the original: corners spread over the
 // image by a grid with non-maximum suppression, a forward-backward (circular) check, flow
 // consistency over Delaunay neighbours (an edge supports both ends when their flows differ by
@@ -137,13 +137,15 @@ using AffineWarp = cv::Matx<float, 2, 3>;
 // False when the window has no texture (singular Hessian).
 bool MakePatchTemplate(const cv::Mat& image, cv::Point center, int half_px, PatchTemplate* patch);
 
-// Inverse compositional refinement of `warp` so that `image` (32-bit float grey) under the warp matches the template
-// up to gain and offset of the intensities. Stops after max_iterations or when the position moves
-// by less than epsilon_px. False when the warp degenerates (or leaves the finite numbers).
+// Inverse compositional refinement of `warp` so that `image` (32-bit float grey) under the warp
+// matches the template up to gain and offset of the intensities. Stops after max_iterations or when
+// the position moves by less than epsilon_px. False when the warp degenerates (or leaves the finite
+// numbers).
 bool RefineAffineWarp(const cv::Mat& image, const PatchTemplate& patch, int max_iterations,
                       double epsilon_px, AffineWarp* warp);
 
-// The per-pixel Shi-Tomasi response is computed only in the cells that need new corners.
+// The per-pixel Shi-Tomasi response is computed over the whole image every frame; only the empty
+// cells are searched for a new corner.
 class FeatureTracker {
  public:
   // Precondition: options.IsValid().

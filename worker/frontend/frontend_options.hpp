@@ -1,7 +1,8 @@
 #pragma once
 // Every knob of the LIMO frontend (tracking, labels, depth), one struct per stage, defaults from
-// the original (limo-original.md 2.2) and limo-decisions.md (Frontend). The frontend does not
-// depend on the five GA-tuned parameters, so one run per sequence serves every evaluation.
+// the original's KITTI configuration with our changes (docs/design.md, "Tracking", "Labels",
+// "Depth"). The frontend does not depend on the five GA-tuned parameters, so one run per sequence
+// serves every evaluation.
 
 #include <string>
 

@@ -1,7 +1,7 @@
 #pragma once
 // LIDAR depth of an image feature (pure: a scan and calibration in, depths out).
 // Follows the original's monolidar_fusion DepthEstimator as configured for KITTI
-// (limo-original.md 1.3 and 2.2) with the changes fixed in limo-decisions.md (Frontend):
+// with our changes (docs/design.md, "Depth"):
 //   1. scan -> camera 0 (T_cam0_velo), pinhole projection, keep z > 0 inside the image; a per-pixel
 //      table keeps the first point (cloud order) of each pixel;
 //   2. object branch: points in a 6 x 9 px box around the feature (>= 3), foreground = the first

@@ -1,6 +1,6 @@
 #pragma once
-// Semantic label of a track observation (pure: cv::Mat in, values out; limo-original.md 1.4,
-// limo-decisions.md Frontend).
+// Semantic label of a track observation (pure: cv::Mat in, values out; docs/design.md,
+// "Labels").
 //
 // The original dilates every dynamic/invalid class by 8 px (17x17 rectangle, classes painted in
 // ascending id order, so the largest id wins where dilated areas overlap), then takes the most

@@ -1,7 +1,7 @@
 #pragma once
 // What the LIMO frontend hands to the backend: per frame, every live feature track's newest
 // observation with its LIDAR depth and semantic label. This is exactly the content of the
-// per-sequence frontend cache (worker/frontend/track_cache.hpp). Plain values only.
+// per-sequence frontend cache (worker/limo/track_cache.hpp). Plain values only.
 
 #include <cstdint>
 #include <string>
@@ -13,7 +13,7 @@
 
 namespace galimo {
 
-// How an observation's depth was found (limo-original.md 1.3).
+// How an observation's depth was found (docs/design.md, "Depth").
 enum class DepthKind : std::uint8_t {
   kNone = 0,         // no usable LIDAR depth
   kObjectPlane = 1,  // local plane through the max-spanning triangle of the foreground points
@@ -49,7 +49,7 @@ struct FrontendSequence {
   int image_height = 0;
   bool has_labels = false;
   // The original caps the observation history of a track at this many newest observations while
-  // the track (and its id) lives on (limo-original.md 1.2, max_track_length). A consumer that
+  // the track (and its id) lives on (max_track_length; docs/design.md, "Tracking"). A consumer that
   // rebuilds histories from the frames keeps only the newest max_track_length of them.
   int max_track_length = 100;
   std::vector<FrameTracks> frames;  // one per input frame

@@ -1,8 +1,9 @@
 #pragma once
 // The per-sequence frontend cache file (glue). Binary, little-endian, versioned:
 //   "GLMTRACK" | u32 format version | dataset fingerprint | options fingerprint | sequence name |
-//   intrinsics, T_cam0_velo, image size, has_labels, max_track_length | frames: time, count,
-//   observations (id u64, u f32, v f32, depth f32, kind u8, label u8) | u64 checksum of all bytes
+//   intrinsics, T_cam0_velo, image size, has_labels, max_track_length, u64 frame count |
+// per frame: time, count, observations (id u64, u f32, v f32, depth f32, kind u8, label u8) | u64
+// checksum of all bytes
 //   before it.
 // Written atomically (temporary file in the same directory + rename), so a reader never sees a
 // half-written cache.

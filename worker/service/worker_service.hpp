@@ -1,8 +1,9 @@
 #pragma once
 // The worker service: one DEALER socket to the coordinator, driven by the socket thread (hello,
 // heartbeats, tasks, results, reconnects), and one evaluation thread that runs one task at a time,
-// so heartbeats keep flowing during minutes-long evaluations (tuning-systems.md section 3: the
-// Majordomo worker API's single thread would look dead). Workers hold no GA state.
+// so heartbeats keep flowing during minutes-long evaluations (docs/design.md, "Protocol and the
+// life of a task": the Majordomo worker API's single thread would look dead). Workers hold no GA
+// state.
 //
 // Reconnect (Paranoid Pirate): when the coordinator has been silent for liveness x heartbeat, the
 // socket is closed and reopened after a back-off that doubles from 1 s to 32 s; a task in hand
