@@ -151,20 +151,25 @@ void Coordinator::Impl::Drop(const std::string& kind, const std::string& detail)
   }
 }
 
-void Coordinator::Impl::DrainWorkers() {
-  for (int i = 0; i < options_.max_messages_per_pass; ++i) {
+// Reads up to `budget` multipart messages from `socket` without blocking, handing each to
+// `handle`; a socket error is counted and logged as `what` and ends the drain.
+template <class Handle>
+void Coordinator::Impl::Drain(zmq::socket_t& socket, const char* what, int budget, Handle&& handle) {
+  for (int i = 0; i < budget; ++i) {
     std::vector<zmq::message_t> frames;
     try {
-      if (!zmq::recv_multipart(workers_socket_, std::back_inserter(frames),
-                               zmq::recv_flags::dontwait)) {
-        return;
-      }
+      if (!zmq::recv_multipart(socket, std::back_inserter(frames), zmq::recv_flags::dontwait)) return;
     } catch (const zmq::error_t& e) {
-      Drop("worker_socket", e.what());
+      Drop(what, e.what());
       return;
     }
-    HandleWorkerFrames(frames);
+    handle(frames);
   }
+}
+
+void Coordinator::Impl::DrainWorkers() {
+  Drain(workers_socket_, "worker_socket", options_.max_messages_per_pass,
+        [this](std::vector<zmq::message_t>& frames) { HandleWorkerFrames(frames); });
 }
 
 void Coordinator::Impl::HandleWorkerFrames(std::vector<zmq::message_t>& frames) {
@@ -533,36 +538,28 @@ void Coordinator::Impl::SendHeartbeats() {
 }
 
 void Coordinator::Impl::DrainControl() {
-  for (int i = 0; i < options_.max_messages_per_pass; ++i) {
-    std::vector<zmq::message_t> frames;
-    try {
-      if (!zmq::recv_multipart(control_socket_, std::back_inserter(frames),
-                               zmq::recv_flags::dontwait)) {
-        return;
-      }
-    } catch (const zmq::error_t& e) {
-      Drop("control_socket", e.what());
-      return;
-    }
-    if (frames.size() != 3 || frames[1].size() != 0) {
-      Drop("control_frames", "control message with " + std::to_string(frames.size()) +
-                                 " frames (expected a REQ envelope)");
-      continue;
-    }
-    wire::Envelope reply;
-    StatusOr<wire::Envelope> request =
-        wire::Decode(std::string_view(frames[2].data<char>(), frames[2].size()));
-    Status valid = request.ok() ? wire::CheckVersion(*request) : request.status();
-    if (valid.ok()) valid = wire::ValidateControlRequest(*request);
-    if (valid.ok()) {
-      *reply.mutable_control_reply() = HandleControl(request->control_request());
-    } else {
-      Drop("control_invalid", valid.message());
-      reply.mutable_control_reply()->set_ok(false);
-      reply.mutable_control_reply()->add_errors("invalid request: " + valid.message());
-    }
-    pending_replies_.emplace_back(ToText(frames[0]), wire::Encode(reply));
+  Drain(control_socket_, "control_socket", options_.max_messages_per_pass,
+        [this](std::vector<zmq::message_t>& frames) { HandleControlFrames(frames); });
+}
+
+void Coordinator::Impl::HandleControlFrames(std::vector<zmq::message_t>& frames) {
+  if (frames.size() != 3 || frames[1].size() != 0) {
+    return Drop("control_frames", "control message with " + std::to_string(frames.size()) +
+                                      " frames (expected a REQ envelope)");
   }
+  wire::Envelope reply;
+  StatusOr<wire::Envelope> request =
+      wire::Decode(std::string_view(frames[2].data<char>(), frames[2].size()));
+  Status valid = request.ok() ? wire::CheckVersion(*request) : request.status();
+  if (valid.ok()) valid = wire::ValidateControlRequest(*request);
+  if (valid.ok()) {
+    *reply.mutable_control_reply() = HandleControl(request->control_request());
+  } else {
+    Drop("control_invalid", valid.message());
+    reply.mutable_control_reply()->set_ok(false);
+    reply.mutable_control_reply()->add_errors("invalid request: " + valid.message());
+  }
+  pending_replies_.emplace_back(ToText(frames[0]), wire::Encode(reply));
 }
 
 }  // namespace galimo

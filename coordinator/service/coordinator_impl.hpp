@@ -66,8 +66,11 @@ class Coordinator::Impl {
  private:
   // --- event loop (coordinator.cpp)
   Status Pass();
+  template <class Handle>
+  void Drain(zmq::socket_t& socket, const char* what, int budget, Handle&& handle);
   void DrainWorkers();
   void DrainControl();
+  void HandleControlFrames(std::vector<zmq::message_t>& frames);
   void HandleWorkerFrames(std::vector<zmq::message_t>& frames);
   void HandleHello(const std::string& rid, const wire::WorkerHello& hello);
   void HandleResult(const std::string& rid, const wire::Result& result);
