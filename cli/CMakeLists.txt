@@ -4,7 +4,8 @@
 galimo_add_library(galimo_cli
   SOURCES cli.cpp control_client.cpp params_command.cpp metric_command.cpp metric_bench.cpp
           synth_command.cpp frontend_command.cpp frontend_bench.cpp evaluate_command.cpp
-          backend_bench.cpp coordinator_command.cpp control_commands.cpp worker_command.cpp
+          backend_bench.cpp coordinator_command.cpp control_commands.cpp keygen_command.cpp
+          worker_command.cpp
           service_bench.cpp
   DEPS galimo_common galimo_params galimo_metrics galimo_evaluation galimo_kitti galimo_proto
        galimo_wire galimo_synth galimo_synth_io galimo_coordinator galimo_frontend galimo_backend

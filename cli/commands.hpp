@@ -19,6 +19,7 @@ void AddMetricCommand(CLI::App& app, int& exit_code);
 void AddCoordinatorCommand(CLI::App& app, int& exit_code);
 void AddWorkerCommand(CLI::App& app, int& exit_code);
 void AddControlCommands(CLI::App& app, int& exit_code);  // submit status results cancel resume workers
+void AddKeygenCommand(CLI::App& app, int& exit_code);
 
 // Helpers.
 void AddParamsCommand(CLI::App& app, int& exit_code);

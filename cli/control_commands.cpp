@@ -24,7 +24,7 @@ namespace {
 using nlohmann::json;
 
 struct ControlOptions {
-  std::string control = DefaultControlEndpoint();
+  ControlTarget target;
   std::string job;
   std::string file;
   bool json = false;
@@ -38,7 +38,12 @@ struct ControlOptions {
 // Sends `request`; on failure prints the error(s) and returns the exit code in *code.
 std::optional<wire::ControlReply> Call(const std::string& command, const ControlOptions& opt,
                                        const wire::ControlRequest& request, int* code) {
-  StatusOr<wire::ControlReply> reply = CallCoordinator(opt.control, request);
+  const StatusOr<ResolvedControl> target = Resolve(opt.target);
+  if (!target.ok()) {
+    *code = Fail(command, target.message(), kExitUsage);
+    return std::nullopt;
+  }
+  StatusOr<wire::ControlReply> reply = CallCoordinator(*target, request);
   if (!reply.ok()) {
     *code = Fail(command, reply.message());
     return std::nullopt;
@@ -246,10 +251,16 @@ int RunWorkers(const ControlOptions& opt) {
   if (opt.json) return PrintJson(doc), kExitOk;
   std::cout << doc["workers"].size() << " worker(s)\n";
   for (const json& w : doc["workers"]) {
-    std::cout << "  " << w["id"].get<std::string>() << "  " << w["state"].get<std::string>()
-              << "  " << w["evaluator"].get<std::string>() << " (" << w["pipeline_hash"].get<std::string>()
-              << ")  tasks done " << w["tasks_done"] << "  datasets";
+    const std::string key = w["key"].get<std::string>();
+    std::cout << "  " << w["id"].get<std::string>() << (key.empty() ? "" : "  key " + key) << "  "
+              << w["state"].get<std::string>() << "  " << w["evaluator"].get<std::string>() << " ("
+              << w["pipeline_hash"].get<std::string>() << ")  tasks done " << w["tasks_done"]
+              << "  datasets";
     for (const auto& [name, seqs] : w["datasets"].items()) std::cout << ' ' << name << '(' << seqs.size() << ')';
+    if (!w["quarantine_reason"].is_null()) {
+      std::cout << "\n      quarantined for " << std::lround(w["quarantine_left_s"].get<double>())
+                << " s more: " << w["quarantine_reason"].get<std::string>();
+    }
     std::cout << '\n';
   }
   return kExitOk;
@@ -258,10 +269,7 @@ int RunWorkers(const ControlOptions& opt) {
 CLI::App* AddCommand(CLI::App& app, const std::string& name, const std::string& help,
                      std::shared_ptr<ControlOptions> opt, bool with_json = true) {
   CLI::App* cmd = app.add_subcommand(name, help);
-  cmd->add_option("--control", opt->control,
-                  "the coordinator's control endpoint (default $GALIMO_CONTROL or "
-                  "tcp://127.0.0.1:5556)")
-      ->capture_default_str();
+  AddControlTargetOptions(*cmd, opt->target);
   if (with_json) cmd->add_flag("--json", opt->json, "print the reply as JSON");
   cmd->footer("No coordinator answering within 5 s: exit 1 with a message.");
   return cmd;
@@ -283,9 +291,12 @@ void AddStatusCommand(CLI::App& app, int& exit_code) {
   cmd->add_option("--interval-s", status->interval_s, "redraw period of --watch [s]")->capture_default_str();
   cmd->footer("JSON of one job: job, name, state (queued|running|done|cancelled), generation "
               "(completed), generations, phase, tasks {done, running, queued}, best_fitness, "
-              "mean_fitness, workers, rate_tasks_per_s, eta_s, message. Without JOB: {jobs: [...], "
-              "workers, service {tasks_dispatched, results_accepted, late_results, "
-              "messages_dropped, latency_p50_ms, latency_p99_ms, uptime_s}}.");
+              "mean_fitness, workers, rate_tasks_per_s, eta_s, message (why a running job waits, "
+              "e.g. every eligible worker quarantined). Without JOB: {jobs: [...], workers, "
+              "service {tasks_dispatched, results_accepted, late_results, refused_results (not "
+              "from the lease holder), machine_failures, adopted_tasks, handshakes_refused, "
+              "control_refused, messages_dropped, latency_p50_ms, latency_p99_ms, "
+              "authentication (curve|none), uptime_s}}.");
   cmd->callback([status, &exit_code] { exit_code = RunStatus(*status); });
 }
 
@@ -336,9 +347,10 @@ void AddResumeCommand(CLI::App& app, int& exit_code) {
 void AddWorkersCommand(CLI::App& app, int& exit_code) {
   auto workers = std::make_shared<ControlOptions>();
   CLI::App* cmd = AddCommand(app, "workers", "The workers connected to the coordinator", workers);
-  cmd->footer("JSON: {workers: [{id, evaluator, pipeline_hash, version, capacity, state, tasks, "
-              "progress, tasks_done, last_seen_s, connected_s, datasets {NAME: {SEQ: "
-              "{fingerprint, frames}}}}]}");
+  cmd->footer("JSON: {workers: [{id, key (its CURVE key's name, \"\" without keys), evaluator, "
+              "pipeline_hash, version, capacity, state (joining|idle|busy|stopping|quarantined), "
+              "quarantine_reason, quarantine_left_s, last_failure, tasks, progress, tasks_done, "
+              "last_seen_s, connected_s, datasets {NAME: {SEQ: {fingerprint, frames}}}}]}");
   cmd->callback([workers, &exit_code] { exit_code = RunWorkers(*workers); });
 }
 

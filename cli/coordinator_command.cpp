@@ -37,6 +37,7 @@ wire::CoordinatorEndpoints Published(const Coordinator& coordinator, const std::
   wire::CoordinatorEndpoints endpoints;
   endpoints.worker = wire::AdvertisedEndpoint(coordinator.worker_endpoint(), host);
   endpoints.control = wire::AdvertisedEndpoint(coordinator.control_endpoint(), host);
+  endpoints.public_key = coordinator.public_key();
   endpoints.host = HostName();
   endpoints.pid = ::getpid();
   return endpoints;
@@ -83,6 +84,28 @@ void AddCoordinatorCommand(CLI::App& app, int& exit_code) {
       ->capture_default_str();
   cmd->add_option("--heartbeat-ms", opt->service.heartbeat_ms, "heartbeat interval both ways [ms]")
       ->capture_default_str();
+  cmd->add_option("--secret-key", opt->service.secret_key,
+                  "the coordinator's CURVE key (NAME.key from galimo keygen): authenticate every "
+                  "peer; without it both endpoints must be loopback")
+      ->envname("GALIMO_SECRET_KEY");
+  cmd->add_option("--worker-keys", opt->service.worker_keys,
+                  "directory of *.pub (or one file): the workers admitted")
+      ->envname("GALIMO_WORKER_KEYS");
+  cmd->add_option("--admin-keys", opt->service.admin_keys,
+                  "directory of *.pub (or one file): control clients that may submit, cancel, "
+                  "resume and read")
+      ->envname("GALIMO_ADMIN_KEYS");
+  cmd->add_option("--client-keys", opt->service.client_keys,
+                  "directory of *.pub (or one file): control clients that may only read (status, "
+                  "results, workers; the dashboard)")
+      ->envname("GALIMO_CLIENT_KEYS");
+  cmd->add_flag("--insecure", opt->service.insecure,
+                "allow non-loopback endpoints without keys: anyone who reaches them can take "
+                "tasks, post results and change jobs (prints a warning)");
+  cmd->add_option("--durability", opt->service.durability,
+                  "normal: a commit survives a killed coordinator (kill -9, crash); full: also a "
+                  "power loss (one fsync per commit)")
+      ->transform(EnumNames(kDurabilityNames));
   cmd->add_option("--liveness", opt->service.liveness,
                   "missed heartbeats after which a worker is dead and its task requeued")
       ->capture_default_str();
@@ -94,7 +117,11 @@ void AddCoordinatorCommand(CLI::App& app, int& exit_code) {
                   "tcp://0.0.0.0:5555 (default: this machine's host name)");
   cmd->footer(
       "Stop with SIGTERM or SIGINT; kill -9 is safe too (every result is committed before it "
-      "counts, and a restart on the same --state-dir continues every unfinished job).");
+      "counts, and a restart on the same --state-dir continues every unfinished job; busy\n"
+      "workers keep their tasks across the restart). One coordinator per --state-dir (a lock).\n"
+      "A failed write (disk full) stops the coordinator with exit 1 naming the file: memory and\n"
+      "disk stay in agreement, and a restart continues from the last commit.\n"
+      "Keys: galimo keygen; README, \"Running across machines\".");
   cmd->callback([opt, &exit_code] { exit_code = RunCoordinator(*opt); });
 }
 

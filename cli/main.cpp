@@ -30,6 +30,7 @@ int main(int argc, char** argv) {
   galimo::cli::AddCoordinatorCommand(app, exit_code);
   galimo::cli::AddWorkerCommand(app, exit_code);
   galimo::cli::AddControlCommands(app, exit_code);
+  galimo::cli::AddKeygenCommand(app, exit_code);
   galimo::cli::AddParamsCommand(app, exit_code);
 
   CLI::App* bench = app.add_subcommand(

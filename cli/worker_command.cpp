@@ -12,6 +12,7 @@
 #include "cli/cli.hpp"
 #include "cli/commands.hpp"
 #include "worker/service/evaluator_factory.hpp"
+#include "proto/curve_keys.hpp"
 #include "worker/service/worker_service.hpp"
 
 namespace galimo::cli {
@@ -20,16 +21,45 @@ namespace {
 std::atomic<bool> g_stop{false};
 void OnSignal(int) { g_stop = true; }
 
+// Exit code of a worker that gave up a hung evaluation (EX_TEMPFAIL): its supervisor (systemd,
+// Slurm --requeue, a loop) should start it again.
+constexpr int kExitHung = 75;
+
 struct WorkerCommandOptions {
   WorkerOptions service;
+  std::string secret_key;       // --secret-key: this worker's CURVE key
+  std::string coordinator_key;  // --coordinator-key: the coordinator's public key
   std::vector<std::string> datasets;
   std::string cache_dir = "galimo-cache";
   std::string evaluator = "limo";
 };
 
+// The worker's CURVE keys: its own pair, and the coordinator's public key from --coordinator-key
+// or the endpoint file (read again at every reconnect).
+Status ResolveKeys(WorkerCommandOptions& opt) {
+  if (opt.secret_key.empty()) {
+    if (!opt.coordinator_key.empty()) return Status::Error("--coordinator-key needs --secret-key");
+    return Status::Ok();
+  }
+  StatusOr<wire::CurveKey> own = wire::ReadSecretKey(opt.secret_key);
+  if (!own.ok()) return own.status();
+  wire::CurveClientKeys keys{*own, ""};
+  if (!opt.coordinator_key.empty()) {
+    StatusOr<wire::CurveKey> server = wire::ReadPublicKey(opt.coordinator_key);
+    if (!server.ok()) return server.status();
+    keys.server_public_z85 = server->public_z85;
+  } else if (opt.service.coordinator_file.empty()) {
+    return Status::Error("--secret-key needs the coordinator's public key: --coordinator-key or "
+                         "--coordinator-file");
+  }
+  opt.service.keys = keys;
+  return Status::Ok();
+}
+
 int RunWorker(WorkerCommandOptions& opt) {
   std::string why;
   if (!opt.service.IsValid(&why)) return Fail("worker", why, kExitUsage);
+  if (Status keys = ResolveKeys(opt); !keys.ok()) return Fail("worker", keys.message(), kExitUsage);
   if (opt.datasets.empty()) return Fail("worker", "give at least one --dataset NAME=DIR", kExitUsage);
   std::vector<WorkerDataset> datasets;
   for (const std::string& argument : opt.datasets) {
@@ -57,6 +87,11 @@ int RunWorker(WorkerCommandOptions& opt) {
     Fail("worker", outcome.status.message());
     std::_Exit(kExitFailure);  // an evaluation may still run on the other thread
   }
+  if (outcome.hung) {
+    std::fflush(stdout);
+    Fail("worker", "gave up an evaluation that hung past its time limit; exiting for a restart");
+    std::_Exit(kExitHung);
+  }
   if (outcome.evaluation_running) {
     std::fflush(stdout);
     std::_Exit(kExitOk);  // the task was handed back; do not wait for the evaluation
@@ -72,7 +107,19 @@ void AddWorkerCommand(CLI::App& app, int& exit_code) {
       "worker", "Evaluate tasks for a coordinator (one at a time) until SIGTERM");
   cmd->add_option("--coordinator", opt->service.coordinator_endpoint,
                   "the coordinator's worker endpoint")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->envname("GALIMO_COORDINATOR");
+  cmd->add_option("--coordinator-file", opt->service.coordinator_file,
+                  "the coordinator's endpoint file (galimo coordinator --endpoint-file), read "
+                  "again before every reconnect: its worker endpoint and public key win")
+      ->envname("GALIMO_COORDINATOR_FILE");
+  cmd->add_option("--secret-key", opt->secret_key,
+                  "this worker's CURVE key (NAME.key from galimo keygen), when the coordinator "
+                  "uses keys")
+      ->envname("GALIMO_SECRET_KEY");
+  cmd->add_option("--coordinator-key", opt->coordinator_key,
+                  "the coordinator's public key (its NAME.pub)")
+      ->envname("GALIMO_COORDINATOR_KEY");
   cmd->add_option("--dataset", opt->datasets,
                   "NAME=DIR: a KITTI odometry root offered as NAME (repeatable); "
                   "NAME=virtual:SEQ=FRAMES,... offers sequences without files (analytic evaluator)")
@@ -96,6 +143,13 @@ void AddWorkerCommand(CLI::App& app, int& exit_code) {
   cmd->add_option("--stop-grace-s", opt->service.stop_grace_s,
                   "on SIGTERM, finish the task in hand if it takes less than this, else hand it back")
       ->capture_default_str();
+  cmd->add_option("--hung-grace-s", opt->service.hung_grace_s,
+                  "past a task's time limit, wait this long for the evaluation to stop; then "
+                  "report the timeout and exit with code 75 for a restart")
+      ->capture_default_str();
+  cmd->footer("Exit codes: 0 stopped (SIGTERM/SIGINT: the task in hand is finished within "
+              "--stop-grace-s or handed back), 1 rejected or broken, 2 usage, 75 an evaluation "
+              "hung (restart the worker).");
   cmd->add_option("--protocol-version", opt->service.protocol_version,
                   "speak another protocol version (tests of the Reject path only)")
       ->group("");

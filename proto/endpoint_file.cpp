@@ -75,4 +75,13 @@ std::string AdvertisedEndpoint(const std::string& bound, const std::string& host
   return bound;
 }
 
+bool IsLoopbackEndpoint(const std::string& endpoint) {
+  if (endpoint.rfind("ipc://", 0) == 0 || endpoint.rfind("inproc://", 0) == 0) return true;
+  if (endpoint.rfind("tcp://", 0) != 0) return false;
+  const std::string address = endpoint.substr(6);
+  const std::size_t colon = address.rfind(':');
+  const std::string host = address.substr(0, colon);
+  return host.rfind("127.", 0) == 0 || host == "localhost" || host == "[::1]";
+}
+
 }  // namespace galimo::wire

@@ -37,4 +37,9 @@ StatusOr<CoordinatorEndpoints> ReadEndpointFile(const std::filesystem::path& fil
 // "tcp://<host>:P"; any other endpoint is returned as it is.
 std::string AdvertisedEndpoint(const std::string& bound, const std::string& host);
 
+// Whether only this machine can reach `endpoint`: tcp:// on 127.0.0.0/8, localhost or [::1],
+// and ipc:// or inproc://. Wildcards (tcp://*:P, tcp://0.0.0.0:P), host names and interface
+// addresses are not loopback.
+bool IsLoopbackEndpoint(const std::string& endpoint);
+
 }  // namespace galimo::wire

@@ -6,6 +6,8 @@ namespace galimo::wire {
 namespace {
 
 constexpr std::size_t kMaxIdLength = 256;
+constexpr int kMaxDatasets = 64;      // datasets one worker offers
+constexpr int kMaxSequences = 10000;  // sequences over all of them
 
 Status Missing(std::string_view body, std::string_view field) {
   return Status::Error(std::string(body) + ": missing or empty field '" + std::string(field) + "'");
@@ -18,14 +20,27 @@ Status Bad(std::string_view body, std::string_view field, std::string_view why) 
 
 bool IsShortText(const std::string& s) { return !s.empty() && s.size() <= kMaxIdLength; }
 
+Status ValidateTask(const Task& task);
+
 Status ValidateHello(const WorkerHello& hello) {
   if (!IsShortText(hello.worker_id())) return Missing("hello", "worker_id");
+  if (hello.session().size() > kMaxIdLength) return Bad("hello", "session", "is too long");
   if (!IsShortText(hello.pipeline_hash())) return Missing("hello", "pipeline_hash");
   if (!IsShortText(hello.evaluator())) return Missing("hello", "evaluator");
   if (hello.capacity() < 1 || hello.capacity() > 1024) {
     return Bad("hello", "capacity", "must be in [1, 1024]");
   }
+  if (hello.in_hand_size() > hello.capacity()) {
+    return Bad("hello", "in_hand", "holds more tasks than its capacity");
+  }
+  for (const Task& task : hello.in_hand()) {
+    if (Status valid = ValidateTask(task); !valid.ok()) return Bad("hello", "in_hand", valid.message());
+  }
+  if (hello.datasets_size() > kMaxDatasets) return Bad("hello", "datasets", "are too many");
+  int sequences = 0;
   for (const DatasetInfo& dataset : hello.datasets()) {
+    sequences += dataset.sequences_size();
+    if (sequences > kMaxSequences) return Bad("hello", "datasets.sequences", "are too many");
     if (!IsShortText(dataset.name())) return Missing("hello", "datasets.name");
     for (const SequenceInfo& sequence : dataset.sequences()) {
       if (!IsShortText(sequence.name())) return Missing("hello", "datasets.sequences.name");
@@ -63,7 +78,7 @@ Status ValidateResult(const Result& result) {
   if (result.attempt() < 1) return Bad("result", "attempt", "must be >= 1");
   if (!IsShortText(result.worker_id())) return Missing("result", "worker_id");
   if (result.status() == RESULT_STATUS_UNSPECIFIED || !ResultStatus_IsValid(result.status())) {
-    return Bad("result", "status", "must be ok, failed, timeout or rejected");
+    return Bad("result", "status", "must be ok, failed, timeout, rejected or error");
   }
   if (result.status() == RESULT_STATUS_OK) {
     if (!result.has_errors()) return Missing("result", "errors");
@@ -90,6 +105,9 @@ Status ValidateTask(const Task& task) {
   if (!IsShortText(task.dataset())) return Missing("task", "dataset");
   if (!IsShortText(task.sequence())) return Missing("task", "sequence");
   if (!IsKnownMetric(task.metric())) return Bad("task", "metric", "is not a known metric");
+  if (!std::isfinite(task.timeout_s()) || task.timeout_s() < 0.0) {
+    return Bad("task", "timeout_s", "must be finite and >= 0 (0: no limit)");
+  }
   return Status::Ok();
 }
 
@@ -150,6 +168,9 @@ Status ValidateFromCoordinator(const Envelope& envelope) {
       }
       return Status::Ok();
     case Envelope::kTask: return ValidateTask(envelope.task());
+    case Envelope::kAbandon:
+      if (envelope.abandon().task_id() == 0) return Missing("abandon", "task_id");
+      return Status::Ok();
     case Envelope::kHeartbeat:
     case Envelope::kReject:
     case Envelope::kShutdown:
@@ -194,6 +215,7 @@ void ResultToWire(const EvaluationResult& r, const std::string& sequence, Result
     case EvaluationStatus::kFailed: out->set_status(RESULT_STATUS_FAILED); break;
     case EvaluationStatus::kTimeout: out->set_status(RESULT_STATUS_TIMEOUT); break;
     case EvaluationStatus::kRejected: out->set_status(RESULT_STATUS_REJECTED); break;
+    case EvaluationStatus::kError: out->set_status(RESULT_STATUS_ERROR); break;
   }
   out->set_message(r.message);
   SequenceErrors& e = *out->mutable_errors();
@@ -218,6 +240,7 @@ EvaluationResult ResultFromWire(const Result& result) {
     case RESULT_STATUS_OK: r.status = EvaluationStatus::kOk; break;
     case RESULT_STATUS_TIMEOUT: r.status = EvaluationStatus::kTimeout; break;
     case RESULT_STATUS_REJECTED: r.status = EvaluationStatus::kRejected; break;
+    case RESULT_STATUS_ERROR: r.status = EvaluationStatus::kError; break;
     default: r.status = EvaluationStatus::kFailed; break;
   }
   r.message = result.message();
@@ -248,6 +271,7 @@ std::string_view BodyName(const Envelope& envelope) {
     case Envelope::kReconnect: return "reconnect";
     case Envelope::kControlRequest: return "control_request";
     case Envelope::kControlReply: return "control_reply";
+    case Envelope::kAbandon: return "abandon";
     case Envelope::BODY_NOT_SET: return "nothing";
   }
   return "unknown";

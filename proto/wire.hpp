@@ -18,7 +18,7 @@
 
 namespace galimo::wire {
 
-inline constexpr std::uint32_t kProtocolVersion = 1;
+inline constexpr std::uint32_t kProtocolVersion = 2;
 // Hard maximum of one message [bytes]; also set as ZMQ_MAXMSGSIZE on every socket.
 inline constexpr std::size_t kMaxMessageBytes = 1 << 20;
 

@@ -23,13 +23,17 @@ struct EvaluationRequest {
 
 enum class EvaluationStatus {
   kOk,        // errors are valid
-  kFailed,    // the evaluation could not be done (bad data, diverged run); message says why
-  kTimeout,   // stopped by the task timeout
-  kRejected,  // the worker cannot do this task (unknown dataset, fingerprint mismatch)
+  kFailed,    // the chromosome failed: any worker would reproduce it (the backend diverged, the
+              // configuration is degenerate); its fitness is 0 and it is cached like a success
+  kTimeout,   // stopped at the task's time limit (retried elsewhere)
+  kRejected,  // handed back: the worker cannot do this task now (not eligible, busy, stopping)
+  kError,     // this worker failed, not the chromosome (a file missing or unreadable, the cache
+              // unusable, out of memory, a crash): retried on another worker, never the fitness
 };
 inline constexpr EnumName<EvaluationStatus> kEvaluationStatusNames[] = {
-    {EvaluationStatus::kOk, "ok"}, {EvaluationStatus::kFailed, "failed"},
-    {EvaluationStatus::kTimeout, "timeout"}, {EvaluationStatus::kRejected, "rejected"}};
+    {EvaluationStatus::kOk, "ok"},         {EvaluationStatus::kFailed, "failed"},
+    {EvaluationStatus::kTimeout, "timeout"}, {EvaluationStatus::kRejected, "rejected"},
+    {EvaluationStatus::kError, "error"}};
 
 struct EvaluationResult {
   EvaluationStatus status = EvaluationStatus::kFailed;
@@ -45,8 +49,10 @@ struct EvaluationResult {
   double backend_s = 0.0;                   // seconds in the backend
 };
 
-// Progress in [0, 1] of the current evaluation; called from the evaluating thread.
-using ProgressCallback = std::function<void(double fraction)>;
+// Progress in [0, 1] of the current evaluation, called from the evaluating thread between steps
+// (frames). Returning false asks the evaluation to stop at the next step: it then returns
+// kTimeout (the caller's time limit passed).
+using ProgressCallback = std::function<bool(double fraction)>;
 
 class Evaluator {
  public:
@@ -55,7 +61,8 @@ class Evaluator {
   // A hash identifying the computation (code version + options): results of different
   // pipeline hashes never share a cache entry.
   virtual std::string pipeline_hash() const = 0;
-  // Thread-compatible: one call at a time per instance. Must not throw.
+  // Thread-compatible: one call at a time per instance. Must not throw. Tells kFailed (the
+  // chromosome: any worker would reproduce it) from kError (this machine: files, cache, memory).
   virtual EvaluationResult Evaluate(const EvaluationRequest& request,
                                     const ProgressCallback& progress) = 0;
 };

@@ -1,30 +1,50 @@
-// The coordinator's event loop: sockets, workers, leases and dispatch.
+// The coordinator's process: start (state lock, keys, sockets), the event loop and its sockets.
 
 #include "coordinator/service/coordinator.hpp"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <fstream>
 #include <iterator>
 #include <random>
+#include <sstream>
 
 #include <spdlog/spdlog.h>
 #include <zmq_addon.hpp>
 
 #include "coordinator/service/coordinator_impl.hpp"
+#include "proto/endpoint_file.hpp"
 
 namespace galimo {
 namespace {
 
-constexpr std::size_t kMaxLatencySamples = 1'000'000;
-
 std::string ToText(const zmq::message_t& m) { return std::string(m.data<char>(), m.size()); }
 
-zmq::socket_t MakeRouter(zmq::context_t& context) {
+// The ZAP User-Id of the connection a message came on ("" without CURVE).
+std::string UserIdOf(zmq::message_t& message) {
+  const char* user = nullptr;
+  try {
+    user = message.gets("User-Id");
+  } catch (const zmq::error_t&) {  // EINVAL: no such property (no CURVE on this socket)
+  }
+  return user ? user : "";
+}
+
+// Socket limits (docs/design.md, "Protocol and the life of a task"): one message at most
+// kMaxMessageBytes, and modest queues per peer, so a peer cannot make the coordinator buffer
+// gigabytes.
+zmq::socket_t MakeRouter(zmq::context_t& context, int hwm) {
   zmq::socket_t socket(context, zmq::socket_type::router);
   socket.set(zmq::sockopt::router_mandatory, 1);
   socket.set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(wire::kMaxMessageBytes));
   socket.set(zmq::sockopt::linger, 0);
-  socket.set(zmq::sockopt::rcvhwm, 100000);
-  socket.set(zmq::sockopt::sndhwm, 100000);
+  socket.set(zmq::sockopt::rcvhwm, hwm);
+  socket.set(zmq::sockopt::sndhwm, hwm);
   return socket;
 }
 
@@ -35,7 +55,45 @@ std::string RandomId() {
   return text;
 }
 
+std::string HostName() {
+  char name[256] = {};
+  if (::gethostname(name, sizeof name - 1) != 0) return "?";
+  return name;
+}
+
+constexpr int kWorkerHwm = 1000;   // messages queued per worker connection
+constexpr int kControlHwm = 100;   // per control client
+// Handshakes that failed: bad key, unknown key, another mechanism (a peer without CURVE).
+constexpr int kHandshakeFailures = ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL |
+                                   ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL |
+                                   ZMQ_EVENT_HANDSHAKE_FAILED_AUTH;
+
 }  // namespace
+
+void CoordinatorOptions::CheckRelations(options::Check& check) const {
+  check.Require(!worker_endpoint.empty(), "worker_endpoint", "empty")
+      .Require(!control_endpoint.empty(), "control_endpoint", "empty")
+      .Require(!state_dir.empty(), "state_dir", "empty");
+  if (uses_keys()) {
+    check.Require(!worker_keys.empty(), "worker_keys", "needed with a secret key (the workers' *.pub)")
+        .Require(!admin_keys.empty() || !client_keys.empty(), "admin_keys",
+                 "needed with a secret key (the control clients' *.pub)");
+    return;
+  }
+  check.Require(worker_keys.empty() && client_keys.empty() && admin_keys.empty(), "secret_key",
+                "needed to admit worker or client keys");
+  for (const auto& [name, endpoint] : {std::pair{"worker_endpoint", &worker_endpoint},
+                                       std::pair{"control_endpoint", &control_endpoint}}) {
+    check.Require(insecure || wire::IsLoopbackEndpoint(*endpoint), name,
+                  "'" + *endpoint + "' is reachable from other machines: give the coordinator "
+                  "CURVE keys (--secret-key, --worker-keys, --admin-keys), or --insecure to let "
+                  "anyone who reaches it in");
+  }
+}
+
+std::chrono::milliseconds LeaseGrace(const CoordinatorOptions& options) {
+  return std::chrono::milliseconds(std::max(10000, 2 * options.heartbeat_ms * options.liveness));
+}
 
 Coordinator::Coordinator(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Coordinator::~Coordinator() = default;
@@ -53,22 +111,105 @@ StatusOr<std::unique_ptr<Coordinator>> Coordinator::Create(const CoordinatorOpti
 Status Coordinator::Run(const std::atomic<bool>& stop) { return impl_->Run(stop); }
 std::string Coordinator::worker_endpoint() const { return impl_->worker_endpoint(); }
 std::string Coordinator::control_endpoint() const { return impl_->control_endpoint(); }
+std::string Coordinator::public_key() const { return impl_->public_key(); }
 
 Coordinator::Impl::Impl(const CoordinatorOptions& options, zmq::context_t* context)
     : options_(options),
       own_context_(context ? 0 : 1),
       context_(context ? context : &own_context_),
-      workers_socket_(MakeRouter(*context_)),
-      control_socket_(MakeRouter(*context_)) {}
+      workers_socket_(MakeRouter(*context_, kWorkerHwm)),
+      control_socket_(MakeRouter(*context_, kControlHwm)) {}
+
+Coordinator::Impl::~Impl() {
+  if (lock_fd_ >= 0) ::close(lock_fd_);  // releases the state dir's lock
+}
+
+// One coordinator per state dir: an exclusive lock on DIR/coordinator.lock for the life of the
+// process (released by the kernel when it dies, so a kill -9 leaves no stale lock). The file
+// names the holder, for the message the next one prints.
+Status Coordinator::Impl::LockStateDir() {
+  std::error_code ec;
+  std::filesystem::create_directories(options_.state_dir, ec);
+  if (ec) return Status::Error("state dir " + options_.state_dir.string() + ": " + ec.message());
+  const std::filesystem::path file = options_.state_dir / "coordinator.lock";
+  lock_fd_ = ::open(file.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (lock_fd_ < 0) return Status::Error(file.string() + ": " + std::strerror(errno));
+  if (::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0) {
+    std::ifstream holder(file);
+    std::string text((std::istreambuf_iterator<char>(holder)), std::istreambuf_iterator<char>());
+    while (!text.empty() && text.back() == '\n') text.pop_back();
+    return Status::Error("state dir " + options_.state_dir.string() +
+                         " is in use by another coordinator (" + (text.empty() ? "?" : text) +
+                         "; lock " + file.string() + "): one coordinator per state dir");
+  }
+  const std::string holder = "pid " + std::to_string(::getpid()) + " on " + HostName() + "\n";
+  if (::ftruncate(lock_fd_, 0) != 0 || ::pwrite(lock_fd_, holder.data(), holder.size(), 0) < 0) {
+    spdlog::warn("{}: cannot record the holder: {}", file.string(), std::strerror(errno));
+  }
+  return Status::Ok();
+}
+
+// With a secret key: the ZAP handler first (libzmq asks it about every handshake once it
+// exists), then both sockets become CURVE servers of their domain.
+Status Coordinator::Impl::SetUpSecurity() {
+  if (!options_.uses_keys()) {
+    if (options_.insecure &&
+        !(wire::IsLoopbackEndpoint(options_.worker_endpoint) &&
+          wire::IsLoopbackEndpoint(options_.control_endpoint))) {
+      spdlog::warn("--insecure: no keys; anyone who reaches {} or {} can take tasks, post "
+                   "results and submit or cancel jobs", options_.worker_endpoint,
+                   options_.control_endpoint);
+    }
+    return Status::Ok();
+  }
+  StatusOr<wire::CurveKey> own = wire::ReadSecretKey(options_.secret_key);
+  if (!own.ok()) return own.status();
+  own_key_ = *own;
+  zap_ = std::make_unique<ZapAuthenticator>(*context_);
+  const std::pair<std::filesystem::path, std::pair<const char*, const char*>> sets[] = {
+      {options_.worker_keys, {kWorkersDomain, "worker"}},
+      {options_.client_keys, {kControlDomain, "read"}},
+      {options_.admin_keys, {kControlDomain, "admin"}}};
+  for (const auto& [path, where] : sets) {
+    if (path.empty()) continue;
+    StatusOr<std::map<std::string, wire::CurveKey>> keys = wire::ReadAuthorisedKeys(path);
+    if (!keys.ok()) return keys.status();
+    zap_->Admit(where.first, *keys, where.second);
+    spdlog::info("{} {} key(s) admitted from {}", keys->size(), where.second, path.string());
+  }
+  wire::MakeCurveServer(workers_socket_, own_key_, kWorkersDomain);
+  wire::MakeCurveServer(control_socket_, own_key_, kControlDomain);
+  return Status::Ok();
+}
+
+// A PAIR socket per ROUTER receives its failed handshakes (counted, and logged rate-limited).
+Status Coordinator::Impl::WatchHandshakes() {
+  int n = 0;
+  for (auto [socket, monitor] : {std::pair{&workers_socket_, &monitor_workers_},
+                                 std::pair{&control_socket_, &monitor_control_}}) {
+    const std::string endpoint = "inproc://galimo-monitor-" + coordinator_id_ + "-" + std::to_string(n++);
+    if (zmq_socket_monitor(socket->handle(), endpoint.c_str(), kHandshakeFailures) != 0) {
+      return Status::Error(std::string("socket monitor: ") + zmq_strerror(zmq_errno()));
+    }
+    *monitor = zmq::socket_t(*context_, zmq::socket_type::pair);
+    monitor->set(zmq::sockopt::linger, 0);
+    monitor->connect(endpoint);
+  }
+  return Status::Ok();
+}
 
 Status Coordinator::Impl::Start() {
-  StatusOr<std::unique_ptr<StateStore>> store = StateStore::Open(options_.state_dir);
+  if (Status locked = LockStateDir(); !locked.ok()) return locked;
+  StatusOr<std::unique_ptr<StateStore>> store =
+      StateStore::Open(options_.state_dir, options_.durability == Durability::kFull);
   if (!store.ok()) return store.status();
   store_ = std::move(*store);
   StatusOr<std::uint32_t> epoch = store_->NextBootEpoch();
   if (!epoch.ok()) return epoch.status();
   epoch_ = *epoch;
   coordinator_id_ = RandomId();
+  if (Status secured = SetUpSecurity(); !secured.ok()) return secured;
+  if (Status watched = WatchHandshakes(); !watched.ok()) return watched;
   try {
     workers_socket_.bind(options_.worker_endpoint);
     control_socket_.bind(options_.control_endpoint);
@@ -79,53 +220,84 @@ Status Coordinator::Impl::Start() {
   worker_endpoint_ = workers_socket_.get(zmq::sockopt::last_endpoint);
   control_endpoint_ = control_socket_.get(zmq::sockopt::last_endpoint);
   started_at_ = Clock::now();
-  return LoadJobs();
+  if (Status loaded = LoadJobs(); !loaded.ok()) return loaded;
+  // Workers that were busy when the last coordinator died reconnect within a liveness window and
+  // keep their tasks (AdoptInHand); hand out nothing before that, or those tasks would run twice.
+  const bool resumed = std::any_of(jobs_.begin(), jobs_.end(),
+                                   [](const auto& job) { return job.second->running(); });
+  if (resumed) dispatch_after_ = started_at_ + std::chrono::milliseconds(options_.heartbeat_ms * options_.liveness);
+  return Status::Ok();
 }
 
 Status Coordinator::Impl::Run(const std::atomic<bool>& stop) {
-  spdlog::info("coordinator {} up: workers {} control {} state {} (boot {})", coordinator_id_,
-               worker_endpoint_, control_endpoint_, options_.state_dir.string(), epoch_);
+  spdlog::info("coordinator {} up: workers {} control {} state {} (boot {}, {})", coordinator_id_,
+               worker_endpoint_, control_endpoint_, options_.state_dir.string(), epoch_,
+               options_.uses_keys() ? "CURVE keys" : "no keys");
+  Status outcome = Status::Ok();
   while (!stop.load()) {
-    zmq::pollitem_t items[] = {{workers_socket_.handle(), 0, ZMQ_POLLIN, 0},
-                               {control_socket_.handle(), 0, ZMQ_POLLIN, 0}};
+    std::vector<zmq::pollitem_t> items = {{workers_socket_.handle(), 0, ZMQ_POLLIN, 0},
+                                          {control_socket_.handle(), 0, ZMQ_POLLIN, 0},
+                                          {monitor_workers_.handle(), 0, ZMQ_POLLIN, 0},
+                                          {monitor_control_.handle(), 0, ZMQ_POLLIN, 0}};
+    if (zap_) items.push_back({zap_->socket().handle(), 0, ZMQ_POLLIN, 0});
     try {
-      zmq::poll(items, 2, std::chrono::milliseconds(std::min(options_.heartbeat_ms, 100)));
+      zmq::poll(items.data(), items.size(),
+                std::chrono::milliseconds(std::min(options_.heartbeat_ms, 100)));
     } catch (const zmq::error_t& e) {
       if (e.num() == EINTR) continue;
-      return Status::Error(std::string("poll: ") + e.what());
+      outcome = Status::Error(std::string("poll: ") + e.what());
+      break;
     }
-    Status pass = Status::Ok();
     try {
-      pass = Pass();
+      outcome = Pass();
     } catch (const std::exception& e) {
-      // Nothing a peer sends should get here; if a bug does, log it and keep serving: every
-      // committed result is safe and the failed pass's transaction is rolled back.
-      spdlog::error("event loop pass failed: {}", e.what());
+      // Nothing a peer sends should get here; if a bug does, the pass's transaction is rolled
+      // back, and memory may be ahead of the disk: stop rather than continue diverged.
       (void)store_->Rollback();
+      outcome = Status::Error(std::string("event loop pass failed: ") + e.what());
     }
-    if (!pass.ok()) return pass;
+    if (!outcome.ok()) break;
   }
   wire::Envelope bye;
-  bye.mutable_shutdown()->set_reason("coordinator stopping");
+  bye.mutable_shutdown()->set_reason(outcome.ok() ? "coordinator stopping" : "coordinator failed");
   for (const auto& [rid, worker] : workers_) SendToWorker(rid, bye);
+  if (!outcome.ok()) {
+    spdlog::error("coordinator {} stops: {}", coordinator_id_, outcome.message());
+    return outcome;
+  }
   spdlog::info("coordinator {} stopped", coordinator_id_);
   return Status::Ok();
 }
 
 // One pass: read, commit, count, dispatch. Results and submits are written inside one
-// transaction; nothing counts (a generation advancing, a reply) before that commit returned.
+// transaction; nothing counts (a generation advancing, a reply) before that commit returned. A
+// failed commit ends the loop: memory may hold what the disk does not, and a restart reloads
+// exactly what was committed.
 Status Coordinator::Impl::Pass() {
-  Status begun = store_->Begin();
-  if (!begun.ok()) return begun;
+  if (zap_) {
+    for (const ZapAuthenticator::Decision& d : zap_->Answer(options_.max_messages_per_pass)) {
+      if (!d.admitted) {
+        Drop("handshake", "refused " + std::string(d.key_z85.empty() ? "a peer without a key"
+                                                                      : "key " + d.key_z85) +
+                              " from " + d.address + " on " + d.domain + ": not admitted");
+      }
+    }
+  }
+  DrainSecurityEvents();
+  if (Status begun = store_->Begin(); !begun.ok()) return begun;
   DrainWorkers();
   DrainControl();
   ExpireWorkersAndLeases();
   PinJobs();
-  Status committed = store_->Commit();
-  if (!committed.ok()) return committed;
-  Status advanced = AdvanceJobs();
-  if (!advanced.ok()) return advanced;
+  if (Status committed = store_->Commit(); !committed.ok()) return committed;
+  if (Status advanced = AdvanceJobs(); !advanced.ok()) return advanced;
   Dispatch();
+  SendReplies();
+  if (Clock::now() >= next_heartbeat_) SendHeartbeats();
+  return Status::Ok();
+}
+
+void Coordinator::Impl::SendReplies() {
   for (auto& [client, payload] : pending_replies_) {
     try {
       control_socket_.send(zmq::buffer(client), zmq::send_flags::sndmore | zmq::send_flags::dontwait);
@@ -136,8 +308,6 @@ Status Coordinator::Impl::Pass() {
     }
   }
   pending_replies_.clear();
-  if (Clock::now() >= next_heartbeat_) SendHeartbeats();
-  return Status::Ok();
 }
 
 void Coordinator::Impl::Drop(const std::string& kind, const std::string& detail) {
@@ -172,6 +342,26 @@ void Coordinator::Impl::DrainWorkers() {
         [this](std::vector<zmq::message_t>& frames) { HandleWorkerFrames(frames); });
 }
 
+// Failed handshakes: every one is counted; the log line is rate-limited (a scan of the port must
+// not flood the log). The ZAP handler already logged unknown keys with the key and address.
+void Coordinator::Impl::DrainSecurityEvents() {
+  for (zmq::socket_t* monitor : {&monitor_workers_, &monitor_control_}) {
+    Drain(*monitor, "monitor", options_.max_messages_per_pass,
+          [this](std::vector<zmq::message_t>& frames) {
+            if (frames.size() != 2 || frames[0].size() < 6) return;
+            std::uint16_t event = 0;
+            std::memcpy(&event, frames[0].data(), sizeof event);
+            ++stats_.handshakes_refused;
+            const char* why = event == ZMQ_EVENT_HANDSHAKE_FAILED_AUTH ? "key not admitted"
+                              : event == ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL
+                                  ? "protocol error (a peer without CURVE, or a wrong server key?)"
+                                  : "handshake failed";
+            Drop("handshake_failed", std::string(why) + " on " + ToText(frames[1]));
+            --stats_.messages_dropped;  // counted as a refused handshake, not a dropped message
+          });
+  }
+}
+
 void Coordinator::Impl::HandleWorkerFrames(std::vector<zmq::message_t>& frames) {
   if (frames.size() != 2) {
     Drop("frames", "worker message with " + std::to_string(frames.size()) +
@@ -194,13 +384,16 @@ void Coordinator::Impl::HandleWorkerFrames(std::vector<zmq::message_t>& frames) 
   auto it = workers_.find(rid);
   if (it != workers_.end()) it->second.last_seen = Clock::now();
   switch (envelope->body_case()) {
-    case wire::Envelope::kHello: return HandleHello(rid, envelope->hello());
-    case wire::Envelope::kResult: HandleResult(rid, envelope->result()); break;
-    case wire::Envelope::kGoodbye:
-      if (it != workers_.end()) RemoveWorker(rid, "said goodbye: " + envelope->goodbye().reason());
+    case wire::Envelope::kHello: return HandleHello(rid, UserIdOf(frames[1]), envelope->hello());
+    case wire::Envelope::kResult: return HandleResult(rid, envelope->result());
+    case wire::Envelope::kGoodbye:  // leaving on purpose: what it held is requeued, not failed
+      if (it != workers_.end()) {
+        it->second.stopping = true;
+        RemoveWorker(rid, "said goodbye: " + envelope->goodbye().reason());
+      }
       return;
     case wire::Envelope::kReady:
-      if (it != workers_.end()) it->second.ready = true;
+      if (it != workers_.end()) HandleReady(it->second, envelope->ready());
       break;
     case wire::Envelope::kHeartbeat:
       if (it != workers_.end()) it->second.progress = envelope->heartbeat().progress();
@@ -213,305 +406,6 @@ void Coordinator::Impl::HandleWorkerFrames(std::vector<zmq::message_t>& frames) 
     reconnect.mutable_reconnect()->set_reason("unknown worker: say hello");
     SendToWorker(rid, reconnect);
   }
-}
-
-void Coordinator::Impl::HandleHello(const std::string& rid, const wire::WorkerHello& hello) {
-  for (auto it = workers_.begin(); it != workers_.end(); ++it) {
-    if (it->first != rid && it->second.hello.worker_id() == hello.worker_id()) {
-      RemoveWorker(it->first, "reconnected as a new connection");
-      break;
-    }
-  }
-  const bool known = workers_.count(rid) > 0;
-  WorkerInfo& worker = workers_[rid];
-  worker.routing_id = rid;
-  worker.hello = hello;
-  worker.datasets.clear();
-  worker.eligible.clear();
-  for (const wire::DatasetInfo& dataset : hello.datasets()) {
-    for (const wire::SequenceInfo& sequence : dataset.sequences()) {
-      worker.datasets[dataset.name()][sequence.name()] = {sequence.fingerprint(), sequence.frames()};
-    }
-  }
-  worker.last_seen = Clock::now();
-  if (!known) worker.connected_at = worker.last_seen;
-  worker.ready = false;
-  spdlog::info("worker {} joined ({} evaluator, pipeline {}, {} dataset(s), capacity {})",
-               hello.worker_id(), hello.evaluator(), hello.pipeline_hash(), hello.datasets_size(),
-               hello.capacity());
-  wire::Envelope welcome;
-  welcome.mutable_welcome()->set_heartbeat_ms(options_.heartbeat_ms);
-  welcome.mutable_welcome()->set_coordinator_id(coordinator_id_);
-  SendToWorker(rid, welcome);
-}
-
-void Coordinator::Impl::HandleResult(const std::string& rid, const wire::Result& result) {
-  auto worker = workers_.find(rid);
-  if (worker != workers_.end()) {
-    worker->second.tasks.erase(result.task_id());
-    ++worker->second.tasks_done;
-  }
-  auto ref = tasks_.find(result.task_id());
-  if (ref == tasks_.end()) {
-    return Drop("unknown_task", "result for unknown task " + std::to_string(result.task_id()) +
-                                    " from " + result.worker_id());
-  }
-  auto job_it = jobs_.find(ref->second.job_id);
-  if (job_it == jobs_.end() || job_it->second->id() != result.job_id()) {
-    return Drop("unknown_job", "result for task " + std::to_string(result.task_id()) +
-                                   " names job '" + result.job_id() + "'");
-  }
-  Job& job = *job_it->second;
-  Unit* unit = job.FindUnit(ref->second.unit_key);
-  if (!unit || unit->final || unit->task_id != result.task_id() || !job.running()) {
-    ++stats_.late_results;
-    std::int64_t suppressed = 0;
-    if (log_.Allow("late", Clock::now(), &suppressed)) {
-      spdlog::info("late result dropped: task {} attempt {} of job {} from {} (already final)",
-                   result.task_id(), result.attempt(), result.job_id(), result.worker_id());
-    }
-    return;
-  }
-  AcceptResult(rid, job, *unit, result);
-}
-
-void Coordinator::Impl::AcceptResult(const std::string& rid, Job& job, Unit& unit,
-                                     const wire::Result& result) {
-  switch (result.status()) {
-    case wire::RESULT_STATUS_TIMEOUT:
-      if (unit.worker == rid) {
-        LoseTask(job, unit, "worker " + result.worker_id() + " timed out: " + result.message());
-      }
-      return;
-    case wire::RESULT_STATUS_REJECTED:
-      if (auto w = workers_.find(rid); w != workers_.end()) w->second.eligible[job.row().id] = false;
-      spdlog::info("worker {} handed back task {} of job {}: {}", result.worker_id(),
-                   result.task_id(), job.id(), result.message());
-      if (unit.worker == rid) {
-        --unit.attempt;  // not the task's fault
-        job.Requeue(unit);
-      }
-      return;
-    default: break;
-  }
-  StoredEvaluation evaluation;
-  evaluation.result = wire::ResultFromWire(result);
-  evaluation.worker_id = result.worker_id();
-  evaluation.total_s = result.timings().total_s();
-  const EvaluationKey key = KeyOf(job, unit);
-  Status stored = Status::Ok();
-  if (evaluation.result.status == EvaluationStatus::kOk) {
-    stored = store_->PutEvaluation(key, evaluation);
-    cache_.emplace(key.ToString(), evaluation);
-  }
-  TaskResultRow row{job.row().id, job.step_generation(), unit.params_key, unit.sequence,
-                    unit.task_id, result.attempt(), "evaluated", evaluation};
-  if (stored.ok()) stored = store_->PutTaskResult(row);
-  if (!stored.ok()) spdlog::error("{}", stored.message());  // the commit fails too: Run stops
-  OwnEntry& own = own_[job.row().id][unit.key];
-  own.generation = job.step_generation();
-  if (evaluation.result.status != EvaluationStatus::kOk) own.not_ok = evaluation;
-  const auto now = Clock::now();
-  if (stats_.latency_ms.size() < kMaxLatencySamples) {
-    stats_.latency_ms.push_back(
-        std::chrono::duration<float, std::milli>(now - unit.dispatched_at).count());
-  }
-  ++stats_.results_accepted;
-  job.recent_completions().push_back(now);
-  if (job.recent_completions().size() > 4096) job.recent_completions().pop_front();
-  job.MarkFinal(unit, std::move(evaluation));
-}
-
-void Coordinator::Impl::LoseTask(Job& job, Unit& unit, const std::string& reason) {
-  ++job.row().retried;
-  if (unit.attempt < job.spec().evaluation.max_attempts) {
-    spdlog::warn("task {} of job {} ({} on {}) goes back to the queue after attempt {}: {}",
-                 unit.task_id, job.id(), unit.params_key, unit.sequence, unit.attempt, reason);
-    job.Requeue(unit);
-    return;
-  }
-  StoredEvaluation failed;
-  failed.result.status = EvaluationStatus::kFailed;
-  failed.result.message = "failed after " + std::to_string(unit.attempt) + " attempts: " + reason;
-  if (auto w = workers_.find(unit.worker); w != workers_.end()) failed.worker_id = w->second.hello.worker_id();
-  spdlog::warn("task {} of job {} is final as failed: {}", unit.task_id, job.id(),
-               failed.result.message);
-  TaskResultRow row{job.row().id, job.step_generation(), unit.params_key, unit.sequence,
-                    unit.task_id, unit.attempt, "quarantined", failed};
-  if (const Status stored = store_->PutTaskResult(row); !stored.ok()) {
-    spdlog::error("{}", stored.message());
-  }
-  OwnEntry& own = own_[job.row().id][unit.key];
-  own.generation = job.step_generation();
-  own.not_ok = failed;
-  job.MarkFinal(unit, std::move(failed));
-}
-
-void Coordinator::Impl::RemoveWorker(const std::string& rid, const std::string& reason) {
-  auto it = workers_.find(rid);
-  if (it == workers_.end()) return;
-  spdlog::warn("worker {} removed: {}", it->second.hello.worker_id(), reason);
-  for (std::uint64_t task_id : it->second.tasks) {
-    auto ref = tasks_.find(task_id);
-    if (ref == tasks_.end()) continue;
-    auto job = jobs_.find(ref->second.job_id);
-    if (job == jobs_.end()) continue;
-    Unit* unit = job->second->FindUnit(ref->second.unit_key);
-    if (unit && !unit->final && unit->worker == rid && unit->task_id == task_id) {
-      LoseTask(*job->second, *unit, "worker " + it->second.hello.worker_id() + " " + reason);
-    }
-  }
-  workers_.erase(it);
-}
-
-void Coordinator::Impl::ExpireWorkersAndLeases() {
-  const auto now = Clock::now();
-  const auto silence = std::chrono::milliseconds(options_.heartbeat_ms * options_.liveness);
-  std::vector<std::string> dead;
-  for (auto& [rid, worker] : workers_) {
-    if (now - worker.last_seen > silence) {
-      dead.push_back(rid);
-      continue;
-    }
-    for (std::uint64_t task_id : worker.tasks) {
-      auto ref = tasks_.find(task_id);
-      if (ref == tasks_.end() || !jobs_.count(ref->second.job_id)) continue;
-      Job& job = *jobs_.at(ref->second.job_id);
-      Unit* unit = job.FindUnit(ref->second.unit_key);
-      if (unit && !unit->final && unit->worker == rid && now > unit->deadline) {
-        LoseTask(job, *unit, "lease expired (task_timeout_s " +
-                                 std::to_string(job.spec().evaluation.task_timeout_s) + ")");
-      }
-    }
-  }
-  for (const std::string& rid : dead) {
-    RemoveWorker(rid, "silent for more than " + std::to_string(silence.count()) + " ms");
-  }
-}
-
-bool Coordinator::Impl::Eligible(WorkerInfo& worker, const Job& job) {
-  auto known = worker.eligible.find(job.row().id);
-  if (known != worker.eligible.end()) return known->second;
-  std::string why;
-  const JobPins& pins = *job.pins();
-  auto dataset = worker.datasets.find(job.spec().dataset);
-  if (worker.hello.pipeline_hash() != pins.pipeline_hash) {
-    why = "pipeline hash " + worker.hello.pipeline_hash() + " differs from the pinned " +
-          pins.pipeline_hash;
-  } else if (dataset == worker.datasets.end()) {
-    why = "does not hold dataset " + job.spec().dataset;
-  } else {
-    for (const std::string& sequence : job.AllSequences()) {
-      auto s = dataset->second.find(sequence);
-      if (s == dataset->second.end()) {
-        why = "lacks sequence " + sequence;
-      } else if (s->second.first != pins.fingerprints.at(sequence)) {
-        why = "fingerprint of sequence " + sequence + " is " + s->second.first +
-              ", the job pinned " + pins.fingerprints.at(sequence);
-      }
-      if (!why.empty()) break;
-    }
-  }
-  if (!why.empty()) {
-    spdlog::warn("worker {} gets no tasks of job {}: {}", worker.hello.worker_id(), job.id(), why);
-  }
-  worker.eligible[job.row().id] = why.empty();
-  return why.empty();
-}
-
-Job* Coordinator::Impl::NextJobFor(WorkerInfo& worker, Unit** unit) {
-  if (jobs_.empty()) return nullptr;
-  // Round robin over jobs: start after the job served last.
-  auto start = jobs_.upper_bound(rr_cursor_);
-  for (std::size_t n = 0; n < jobs_.size(); ++n, ++start) {
-    if (start == jobs_.end()) start = jobs_.begin();
-    Job& job = *start->second;
-    if (!job.running() || !job.pins() || !job.has_queued() || !Eligible(worker, job)) continue;
-    *unit = NextDispatchable(job);
-    if (!*unit) continue;
-    rr_cursor_ = start->first;
-    return &job;
-  }
-  return nullptr;
-}
-
-// The job's next queued unit that needs a worker. Another job may have evaluated the same
-// evaluation key since the unit was built (take it from the cache), or may be evaluating it right
-// now (defer it: identical evaluations across jobs run once).
-Unit* Coordinator::Impl::NextDispatchable(Job& job) {
-  constexpr int kMaxDeferred = 64;  // bounds the scan of a queue that is all deferred
-  for (int deferred = 0; deferred < kMaxDeferred;) {
-    Unit* unit = job.PopQueued();
-    if (!unit) return nullptr;
-    const std::string key = KeyOf(job, *unit).ToString();
-    if (auto cached = cache_.find(key); cached != cache_.end()) {
-      job.MarkCached(*unit, cached->second);
-      continue;
-    }
-    if (!LeasedByAnotherJob(key, job)) return unit;
-    job.Defer(*unit);
-    ++deferred;
-  }
-  return nullptr;
-}
-
-bool Coordinator::Impl::LeasedByAnotherJob(const std::string& key, const Job& job) {
-  auto lease = leased_keys_.find(key);
-  if (lease == leased_keys_.end()) return false;
-  if (lease->second.job_id == job.row().id) return false;
-  auto other = jobs_.find(lease->second.job_id);
-  const Unit* unit = other == jobs_.end() ? nullptr : other->second->FindUnit(lease->second.unit_key);
-  if (unit && !unit->final && !unit->worker.empty()) return true;
-  leased_keys_.erase(lease);  // the lease ended (result, requeue, cancel): forget it
-  return false;
-}
-
-void Coordinator::Impl::Dispatch() {
-  for (auto& [rid, worker] : workers_) {
-    while (worker.ready && static_cast<int>(worker.tasks.size()) < worker.hello.capacity()) {
-      Unit* unit = nullptr;
-      Job* job = NextJobFor(worker, &unit);
-      if (!job) break;
-      SendTask(worker, *job, *unit);
-    }
-  }
-}
-
-void Coordinator::Impl::SendTask(WorkerInfo& worker, Job& job, Unit& unit) {
-  if (unit.task_id == 0) {
-    unit.task_id = (static_cast<std::uint64_t>(epoch_) << 40) | next_task_++;
-    tasks_[unit.task_id] = {job.row().id, unit.key};
-  }
-  ++unit.attempt;
-  unit.worker = worker.routing_id;
-  unit.dispatched_at = Clock::now();
-  unit.deadline = unit.dispatched_at + std::chrono::duration_cast<Clock::duration>(
-                                           std::chrono::duration<double>(
-                                               job.spec().evaluation.task_timeout_s));
-  worker.tasks.insert(unit.task_id);
-  wire::Envelope envelope;
-  wire::Task& task = *envelope.mutable_task();
-  task.set_job_id(job.id());
-  task.set_task_id(unit.task_id);
-  task.set_attempt(unit.attempt);
-  task.set_generation(job.step_generation());
-  task.set_individual(unit.individual);
-  task.set_chromosome(unit.chromosome);
-  *task.mutable_params() = wire::ToWire(unit.params);
-  task.set_dataset(job.spec().dataset);
-  task.set_sequence(unit.sequence);
-  task.set_metric(job.spec().metric);
-  task.set_fingerprint(job.pins()->fingerprints.at(unit.sequence));
-  ++stats_.tasks_dispatched;
-  if (!SendToWorker(worker.routing_id, envelope)) {
-    // Not delivered (the peer's connection is gone): not an attempt of the task.
-    worker.tasks.erase(unit.task_id);
-    worker.ready = false;
-    --unit.attempt;
-    job.Requeue(unit);
-    return;
-  }
-  leased_keys_[KeyOf(job, unit).ToString()] = {job.row().id, unit.key};
 }
 
 bool Coordinator::Impl::SendToWorker(const std::string& rid, const wire::Envelope& envelope) {
@@ -537,8 +431,10 @@ void Coordinator::Impl::SendHeartbeats() {
   next_heartbeat_ = Clock::now() + std::chrono::milliseconds(options_.heartbeat_ms);
 }
 
+// Control requests within a per-pass budget, after the workers' messages: a flood of status
+// requests delays its own replies, never a heartbeat or a result.
 void Coordinator::Impl::DrainControl() {
-  Drain(control_socket_, "control_socket", options_.max_messages_per_pass,
+  Drain(control_socket_, "control_socket", options_.max_control_per_pass,
         [this](std::vector<zmq::message_t>& frames) { HandleControlFrames(frames); });
 }
 
@@ -553,7 +449,7 @@ void Coordinator::Impl::HandleControlFrames(std::vector<zmq::message_t>& frames)
   Status valid = request.ok() ? wire::CheckVersion(*request) : request.status();
   if (valid.ok()) valid = wire::ValidateControlRequest(*request);
   if (valid.ok()) {
-    *reply.mutable_control_reply() = HandleControl(request->control_request());
+    *reply.mutable_control_reply() = HandleControl(request->control_request(), UserIdOf(frames[2]));
   } else {
     Drop("control_invalid", valid.message());
     reply.mutable_control_reply()->set_ok(false);

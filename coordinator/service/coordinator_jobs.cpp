@@ -44,15 +44,23 @@ StatusOr<GaEngine> RestoreJobGa(const GaOptions& options, const std::vector<Gene
 }  // namespace
 
 Status Coordinator::Impl::LoadJobs() {
-  cache_ = store_->LoadEvaluations();
-  for (const JobRow& row : store_->LoadJobs()) {
-    for (const TaskResultRow& r : store_->LoadTaskResults(row.id)) {
+  StatusOr<std::map<std::string, StoredEvaluation>> cache = store_->LoadEvaluations();
+  if (!cache.ok()) return cache.status();
+  cache_ = std::move(*cache);
+  StatusOr<std::vector<JobRow>> rows = store_->LoadJobs();
+  if (!rows.ok()) return rows.status();
+  for (const JobRow& row : *rows) {
+    StatusOr<std::vector<TaskResultRow>> results = store_->LoadTaskResults(row.id);
+    if (!results.ok()) return results.status();
+    for (const TaskResultRow& r : *results) {
       OwnEntry& own = own_[row.id][UnitKey(r.params, r.sequence)];
       own.generation = r.generation;
       if (r.evaluation.result.status != EvaluationStatus::kOk) own.not_ok = r.evaluation;
     }
-    StatusOr<std::unique_ptr<Job>> job = LoadJob(row);
-    if (!job.ok()) {
+    StatusOr<std::vector<GenerationRow>> generations = store_->LoadGenerations(row.id);
+    if (!generations.ok()) return generations.status();
+    StatusOr<std::unique_ptr<Job>> job = LoadJob(row, *generations);
+    if (!job.ok()) {  // e.g. its YAML no longer parses: the row stays as it is
       spdlog::error("job {} ({}) cannot be loaded: {}", row.id, row.name, job.message());
       continue;
     }
@@ -66,12 +74,13 @@ Status Coordinator::Impl::LoadJobs() {
   return Status::Ok();
 }
 
-StatusOr<std::unique_ptr<Job>> Coordinator::Impl::LoadJob(const JobRow& row) {
+StatusOr<std::unique_ptr<Job>> Coordinator::Impl::LoadJob(
+    const JobRow& row, const std::vector<GenerationRow>& generations) {
   JobSpecParse parsed = ParseJobSpec(row.yaml);
   if (!parsed.spec) return Status::Error("stored YAML no longer parses: " + parsed.errors.front());
   JobSpec spec = std::move(*parsed.spec);
   spec.ga.generations = row.generations;
-  StatusOr<GaEngine> ga = RestoreJobGa(spec.ga, store_->LoadGenerations(row.id));
+  StatusOr<GaEngine> ga = RestoreJobGa(spec.ga, generations);
   if (!ga.ok()) return ga.status();
   auto job = std::make_unique<Job>(row, std::move(spec), std::move(*ga));
   if (std::optional<JobPins> pins = JobPins::FromJson(row.pins_json)) job->set_pins(*pins);
@@ -157,6 +166,7 @@ Status Coordinator::Impl::AdvanceJobs() {
 Status Coordinator::Impl::AdvanceJob(Job& job) {
   JobRow& row = job.row();
   row.cache_hits += job.step_cache_hits();
+  ForgetTasksOf(job);  // the step's tasks are final: their late results are unknown from now on
   if (job.phase() == JobPhase::kFinal) {
     row.state = "done";
     job.Stop();
@@ -237,6 +247,8 @@ wire::ControlReply Coordinator::Impl::Cancel(const wire::CancelRequest& request)
     return reply;
   }
   job->row().state = "cancelled";
+  AbandonTasksOf(*job, "job " + job->id() + " cancelled");
+  ForgetTasksOf(*job);
   job->Stop();
   if (Status s = Persist(*job); !s.ok()) reply.add_errors(s.message());
   spdlog::info("job {} cancelled", job->id());
@@ -245,11 +257,32 @@ wire::ControlReply Coordinator::Impl::Cancel(const wire::CancelRequest& request)
   return reply;
 }
 
+void Coordinator::Impl::ForgetTasksOf(const Job& job) {
+  std::erase_if(tasks_, [&job](const auto& task) { return task.second.job_id == job.row().id; });
+}
+
+// Tells every worker holding a lease of `job` to stop it; each frees its slot with a Ready once
+// the evaluation has stopped.
+void Coordinator::Impl::AbandonTasksOf(Job& job, const std::string& reason) {
+  for (auto& [key, unit] : job.units()) {
+    auto holder = workers_.find(unit.worker);
+    if (unit.final || holder == workers_.end()) continue;
+    wire::Envelope abandon;
+    abandon.mutable_abandon()->set_task_id(unit.task_id);
+    abandon.mutable_abandon()->set_reason(reason);
+    SendToWorker(unit.worker, abandon);
+    holder->second.tasks.erase(unit.task_id);
+    unit.worker.clear();
+  }
+}
+
 wire::ControlReply Coordinator::Impl::Resume(const wire::ResumeRequest& request) {
   wire::ControlReply reply;
   Job* job = FindJob(jobs_, request.job_id(), &reply);
   if (!job) return reply;
-  std::vector<GenerationRow> rows = store_->LoadGenerations(job->row().id);
+  StatusOr<std::vector<GenerationRow>> loaded_rows = store_->LoadGenerations(job->row().id);
+  if (!loaded_rows.ok()) return reply.add_errors(loaded_rows.message()), reply;
+  std::vector<GenerationRow> rows = std::move(*loaded_rows);
   JobRow row = job->row();
   if (request.fork()) {
     const int k = request.from_generation();
@@ -288,7 +321,7 @@ wire::ControlReply Coordinator::Impl::Resume(const wire::ResumeRequest& request)
   } else if (Status s = store_->UpdateJob(row); !s.ok()) {
     return reply.add_errors(s.message()), reply;
   }
-  StatusOr<std::unique_ptr<Job>> loaded = LoadJob(row);
+  StatusOr<std::unique_ptr<Job>> loaded = LoadJob(row, rows);
   if (!loaded.ok()) return reply.add_errors(loaded.message()), reply;
   jobs_[row.id] = std::move(*loaded);
   spdlog::info("job {} resumed: generations {} of {}", row.id, completed, row.generations);

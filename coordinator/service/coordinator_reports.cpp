@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <spdlog/spdlog.h>
+
 #include "coordinator/service/coordinator_impl.hpp"
 
 namespace galimo {
@@ -36,17 +38,32 @@ json EvaluationJson(const StoredEvaluation& e) {
           {"total_s", e.total_s},      {"worker", e.worker_id}};
 }
 
-double Percentile(std::vector<float> values, double q) {
-  if (values.empty()) return 0.0;
-  const std::size_t k = static_cast<std::size_t>(q * static_cast<double>(values.size() - 1));
-  std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(k), values.end());
-  return values[k];
+// Submit, cancel and resume change jobs: with keys only admin clients may; read-only clients may
+// ask (status, results, workers). Without keys the control socket is loopback only (or
+// --insecure), and every client may do everything.
+bool Mutates(const wire::ControlRequest& request) {
+  switch (request.request_case()) {
+    case wire::ControlRequest::kSubmit:
+    case wire::ControlRequest::kCancel:
+    case wire::ControlRequest::kResume: return true;
+    default: return false;
+  }
 }
 
 }  // namespace
 
-wire::ControlReply Coordinator::Impl::HandleControl(const wire::ControlRequest& request) {
+wire::ControlReply Coordinator::Impl::HandleControl(const wire::ControlRequest& request,
+                                                    const std::string& user_id) {
   wire::ControlReply reply;
+  if (options_.uses_keys() && Mutates(request) && RoleOf(user_id) != "admin") {
+    ++stats_.control_refused;
+    spdlog::warn("refused a {} request from read-only client {}",
+                 request.request_case() == wire::ControlRequest::kSubmit ? "submit" : "job-changing",
+                 KeyNameOf(user_id));
+    reply.add_errors("key '" + KeyNameOf(user_id) +
+                     "' may only read: submit, cancel and resume need an admin key");
+    return reply;
+  }
   auto find = [this, &reply](const std::string& id) -> Job* {
     try {
       std::size_t used = 0;
@@ -122,16 +139,42 @@ json Coordinator::Impl::StatusJson(const Job& job) const {
           {"workers", workers},
           {"rate_tasks_per_s", rate},
           {"eta_s", job.running() && rate > 0.0 ? json(left / rate) : json(nullptr)},
-          {"message", row.message}};
+          {"message", row.message.empty() ? WaitingReason(job) : row.message}};
+}
+
+// Why a running job with queued tasks gets none evaluated, for `status` ("" when it does).
+std::string Coordinator::Impl::WaitingReason(const Job& job) const {
+  if (!job.running() || !job.has_queued()) return "";
+  if (!job.pins()) return "waiting for a worker that holds dataset " + job.spec().dataset;
+  const auto now = Clock::now();
+  if (now < dispatch_after_) return "waiting for busy workers to reconnect after the restart";
+  std::string quarantined;
+  int eligible = 0;
+  for (const auto& [rid, worker] : workers_) {
+    auto e = worker.eligible.find(job.row().id);
+    if (e == worker.eligible.end() || !e->second) continue;
+    ++eligible;
+    if (!Quarantined(worker, now)) return "";
+    quarantined += (quarantined.empty() ? "" : "; ") + worker.hello.worker_id() + ": " +
+                   health_.at(worker.identity).reason;
+  }
+  if (eligible == 0) return "waiting: no connected worker can take its tasks";
+  return "waiting: every eligible worker is quarantined (" + quarantined + ")";
 }
 
 json Coordinator::Impl::ServiceJson() const {
   return {{"tasks_dispatched", stats_.tasks_dispatched},
           {"results_accepted", stats_.results_accepted},
           {"late_results", stats_.late_results},
+          {"refused_results", stats_.refused_results},
+          {"machine_failures", stats_.machine_failures},
+          {"adopted_tasks", stats_.adopted_tasks},
+          {"handshakes_refused", stats_.handshakes_refused},
+          {"control_refused", stats_.control_refused},
           {"messages_dropped", stats_.messages_dropped},
-          {"latency_p50_ms", Percentile(stats_.latency_ms, 0.50)},
-          {"latency_p99_ms", Percentile(stats_.latency_ms, 0.99)},
+          {"latency_p50_ms", stats_.latency_ms.Percentile(0.50)},
+          {"latency_p99_ms", stats_.latency_ms.Percentile(0.99)},
+          {"authentication", options_.uses_keys() ? "curve" : "none"},
           {"uptime_s", std::chrono::duration<double>(Clock::now() - started_at_).count()}};
 }
 
@@ -172,7 +215,9 @@ json Coordinator::Impl::ResultsJson(const Job& job, bool with_evaluations) {
   doc["generations_done"] = job.ga().history().size();
   std::int64_t unique = 0, failed = 0;
   json evaluations = json::array();
-  for (const TaskResultRow& r : store_->LoadTaskResults(row.id)) {
+  StatusOr<std::vector<TaskResultRow>> results = store_->LoadTaskResults(row.id);
+  if (!results.ok()) return {{"error", results.message()}};
+  for (const TaskResultRow& r : *results) {
     if (r.source == "evaluated") ++unique;
     if (r.evaluation.result.status != EvaluationStatus::kOk) ++failed;
     if (!with_evaluations) continue;
@@ -232,13 +277,25 @@ json Coordinator::Impl::WorkersJson() const {
       }
       datasets[name] = seqs;
     }
+    const auto health = health_.find(worker.identity);
+    const bool quarantined = Quarantined(worker, now);
     doc["workers"].push_back(
         {{"id", worker.hello.worker_id()},
+         {"key", KeyNameOf(worker.user_id)},
          {"evaluator", worker.hello.evaluator()},
          {"pipeline_hash", worker.hello.pipeline_hash()},
          {"version", worker.hello.software_version()},
          {"capacity", worker.hello.capacity()},
-         {"state", worker.tasks.empty() ? "idle" : "busy"},
+         {"state", quarantined       ? "quarantined"
+                   : worker.stopping ? "stopping"
+                   : !worker.ready   ? "joining"
+                   : worker.tasks.empty() && worker.free_slots > 0 ? "idle" : "busy"},
+         {"quarantine_reason", quarantined ? json(health->second.reason) : json(nullptr)},
+         {"quarantine_left_s", quarantined ? json(std::chrono::duration<double>(
+                                                     health->second.quarantined_until - now).count())
+                                           : json(nullptr)},
+         {"last_failure", health == health_.end() || health->second.reason.empty()
+                              ? json(nullptr) : json(health->second.reason)},
          {"tasks", std::vector<std::uint64_t>(worker.tasks.begin(), worker.tasks.end())},
          {"progress", worker.progress},
          {"tasks_done", worker.tasks_done},

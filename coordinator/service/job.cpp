@@ -137,6 +137,11 @@ void Job::Requeue(Unit& unit) {
   queue_.push_front(unit.key);
 }
 
+void Job::Take(Unit& unit) {
+  if (unit.queued) --queued_units_;
+  unit.queued = false;  // its queue entry is skipped by PopQueued
+}
+
 void Job::Defer(Unit& unit) {
   if (!unit.queued) ++queued_units_;
   unit.queued = true;

@@ -45,7 +45,11 @@ struct Unit {
   int frames = 0;
   // Dispatch state.
   std::uint64_t task_id = 0;
-  int attempt = 0;           // dispatches so far
+  int attempt = 0;           // leases so far (a result must name the current one)
+  int failures = 0;          // leases lost (dead worker, expired lease) or timed out: after the
+                             // job's max_attempts the unit is final as failed
+  std::set<std::string> errored_on;  // worker identities that failed it for machine reasons
+  std::set<std::string> holders;     // routing ids that ever held its lease (to tell late results)
   bool final = false;
   bool queued = false;
   std::string worker;        // routing id of the worker holding the current lease
@@ -101,6 +105,7 @@ class Job {
   // The next queued unit (skipping ones finalised meanwhile), or nullptr.
   Unit* PopQueued();
   void Requeue(Unit& unit);  // at the front: a lost task is redone first
+  void Take(Unit& unit);     // leased without PopQueued (a reconnecting worker kept it)
   void Defer(Unit& unit);    // at the back: another job is evaluating the same thing
   bool has_queued() const { return !queue_.empty(); }
   Unit* FindUnit(const std::string& key);

@@ -9,7 +9,6 @@ namespace {
 
 constexpr const char* kSchema = R"sql(
 PRAGMA journal_mode = WAL;
-PRAGMA synchronous = NORMAL;
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS jobs (
   id INTEGER PRIMARY KEY AUTOINCREMENT, name TEXT NOT NULL, yaml TEXT NOT NULL,
@@ -104,7 +103,8 @@ std::string EvaluationKey::ToString() const {
   return params + "|" + fingerprint + "|" + sequence + "|" + metric + "|" + pipeline_hash;
 }
 
-StatusOr<std::unique_ptr<StateStore>> StateStore::Open(const std::filesystem::path& dir) {
+StatusOr<std::unique_ptr<StateStore>> StateStore::Open(const std::filesystem::path& dir,
+                                                       bool full_sync) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) return Status::Error("state dir " + dir.string() + ": " + ec.message());
@@ -115,11 +115,38 @@ StatusOr<std::unique_ptr<StateStore>> StateStore::Open(const std::filesystem::pa
     sqlite3_close(db);
     return Status::Error(file.string() + ": " + why);
   }
-  std::unique_ptr<StateStore> store(new StateStore(db));
+  std::unique_ptr<StateStore> store(new StateStore(db, file));
   sqlite3_busy_timeout(db, 5000);
+  if (Status intact = store->CheckIntegrity(); !intact.ok()) return intact;
   const Status schema = store->Exec(kSchema);
-  if (!schema.ok()) return Status::Error(file.string() + ": " + schema.message());
+  if (!schema.ok()) return schema;
+  if (Status sync = store->Exec(full_sync ? "PRAGMA synchronous = FULL" : "PRAGMA synchronous = NORMAL");
+      !sync.ok()) {
+    return sync;
+  }
   return store;
+}
+
+// PRAGMA quick_check: every page and index entry readable and consistent (O(size), fast enough at
+// start). Anything but "ok" names the file and the first problem.
+Status StateStore::CheckIntegrity() {
+  sqlite3_stmt* s = nullptr;
+  if (sqlite3_prepare_v2(db_, "PRAGMA quick_check", -1, &s, nullptr) != SQLITE_OK) {
+    const Status error = Error("not a readable SQLite database");
+    sqlite3_finalize(s);
+    return error;
+  }
+  const int rc = sqlite3_step(s);
+  const std::string verdict = rc == SQLITE_ROW ? ColumnText(s, 0) : sqlite3_errmsg(db_);
+  sqlite3_finalize(s);
+  if (verdict == "ok") return Status::Ok();
+  return Status::Error(file_.string() + ": the state database is corrupt (" + verdict +
+                       "); it is left as it is: restore a backup or start with another --state-dir");
+}
+
+Status StateStore::Finished(int rc, const char* what) const {
+  if (rc == SQLITE_DONE) return Status::Ok();
+  return Error(std::string("reading ") + what);
 }
 
 StateStore::~StateStore() {
@@ -128,7 +155,7 @@ StateStore::~StateStore() {
 }
 
 Status StateStore::Error(const std::string& what) const {
-  return Status::Error("state store: " + what + ": " + sqlite3_errmsg(db_));
+  return Status::Error(file_.string() + ": " + what + ": " + sqlite3_errmsg(db_));
 }
 
 Status StateStore::Exec(const char* sql) {
@@ -136,7 +163,7 @@ Status StateStore::Exec(const char* sql) {
   if (sqlite3_exec(db_, sql, nullptr, nullptr, &message) != SQLITE_OK) {
     const std::string why = message ? message : "unknown error";
     sqlite3_free(message);
-    return Status::Error("state store: " + why);
+    return Status::Error(file_.string() + ": " + why);
   }
   return Status::Ok();
 }
@@ -152,14 +179,21 @@ sqlite3_stmt* StateStore::Prepare(const char* sql) {
 
 Status StateStore::Step(sqlite3_stmt* statement) {
   const int rc = sqlite3_step(statement);
+  const Status outcome = rc == SQLITE_DONE || rc == SQLITE_ROW ? Status::Ok() : Error("write failed");
   sqlite3_reset(statement);
   sqlite3_clear_bindings(statement);
-  if (rc != SQLITE_DONE && rc != SQLITE_ROW) return Error("write failed");
+  return outcome;
+}
+
+Status StateStore::Commit() {
+  if (Status committed = Exec("COMMIT"); !committed.ok()) {
+    (void)Exec("ROLLBACK");  // leave no transaction open after a failed commit
+    return Status::Error(committed.message() + " (the changes of this pass were not stored)");
+  }
   return Status::Ok();
 }
 
 Status StateStore::Begin() { return Exec("BEGIN IMMEDIATE"); }
-Status StateStore::Commit() { return Exec("COMMIT"); }
 Status StateStore::Rollback() { return Exec("ROLLBACK"); }
 
 StatusOr<std::uint32_t> StateStore::NextBootEpoch() {
@@ -224,10 +258,12 @@ Status StateStore::UpdateJob(const JobRow& job) {
   return Step(s);
 }
 
-std::vector<JobRow> StateStore::LoadJobs() {
+StatusOr<std::vector<JobRow>> StateStore::LoadJobs() {
   std::vector<JobRow> jobs;
   sqlite3_stmt* s = Prepare(kSelectJobs);
-  while (s && sqlite3_step(s) == SQLITE_ROW) {
+  if (!s) return Error("preparing the jobs query");
+  int rc = SQLITE_DONE;
+  while ((rc = sqlite3_step(s)) == SQLITE_ROW) {
     JobRow j;
     j.id = sqlite3_column_int64(s, 0);
     j.name = ColumnText(s, 1);
@@ -247,7 +283,9 @@ std::vector<JobRow> StateStore::LoadJobs() {
     j.message = ColumnText(s, 15);
     jobs.push_back(std::move(j));
   }
-  if (s) sqlite3_reset(s);
+  const Status finished = Finished(rc, "table jobs");
+  sqlite3_reset(s);
+  if (!finished.ok()) return finished;
   return jobs;
 }
 
@@ -266,14 +304,15 @@ Status StateStore::PutGeneration(const GenerationRow& row) {
   return Step(s);
 }
 
-std::vector<GenerationRow> StateStore::LoadGenerations(std::int64_t job_id) {
+StatusOr<std::vector<GenerationRow>> StateStore::LoadGenerations(std::int64_t job_id) {
   std::vector<GenerationRow> rows;
   sqlite3_stmt* s = Prepare(
       "SELECT job_id, generation, ga_state, fitness, best_fitness, mean_fitness, best_chromosome "
       "FROM generations WHERE job_id = ?1 ORDER BY generation");
-  if (!s) return rows;
+  if (!s) return Error("preparing the generations query");
   sqlite3_bind_int64(s, 1, job_id);
-  while (sqlite3_step(s) == SQLITE_ROW) {
+  int rc = SQLITE_DONE;
+  while ((rc = sqlite3_step(s)) == SQLITE_ROW) {
     GenerationRow r;
     r.job_id = sqlite3_column_int64(s, 0);
     r.generation = sqlite3_column_int(s, 1);
@@ -284,7 +323,9 @@ std::vector<GenerationRow> StateStore::LoadGenerations(std::int64_t job_id) {
     r.best_chromosome = ColumnText(s, 6);
     rows.push_back(std::move(r));
   }
+  const Status finished = Finished(rc, "table generations");
   sqlite3_reset(s);
+  if (!finished.ok()) return finished;
   return rows;
 }
 
@@ -305,13 +346,18 @@ Status StateStore::PutEvaluation(const EvaluationKey& key, const StoredEvaluatio
   return Step(s);
 }
 
-std::map<std::string, StoredEvaluation> StateStore::LoadEvaluations() {
+StatusOr<std::map<std::string, StoredEvaluation>> StateStore::LoadEvaluations() {
   std::map<std::string, StoredEvaluation> out;
   const std::string sql = std::string("SELECT key, ") + kEvaluationColumns + " FROM evaluations";
   sqlite3_stmt* s = nullptr;
-  if (sqlite3_prepare_v2(db_, sql.c_str(), -1, &s, nullptr) != SQLITE_OK) return out;
-  while (sqlite3_step(s) == SQLITE_ROW) out[ColumnText(s, 0)] = ColumnEvaluation(s, 1);
+  if (sqlite3_prepare_v2(db_, sql.c_str(), -1, &s, nullptr) != SQLITE_OK) {
+    return Error("preparing the evaluations query");
+  }
+  int rc = SQLITE_DONE;
+  while ((rc = sqlite3_step(s)) == SQLITE_ROW) out[ColumnText(s, 0)] = ColumnEvaluation(s, 1);
+  const Status finished = Finished(rc, "table evaluations");
   sqlite3_finalize(s);
+  if (!finished.ok()) return finished;
   return out;
 }
 
@@ -333,15 +379,18 @@ Status StateStore::PutTaskResult(const TaskResultRow& row) {
   return Step(s);
 }
 
-std::vector<TaskResultRow> StateStore::LoadTaskResults(std::int64_t job_id) {
+StatusOr<std::vector<TaskResultRow>> StateStore::LoadTaskResults(std::int64_t job_id) {
   std::vector<TaskResultRow> rows;
   const std::string sql =
       std::string("SELECT generation, params, sequence, task_id, attempt, source, ") +
       kEvaluationColumns + " FROM task_results WHERE job_id = ?1 ORDER BY rowid";
   sqlite3_stmt* s = nullptr;
-  if (sqlite3_prepare_v2(db_, sql.c_str(), -1, &s, nullptr) != SQLITE_OK) return rows;
+  if (sqlite3_prepare_v2(db_, sql.c_str(), -1, &s, nullptr) != SQLITE_OK) {
+    return Error("preparing the task results query");
+  }
   sqlite3_bind_int64(s, 1, job_id);
-  while (sqlite3_step(s) == SQLITE_ROW) {
+  int rc = SQLITE_DONE;
+  while ((rc = sqlite3_step(s)) == SQLITE_ROW) {
     TaskResultRow r;
     r.job_id = job_id;
     r.generation = sqlite3_column_int(s, 0);
@@ -353,7 +402,9 @@ std::vector<TaskResultRow> StateStore::LoadTaskResults(std::int64_t job_id) {
     r.evaluation = ColumnEvaluation(s, 6);
     rows.push_back(std::move(r));
   }
+  const Status finished = Finished(rc, "table task_results");
   sqlite3_finalize(s);
+  if (!finished.ok()) return finished;
   return rows;
 }
 

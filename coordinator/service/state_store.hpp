@@ -83,8 +83,12 @@ struct TaskResultRow {
 
 class StateStore {
  public:
-  // Creates DIR and DIR/galimo.sqlite if needed; the message names the file on failure.
-  static StatusOr<std::unique_ptr<StateStore>> Open(const std::filesystem::path& dir);
+  // Creates DIR and DIR/galimo.sqlite if needed and checks the database's integrity (a corrupt
+  // file is an error naming it, never a partial load). `full_sync`: synchronous=FULL (a commit
+  // survives a power loss) instead of NORMAL (it survives a killed process). Messages name the
+  // file.
+  static StatusOr<std::unique_ptr<StateStore>> Open(const std::filesystem::path& dir,
+                                                    bool full_sync = false);
   ~StateStore();
   StateStore(const StateStore&) = delete;
   StateStore& operator=(const StateStore&) = delete;
@@ -97,27 +101,33 @@ class StateStore {
   // an earlier run never matches a task of this one).
   StatusOr<std::uint32_t> NextBootEpoch();
 
+  // The loads read every row or fail: an unreadable row is an error naming the file and table.
   StatusOr<std::int64_t> InsertJob(const JobRow& job);
   Status UpdateJob(const JobRow& job);  // state, generations, pins, counters, message
-  std::vector<JobRow> LoadJobs();
+  StatusOr<std::vector<JobRow>> LoadJobs();
 
   Status PutGeneration(const GenerationRow& row);
-  std::vector<GenerationRow> LoadGenerations(std::int64_t job_id);
+  StatusOr<std::vector<GenerationRow>> LoadGenerations(std::int64_t job_id);
 
   Status PutEvaluation(const EvaluationKey& key, const StoredEvaluation& evaluation);
-  std::map<std::string, StoredEvaluation> LoadEvaluations();
+  StatusOr<std::map<std::string, StoredEvaluation>> LoadEvaluations();
 
   Status PutTaskResult(const TaskResultRow& row);
-  std::vector<TaskResultRow> LoadTaskResults(std::int64_t job_id);
+  StatusOr<std::vector<TaskResultRow>> LoadTaskResults(std::int64_t job_id);
 
  private:
-  explicit StateStore(sqlite3* db) : db_(db) {}
+  StateStore(sqlite3* db, std::filesystem::path file) : db_(db), file_(std::move(file)) {}
+  Status CheckIntegrity();
   Status Exec(const char* sql);
   sqlite3_stmt* Prepare(const char* sql);  // cached per SQL text
   Status Step(sqlite3_stmt* statement);    // runs to completion and resets
   Status Error(const std::string& what) const;
 
+  // The end of a read loop: SQLITE_DONE, or an error naming the file and `what`.
+  Status Finished(int rc, const char* what) const;
+
   sqlite3* db_;
+  std::filesystem::path file_;
   std::map<const char*, sqlite3_stmt*> statements_;
 };
 

@@ -82,19 +82,39 @@ TEST_F(LimoEvaluatorTest, DivergingParametersEndWithAStatus) {
   EXPECT_EQ(e.result.status == EvaluationStatus::kFailed, !e.result.ape_rmse_m.has_value());
 }
 
-TEST_F(LimoEvaluatorTest, MissingSequenceIsAFailedTaskNamingIt) {
+// What the machine lacks (a sequence, a usable cache, sane options) is a machine error, retried
+// on another worker; a chromosome out of range is the chromosome's failure.
+TEST_F(LimoEvaluatorTest, MachineErrorsAndChromosomeFailuresAreToldApart) {
   LimoEvaluator evaluator(Options());
   EvaluationRequest request = Request();
   request.sequence = "99";
   const EvaluationResult r = evaluator.Evaluate(request, {});
-  EXPECT_EQ(r.status, EvaluationStatus::kFailed);
+  EXPECT_EQ(r.status, EvaluationStatus::kError);
   EXPECT_NE(r.message.find("99"), std::string::npos) << r.message;
   BackendOptions bad;
   bad.ba.max_iterations = 0;
   LimoEvaluatorOptions options = Options();
   options.backend = bad;
   EXPECT_NE(LimoEvaluator(options).pipeline_hash(), evaluator.pipeline_hash());
-  EXPECT_NE(LimoEvaluator(options).Evaluate(Request(), {}).message.find("max_iterations"), std::string::npos);
+  const EvaluationResult misconfigured = LimoEvaluator(options).Evaluate(Request(), {});
+  EXPECT_EQ(misconfigured.status, EvaluationStatus::kError);
+  EXPECT_NE(misconfigured.message.find("max_iterations"), std::string::npos) << misconfigured.message;
+  LimoEvaluatorOptions unusable_cache = Options();
+  unusable_cache.cache_dir = "/proc/galimo-no-cache-here";
+  const EvaluationResult no_cache = LimoEvaluator(unusable_cache).Evaluate(Request(), {});
+  EXPECT_EQ(no_cache.status, EvaluationStatus::kError) << no_cache.message;
+  EvaluationRequest out_of_range = Request();
+  out_of_range.params.outlier_rejection_quantile = 1.5;
+  EXPECT_EQ(evaluator.Evaluate(out_of_range, {}).status, EvaluationStatus::kFailed);
+}
+
+TEST_F(LimoEvaluatorTest, AProgressCallbackThatSaysStopEndsTheEvaluationAsATimeout) {
+  LimoEvaluator evaluator(Options());
+  (void)evaluator.Evaluate(Request(), {});  // cache built
+  int calls = 0;
+  const EvaluationResult r = evaluator.Evaluate(Request(), [&calls](double) { return ++calls < 5; });
+  EXPECT_EQ(r.status, EvaluationStatus::kTimeout) << r.message;
+  EXPECT_EQ(calls, 5);
 }
 
 }  // namespace

@@ -26,7 +26,10 @@ TEST(Analytic, DeterministicAndDelayed) {
   AnalyticEvaluator evaluator({.delay_ms = 20});
   double last_progress = 0.0;
   const EvaluationRequest request{"kitti", "", "04", LimoParams{}};
-  const EvaluationResult a = evaluator.Evaluate(request, [&](double f) { last_progress = f; });
+  const EvaluationResult a = evaluator.Evaluate(request, [&](double f) {
+    last_progress = f;
+    return true;
+  });
   const EvaluationResult b = evaluator.Evaluate(request, nullptr);
   EXPECT_EQ(*a.t_err_pct, *b.t_err_pct);
   EXPECT_EQ(last_progress, 1.0);

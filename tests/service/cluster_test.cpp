@@ -133,8 +133,8 @@ TEST(Cluster, TwoWorkersOneWorkerAndInProcessGiveTheSameHistory) {
   {
     Cluster cluster("two");
     cluster.StartCoordinator();
-    cluster.StartWorker("w1", 5);
-    cluster.StartWorker("w2", 5);
+    cluster.StartWorker("w1", 30);  // slow enough (about 2 s in all) for w-other-data to join
+    cluster.StartWorker("w2", 30);
     const std::string job = Submit(cluster.control(), TestJobYaml());
     ASSERT_FALSE(job.empty());
     ASSERT_TRUE(WaitFor([&] { return Status(cluster.control(), job)["state"] == "running"; }, 10000));
@@ -228,7 +228,9 @@ void Flood(zmq::context_t& context, const std::string& workers, const std::strin
   Rng rng(5);
   zmq::socket_t peer(context, zmq::socket_type::dealer);
   zmq::socket_t client(context, zmq::socket_type::dealer);
-  for (zmq::socket_t* s : {&peer, &client}) s->set(zmq::sockopt::linger, 0);
+  // Deliver every message before the sockets close: the coordinator's queues are modest, so
+  // most of the flood waits in ours.
+  for (zmq::socket_t* s : {&peer, &client}) s->set(zmq::sockopt::linger, 20000);
   peer.connect(workers);
   client.connect(control);
   wire::Envelope result;
@@ -271,9 +273,11 @@ TEST(Cluster, TenThousandMalformedMessagesChangeNothing) {
   big.send(zmq::buffer(std::string(2 << 20, 'x')), zmq::send_flags::none);
   EXPECT_EQ(cluster.WaitDone(job)["state"], "done");
   ExpectMatchesReference(Results(cluster.control(), job), reference);
-  const json all = Status(cluster.control(), "");
-  ASSERT_TRUE(all.contains("service"));
-  EXPECT_GE(all["service"]["messages_dropped"].get<int>(), 10000);
+  // Control requests are served within a per-pass budget: the flood drains over a few passes.
+  EXPECT_TRUE(WaitFor([&] {
+    const json all = Status(cluster.control(), "");
+    return all.contains("service") && all["service"]["messages_dropped"].get<int>() >= 10000;
+  }, 10000));
   EXPECT_EQ(WaitExit(cluster.coordinator(), 0), -1);  // still running
 }
 
@@ -295,9 +299,9 @@ TEST(Cluster, InvalidJobIsRefusedWithEveryProblem) {
 TEST(Cluster, WorkerOfAnotherProtocolVersionIsRejectedAndExits) {
   Cluster cluster("version");
   cluster.StartCoordinator();
-  const pid_t worker = cluster.StartWorker("old", 0, kTestDataset, {"--protocol-version", "2"});
+  const pid_t worker = cluster.StartWorker("old", 0, kTestDataset, {"--protocol-version", "1"});
   EXPECT_EQ(WaitExit(worker, 10000), 1);
-  EXPECT_NE(ReadText(cluster.Log("old")).find("protocol version 2 is not supported"), std::string::npos);
+  EXPECT_NE(ReadText(cluster.Log("old")).find("protocol version 1 is not supported"), std::string::npos);
 }
 
 TEST(Cluster, ResumeRunsMoreGenerationsAndForksFromACheckpoint) {
@@ -342,7 +346,9 @@ TEST(Cluster, NoCoordinatorMeansAClearErrorAfterTheTimeout) {
 namespace galimo::testing {
 namespace {
 
-TEST(Cluster, TaskPastItsTimeoutIsRetriedThenFinalAsFailedAndTheJobGoesOn) {
+// The worker stops an evaluation at the task's time limit itself and reports a timeout; the task
+// goes to another worker, and after max_attempts timeouts it is final as failed.
+TEST(Cluster, TaskPastItsTimeoutIsStoppedByTheWorkerRetriedThenFinalAsFailed) {
   Cluster cluster("timeout");
   cluster.StartCoordinator();
   for (int i = 0; i < 4; ++i) cluster.StartWorker("slow" + std::to_string(i), 2000);
@@ -355,8 +361,9 @@ TEST(Cluster, TaskPastItsTimeoutIsRetriedThenFinalAsFailedAndTheJobGoesOn) {
   EXPECT_GE(results["evaluations"]["retried"].get<int>(), 2);
   EXPECT_EQ(results["history"][0]["best_fitness"].get<double>(), 0.0);
   const std::string log = ReadText(cluster.Log("coordinator"));
-  EXPECT_NE(log.find("lease expired"), std::string::npos);
-  EXPECT_NE(log.find("failed after 2 attempts"), std::string::npos);
+  EXPECT_NE(log.find("goes to another worker"), std::string::npos);
+  EXPECT_NE(log.find("timed out 2 times"), std::string::npos);
+  EXPECT_GE(Status(cluster.control(), "")["service"]["machine_failures"].get<int>(), 2);
 }
 
 TEST(Cluster, SigtermHandsBackTheTaskSaysGoodbyeAndExitsZero) {

@@ -1,4 +1,5 @@
 #include <filesystem>
+#include <fstream>
 
 #include <gtest/gtest.h>
 
@@ -58,23 +59,55 @@ TEST(StateStore, EverythingSurvivesReopening) {
   auto store = StateStore::Open(dir);
   ASSERT_TRUE(store.ok());
   EXPECT_EQ(*(*store)->NextBootEpoch(), 2u);
-  const std::vector<JobRow> jobs = (*store)->LoadJobs();
+  const std::vector<JobRow> jobs = *(*store)->LoadJobs();
   ASSERT_EQ(jobs.size(), 1u);
   EXPECT_EQ(jobs[0].state, "running");
   EXPECT_EQ(jobs[0].cache_hits, 4);
   EXPECT_EQ(jobs[0].yaml, job.yaml);
-  const std::vector<GenerationRow> generations = (*store)->LoadGenerations(job.id);
+  const std::vector<GenerationRow> generations = *(*store)->LoadGenerations(job.id);
   ASSERT_EQ(generations.size(), 1u);
   EXPECT_EQ(generations[0].fitness_json, "[0.5,0.25]");
-  const auto cache = (*store)->LoadEvaluations();
+  const auto cache = *(*store)->LoadEvaluations();
   ASSERT_EQ(cache.size(), 1u);
   EXPECT_EQ(cache.at(key.ToString()).result.t_err_pct, 1.25);
   EXPECT_FALSE(cache.at(key.ToString()).result.ape_rmse_m.has_value());
-  const std::vector<TaskResultRow> results = (*store)->LoadTaskResults(job.id);
+  const std::vector<TaskResultRow> results = *(*store)->LoadTaskResults(job.id);
   ASSERT_EQ(results.size(), 1u);
   EXPECT_EQ(results[0].task_id, 9u);
   EXPECT_EQ(results[0].attempt, 2);
   EXPECT_EQ(results[0].evaluation.worker_id, "w1");
+  std::filesystem::remove_all(dir);
+}
+
+// A state DB whose pages are overwritten is a clear error at open naming the file: never a
+// partial load of the rows before the damage.
+TEST(StateStore, ACorruptDatabaseIsAnErrorNamingTheFile) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("galimo-store-corrupt-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  {
+    auto store = StateStore::Open(dir);
+    ASSERT_TRUE(store.ok());
+    ASSERT_TRUE((*store)->Begin().ok());
+    for (int i = 0; i < 400; ++i) {
+      ASSERT_TRUE((*store)->PutEvaluation({"p" + std::to_string(i), "fp", "04", "m", "h"},
+                                          Evaluation(1.0 + i)).ok());
+    }
+    ASSERT_TRUE((*store)->Commit().ok());
+  }
+  const std::filesystem::path file = dir / "galimo.sqlite";
+  for (const char* suffix : {"-wal", "-shm"}) std::filesystem::remove(file.string() + suffix);
+  ASSERT_GT(std::filesystem::file_size(file), 8192u);
+  {
+    std::fstream db(file, std::ios::in | std::ios::out | std::ios::binary);
+    db.seekp(4096);  // every page after the first (the header stays: it is still SQLite)
+    const std::string garbage(std::filesystem::file_size(file) - 4096, '\x5a');
+    db.write(garbage.data(), static_cast<std::streamsize>(garbage.size()));
+  }
+  auto store = StateStore::Open(dir);
+  ASSERT_FALSE(store.ok());
+  EXPECT_NE(store.message().find(file.string()), std::string::npos) << store.message();
+  EXPECT_NE(store.message().find("corrupt"), std::string::npos) << store.message();
   std::filesystem::remove_all(dir);
 }
 

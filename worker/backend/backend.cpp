@@ -101,11 +101,18 @@ class BackendRun {
   BackendRun(const FrontendSequence& tracks, const LimoParams& params, const BackendOptions& options)
       : tracks_(tracks), params_(ClampLikeLimo(params, options)), options_(options) {}
 
-  BackendResult Run() {
+  BackendResult Run(const std::function<bool(int frame)>& keep_going) {
     const int n = static_cast<int>(tracks_.frames.size());
     T_cam_world_.assign(n, Eigen::Isometry3d::Identity());
     PushKeyframe(0);
-    for (int k = 1; k < n && result_.status == BackendStatus::kOk; ++k) ProcessFrame(k);
+    for (int k = 1; k < n && result_.status == BackendStatus::kOk; ++k) {
+      if (keep_going && !keep_going(k)) {
+        result_.status = BackendStatus::kStopped;
+        result_.message = "stopped before frame " + std::to_string(k) + " of " + std::to_string(n);
+        return std::move(result_);
+      }
+      ProcessFrame(k);
+    }
     FinishPoses();
     return std::move(result_);
   }
@@ -389,7 +396,8 @@ class BackendRun {
 }  // namespace backend
 
 BackendResult RunBackend(const FrontendSequence& tracks, const LimoParams& params,
-                         const BackendOptions& options) {
+                         const BackendOptions& options,
+                         const std::function<bool(int frame)>& keep_going) {
   BackendResult result;
   std::string why;
   if (!options.IsValid(&why)) {
@@ -404,7 +412,7 @@ BackendResult RunBackend(const FrontendSequence& tracks, const LimoParams& param
     result.message = s.message();
     return result;
   }
-  return backend::BackendRun(tracks, params, options).Run();
+  return backend::BackendRun(tracks, params, options).Run(keep_going);
 }
 
 }  // namespace galimo

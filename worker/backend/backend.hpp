@@ -6,6 +6,7 @@
 // Poses are KITTI poses T_cam0_cami (common/geometry.hpp), frame 0 = identity.
 
 #include <array>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -21,11 +22,12 @@ enum class BackendStatus {
   kOk,
   kDiverged,    // non-finite or implausible pose; the remaining frames repeat the last good pose
   kBadInput,    // empty sequence, invalid options or parameters (no poses)
+  kStopped,     // the caller asked it to stop (keep_going returned false); poses are incomplete
 };
 
 inline constexpr EnumName<BackendStatus> kBackendStatusNames[] = {
     {BackendStatus::kOk, "ok"}, {BackendStatus::kDiverged, "diverged"},
-    {BackendStatus::kBadInput, "bad_input"}};
+    {BackendStatus::kBadInput, "bad_input"}, {BackendStatus::kStopped, "stopped"}};
 inline std::string_view ToString(BackendStatus status) { return NameOf(kBackendStatusNames, status); }
 
 // Which estimator produced a frame's motion prior.
@@ -58,8 +60,10 @@ struct BackendResult {
 LimoParams ClampLikeLimo(const LimoParams& params, const BackendOptions& options);
 
 // Runs the backend over the whole sequence. Deterministic: same inputs give bit-identical poses.
-// Never throws; bad input comes back as kBadInput with a message.
+// Never throws; bad input comes back as kBadInput with a message. `keep_going(frame)`, when given,
+// is asked before each frame; false ends the run as kStopped (a caller's time limit).
 BackendResult RunBackend(const FrontendSequence& tracks, const LimoParams& params,
-                         const BackendOptions& options = {});
+                         const BackendOptions& options = {},
+                         const std::function<bool(int frame)>& keep_going = {});
 
 }  // namespace galimo

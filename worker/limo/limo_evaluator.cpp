@@ -1,5 +1,6 @@
 #include "worker/limo/limo_evaluator.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <exception>
@@ -19,15 +20,32 @@ namespace {
 // Bump when a change of the backend code changes its poses.
 constexpr const char* kPipelineVersion = "limo-v2";
 
+// A diverged run is the chromosome's (any worker reproduces it); bad tracks are this machine's
+// data; a stopped run hit the caller's time limit.
+EvaluationStatus OutcomeOf(BackendStatus status) {
+  switch (status) {
+    case BackendStatus::kOk: return EvaluationStatus::kOk;
+    case BackendStatus::kDiverged: return EvaluationStatus::kFailed;
+    case BackendStatus::kStopped: return EvaluationStatus::kTimeout;
+    case BackendStatus::kBadInput: break;
+  }
+  return EvaluationStatus::kError;
+}
+
 double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-EvaluationResult Failed(std::string message) {
+EvaluationResult Outcome(EvaluationStatus status, std::string message) {
   EvaluationResult result;
-  result.status = EvaluationStatus::kFailed;
+  result.status = status;
   result.message = std::move(message);
   return result;
+}
+
+// This machine failed (a file, the cache, memory), not the chromosome: retried elsewhere.
+EvaluationResult MachineError(std::string message) {
+  return Outcome(EvaluationStatus::kError, std::move(message));
 }
 
 // Both metrics of the scored trajectory against the ground truth.
@@ -73,9 +91,9 @@ LimoEvaluation LimoEvaluator::EvaluateDetailed(const EvaluationRequest& request,
                                                const ProgressCallback& progress) {
   try {
     return EvaluateOrThrow(request, progress);
-  } catch (const std::exception& e) {  // e.g. std::bad_alloc: a failed task, not a dead worker
+  } catch (const std::exception& e) {  // e.g. std::bad_alloc: this machine, not the chromosome
     LimoEvaluation evaluation;
-    evaluation.result = Failed("sequence " + request.sequence + ": " + e.what());
+    evaluation.result = MachineError("sequence " + request.sequence + ": " + e.what());
     return evaluation;
   }
 }
@@ -86,17 +104,21 @@ LimoEvaluation LimoEvaluator::EvaluateOrThrow(const EvaluationRequest& request,
   EvaluationResult& result = evaluation.result;
   std::string why;
   if (!options_.backend.IsValid(&why)) {
-    result = Failed("invalid backend options: " + why);
+    result = MachineError("invalid backend options: " + why);
+    return evaluation;
+  }
+  if (Status valid = ValidateParams(request.params); !valid.ok()) {
+    result = Outcome(EvaluationStatus::kFailed, "invalid parameters: " + valid.message());
     return evaluation;
   }
   StatusOr<KittiSequence> sequence = KittiSequence::Open(request.dataset_root, request.sequence);
   if (!sequence.ok()) {
-    result = Failed(sequence.message());
+    result = MachineError(sequence.message());
     return evaluation;
   }
   if (!sequence->has_ground_truth()) {
-    result = Failed("sequence " + request.sequence + " of " + request.dataset_root +
-                    " has no poses/" + request.sequence + ".txt to score against");
+    result = MachineError("sequence " + request.sequence + " of " + request.dataset_root +
+                          " has no poses/" + request.sequence + ".txt to score against");
     return evaluation;
   }
   const bool cached = loaded_ && loaded_->root == sequence->root() &&
@@ -105,18 +127,21 @@ LimoEvaluation LimoEvaluator::EvaluateOrThrow(const EvaluationRequest& request,
   if (!cached) {
     StatusOr<FrontendLoad> load = LoadOrBuildFrontend(*sequence, options_.frontend, options_.cache_dir);
     if (!load.ok()) {
-      result = Failed(load.message());
+      result = MachineError(load.message());
       return evaluation;
     }
     result.frontend_s = load->seconds;
     loaded_ = std::make_shared<Loaded>(Loaded{sequence->root(), sequence->name(),
                                               sequence->fingerprint(), std::move(load->tracks)});
   }
-  if (progress) progress(0.1);
+  const int frames = static_cast<int>(loaded_->tracks.frames.size());
+  const auto keep_going = [&progress, frames](int frame) {
+    return !progress || progress(0.1 + 0.9 * frame / std::max(frames, 1));
+  };
   const auto start = std::chrono::steady_clock::now();
-  const BackendResult backend = RunBackend(loaded_->tracks, request.params, options_.backend);
+  const BackendResult backend =
+      RunBackend(loaded_->tracks, request.params, options_.backend, keep_going);
   result.backend_s = SecondsSince(start);
-  if (progress) progress(1.0);
   result.frames = static_cast<int>(loaded_->tracks.frames.size());
   result.keyframes = static_cast<int>(backend.keyframes.size());
   result.prior_fallbacks = backend.prior_fallbacks();
@@ -124,7 +149,7 @@ LimoEvaluation LimoEvaluator::EvaluateOrThrow(const EvaluationRequest& request,
   evaluation.backend_fps = result.backend_s > 0 ? result.frames / result.backend_s : 0.0;
   evaluation.poses = backend.poses(options_.output);
   if (backend.status != BackendStatus::kOk) {
-    result.status = EvaluationStatus::kFailed;
+    result.status = OutcomeOf(backend.status);
     result.message = std::string(ToString(backend.status)) + ": " + backend.message;
     spdlog::info("limo {}: {}", request.sequence, result.message);
     return evaluation;

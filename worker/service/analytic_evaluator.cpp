@@ -59,7 +59,12 @@ EvaluationResult AnalyticEvaluator::Evaluate(const EvaluationRequest& request,
   for (int step = 0; options_.delay_ms > 0 && step < kSteps; ++step) {
     std::this_thread::sleep_until(start + std::chrono::microseconds(
                                               std::int64_t(options_.delay_ms) * 1000 * (step + 1) / kSteps));
-    if (progress) progress(double(step + 1) / kSteps);
+    if (progress && !progress(double(step + 1) / kSteps)) {
+      EvaluationResult stopped;
+      stopped.status = EvaluationStatus::kTimeout;
+      stopped.message = "stopped at step " + std::to_string(step + 1) + " of " + std::to_string(kSteps);
+      return stopped;
+    }
   }
   EvaluationResult result = AnalyticErrors(request.params, request.sequence);
   result.backend_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
