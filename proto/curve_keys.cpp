@@ -139,8 +139,7 @@ StatusOr<std::map<std::string, CurveKey>> ReadAuthorisedKeys(const std::filesyst
     if (!names.insert(key->name).second) return FileError(file, "the same name as another file");
     keys.emplace(key->public_z85, std::move(*key));
   }
-  if (keys.empty()) return FileError(path, "holds no *.pub key");
-  return keys;
+  return keys;  // possibly none: nobody is admitted there
 }
 
 void MakeCurveServer(zmq::socket_t& socket, const CurveKey& own, const std::string& zap_domain) {

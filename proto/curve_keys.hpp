@@ -46,7 +46,8 @@ StatusOr<CurveKey> ReadSecretKey(const std::filesystem::path& file);
 StatusOr<CurveKey> ReadPublicKey(const std::filesystem::path& file);
 
 // The keys a coordinator admits: every *.pub in a directory, or one file. Keyed by public key
-// (Z85). Errors name the file at fault; two files with the same key or the same name are an error.
+// (Z85); an empty directory admits nobody. Errors name the file at fault; two files with the same
+// key or the same name are an error.
 StatusOr<std::map<std::string, CurveKey>> ReadAuthorisedKeys(const std::filesystem::path& path);
 
 // The keys a client (worker or CLI) speaks to a coordinator with: its own pair and the

@@ -92,7 +92,7 @@ void CoordinatorOptions::CheckRelations(options::Check& check) const {
 }
 
 std::chrono::milliseconds LeaseGrace(const CoordinatorOptions& options) {
-  return std::chrono::milliseconds(std::max(10000, 2 * options.heartbeat_ms * options.liveness));
+  return std::chrono::milliseconds(std::max(2000, 2 * options.heartbeat_ms * options.liveness));
 }
 
 Coordinator::Coordinator(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -175,7 +175,11 @@ Status Coordinator::Impl::SetUpSecurity() {
     StatusOr<std::map<std::string, wire::CurveKey>> keys = wire::ReadAuthorisedKeys(path);
     if (!keys.ok()) return keys.status();
     zap_->Admit(where.first, *keys, where.second);
-    spdlog::info("{} {} key(s) admitted from {}", keys->size(), where.second, path.string());
+    if (keys->empty()) {
+      spdlog::warn("{} holds no *.pub: no {} key is admitted", path.string(), where.second);
+    } else {
+      spdlog::info("{} {} key(s) admitted from {}", keys->size(), where.second, path.string());
+    }
   }
   wire::MakeCurveServer(workers_socket_, own_key_, kWorkersDomain);
   wire::MakeCurveServer(control_socket_, own_key_, kControlDomain);
@@ -277,8 +281,8 @@ Status Coordinator::Impl::Pass() {
   if (zap_) {
     for (const ZapAuthenticator::Decision& d : zap_->Answer(options_.max_messages_per_pass)) {
       if (!d.admitted) {
-        Drop("handshake", "refused " + std::string(d.key_z85.empty() ? "a peer without a key"
-                                                                      : "key " + d.key_z85) +
+        LogLimited("zap", "handshake refused: " +
+                              std::string(d.key_z85.empty() ? "a peer without a key" : "key " + d.key_z85) +
                               " from " + d.address + " on " + d.domain + ": not admitted");
       }
     }
@@ -312,12 +316,18 @@ void Coordinator::Impl::SendReplies() {
 
 void Coordinator::Impl::Drop(const std::string& kind, const std::string& detail) {
   ++stats_.messages_dropped;
+  LogLimited(kind, "dropped (" + kind + "): " + detail);
+}
+
+// A warning that a peer can provoke at will: at most a few per kind and second, with the count of
+// those left out.
+void Coordinator::Impl::LogLimited(const std::string& kind, const std::string& text) {
   std::int64_t suppressed = 0;
   if (!log_.Allow(kind, Clock::now(), &suppressed)) return;
   if (suppressed > 0) {
-    spdlog::warn("dropped ({}): {} [{} similar lines suppressed]", kind, detail, suppressed);
+    spdlog::warn("{} [{} similar lines suppressed]", text, suppressed);
   } else {
-    spdlog::warn("dropped ({}): {}", kind, detail);
+    spdlog::warn("{}", text);
   }
 }
 
@@ -356,8 +366,7 @@ void Coordinator::Impl::DrainSecurityEvents() {
                               : event == ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL
                                   ? "protocol error (a peer without CURVE, or a wrong server key?)"
                                   : "handshake failed";
-            Drop("handshake_failed", std::string(why) + " on " + ToText(frames[1]));
-            --stats_.messages_dropped;  // counted as a refused handshake, not a dropped message
+            LogLimited("handshake", std::string("handshake refused (") + why + ") on " + ToText(frames[1]));
           });
   }
 }

@@ -103,6 +103,7 @@ class Coordinator::Impl {
   void SendReplies();
   void HandleWorkerFrames(std::vector<zmq::message_t>& frames);
   void Drop(const std::string& kind, const std::string& detail);
+  void LogLimited(const std::string& kind, const std::string& text);
   bool SendToWorker(const std::string& rid, const wire::Envelope& envelope);  // false: not sent
   void SendHeartbeats();
 
@@ -117,6 +118,7 @@ class Coordinator::Impl {
   bool IsLeaseHolder(const std::string& rid, const Unit& unit, const wire::Result& result) const;
   void HandBack(WorkerInfo& worker, Job& job, Unit& unit, const wire::Result& result);
   void MachineFailure(WorkerInfo& worker, Job& job, Unit& unit, const wire::Result& result);
+  void NoteMachineFailure(const WorkerInfo& worker, const std::string& reason);
   void AcceptResult(WorkerInfo& worker, Job& job, Unit& unit, const wire::Result& result);
   void FinishUnit(Job& job, Unit& unit, StoredEvaluation evaluation, const std::string& source);
   void LoseTask(Job& job, Unit& unit, const std::string& reason);

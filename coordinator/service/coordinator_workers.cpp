@@ -212,24 +212,31 @@ void Coordinator::Impl::HandBack(WorkerInfo& worker, Job& job, Unit& unit,
   job.Requeue(unit);
 }
 
-// The worker failed, not the chromosome: the task goes to another worker (never this one again),
-// and a worker that keeps failing is set aside for a backoff that doubles. A timeout also counts
-// as a failure of the task (after the job's max_attempts of them it is final as failed).
+// One more machine failure of `worker` (an error, a timeout, a lease it let expire): after
+// kQuarantineAfter in a row, or one while on probation after a quarantine, it is set aside for a
+// backoff that doubles; a success ends the probation.
+void Coordinator::Impl::NoteMachineFailure(const WorkerInfo& worker, const std::string& reason) {
+  ++stats_.machine_failures;
+  WorkerHealth& health = health_[worker.identity];
+  health.reason = reason;
+  if (health.quarantines == 0 && ++health.error_streak < kQuarantineAfter) return;
+  const auto backoff = std::min<std::chrono::seconds>(
+      kQuarantineBase * (1 << std::min(health.quarantines, 10)), kQuarantineMax);
+  health.quarantined_until = Clock::now() + backoff;
+  ++health.quarantines;
+  health.error_streak = 0;
+  spdlog::warn("worker {} quarantined for {} s: {}", Describe(worker), backoff.count(), reason);
+}
+
+// The worker failed, not the chromosome: the task goes to another worker (never this one again).
+// A timeout also counts as a failure of the task (after the job's max_attempts of them it is
+// final as failed).
 void Coordinator::Impl::MachineFailure(WorkerInfo& worker, Job& job, Unit& unit,
                                        const wire::Result& result) {
-  ++stats_.machine_failures;
-  const auto now = Clock::now();
-  WorkerHealth& health = health_[worker.identity];
-  health.reason = std::string(result.status() == wire::RESULT_STATUS_TIMEOUT ? "timeout" : "error") +
-                  ": " + result.message();
-  if (health.quarantines > 0 || ++health.error_streak >= kQuarantineAfter) {
-    const auto backoff = std::min<std::chrono::seconds>(kQuarantineBase * (1 << std::min(health.quarantines, 10)),
-                                                        kQuarantineMax);
-    health.quarantined_until = now + backoff;
-    ++health.quarantines;
-    health.error_streak = 0;
-    spdlog::warn("worker {} quarantined for {} s: {}", Describe(worker), backoff.count(), health.reason);
-  }
+  NoteMachineFailure(worker, std::string(result.status() == wire::RESULT_STATUS_TIMEOUT ? "timeout"
+                                                                                      : "error") +
+                                 ": " + result.message());
+  const WorkerHealth& health = health_[worker.identity];
   unit.errored_on.insert(worker.identity);
   if (result.status() == wire::RESULT_STATUS_TIMEOUT && ++unit.failures >= job.spec().evaluation.max_attempts) {
     StoredEvaluation failed;
@@ -350,9 +357,13 @@ void Coordinator::Impl::ExpireWorkersAndLeases() {
       Job& job = *jobs_.at(ref->second.job_id);
       Unit* unit = job.FindUnit(ref->second.unit_key);
       if (unit && !unit->final && unit->worker == rid && now > unit->deadline) {
-        LoseTask(job, *unit, "lease expired (task_timeout_s " +
-                                 std::to_string(job.spec().evaluation.task_timeout_s) +
-                                 " and no timeout report)");
+        // A live worker that sits on a task past its limit and reports nothing: its failure.
+        const std::string reason = "lease expired (task_timeout_s " +
+                                   std::to_string(job.spec().evaluation.task_timeout_s) +
+                                   " and no timeout report)";
+        NoteMachineFailure(worker, reason);
+        unit->errored_on.insert(worker.identity);
+        LoseTask(job, *unit, reason);
       }
     }
   }

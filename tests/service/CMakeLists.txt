@@ -17,3 +17,11 @@ galimo_add_test(service_cluster_test
   SOURCES cluster_test.cpp
   DEPS galimo_coordinator galimo_worker_service galimo_cli galimo_wire galimo_common
   LABELS service)
+
+# Peers that are not ours and failures that belong to machines (real processes, label service).
+galimo_add_test(service_robustness_test
+  SOURCES security_test.cpp robustness_test.cpp
+  DEPS galimo_coordinator galimo_worker_service galimo_limo galimo_cli galimo_wire galimo_common
+       galimo_evaluation
+  LABELS service)
+add_dependencies(service_robustness_test galimo)

@@ -9,111 +9,10 @@
 #include "common/random.hpp"
 #include "proto/endpoint_file.hpp"
 #include "proto/wire.hpp"
-#include "tests/service/service_test_util.hpp"
+#include "tests/service/cluster_util.hpp"
 
 namespace galimo::testing {
 namespace {
-
-constexpr int kHeartbeatMs = 200;  // dead after 600 ms: short, yet safe on a loaded CI machine
-
-class Cluster {
- public:
-  explicit Cluster(const std::string& name)
-      : dir_(std::filesystem::temp_directory_path() /
-             ("galimo-cluster-" + name + "-" + std::to_string(::getpid()))) {
-    std::filesystem::remove_all(dir_);
-    std::filesystem::create_directories(dir_);
-  }
-  ~Cluster() {
-    for (pid_t pid : pids_) {
-      ::kill(pid, SIGCONT);
-      ::kill(pid, SIGKILL);
-      WaitExit(pid, 2000);
-    }
-    std::filesystem::remove_all(dir_);
-  }
-
-  // The first start binds ports the OS chooses and reads them from the endpoint file; a restart
-  // binds the same ones again, as a restarted coordinator does.
-  pid_t StartCoordinator() {
-    const std::string endpoint_file = (dir_ / "endpoints").string();
-    const bool first = workers_.empty();
-    coordinator_ = Start({GALIMO_BINARY, "coordinator", "--listen",
-                          first ? "tcp://127.0.0.1:*" : workers_, "--control",
-                          first ? "tcp://127.0.0.1:*" : control_, "--endpoint-file", endpoint_file,
-                          "--state-dir", (dir_ / "state").string(), "--heartbeat-ms",
-                          std::to_string(kHeartbeatMs)},
-                         "coordinator");
-    const pid_t pid = coordinator_;
-    EXPECT_TRUE(WaitFor(
-        [&] {
-          const StatusOr<wire::CoordinatorEndpoints> published = wire::ReadEndpointFile(endpoint_file);
-          if (!published.ok() || published->pid != pid) return false;
-          workers_ = published->worker;
-          control_ = published->control;
-          return true;
-        },
-        10000));
-    EXPECT_TRUE(WaitFor([this] { return Status(control_, "").contains("jobs"); }, 10000));
-    return coordinator_;
-  }
-
-  pid_t StartWorker(const std::string& id, int delay_ms, const std::string& dataset = kTestDataset,
-                    std::vector<std::string> extra = {}) {
-    std::vector<std::string> args = {GALIMO_BINARY, "worker", "--coordinator", workers_,
-                                     "--dataset", dataset, "--evaluator",
-                                     "analytic:" + std::to_string(delay_ms), "--id", id,
-                                     "--heartbeat-ms", std::to_string(kHeartbeatMs),
-                                     "--reconnect-initial-ms", "100", "--reconnect-max-ms", "400"};
-    args.insert(args.end(), extra.begin(), extra.end());
-    return Start(args, id);
-  }
-
-  pid_t Start(const std::vector<std::string>& args, const std::string& log) {
-    const pid_t pid = Spawn(args, Log(log));
-    pids_.push_back(pid);
-    return pid;
-  }
-
-  // Kills with a signal and reaps (SIGKILL) or just signals (others).
-  void Signal(pid_t pid, int signal) {
-    ::kill(pid, signal);
-    if (signal == SIGKILL) WaitExit(pid, 5000);
-  }
-
-  json WaitDone(const std::string& job, int timeout_ms = 45000) {
-    json status;
-    WaitFor([&] { return IsFinished(status = Status(control_, job)); }, timeout_ms);
-    return status;
-  }
-
-  bool WorkerBusy(const std::string& id) {
-    wire::ControlRequest request;
-    request.mutable_workers();
-    const json doc = Control(control_, request);
-    if (!doc.contains("workers")) return false;
-    for (const json& w : doc["workers"]) {
-      if (w["id"] == id && w["state"] == "busy") return true;
-    }
-    return false;
-  }
-
-  int Evaluations(const std::string& worker) {
-    return CountOccurrences(ReadText(Log(worker)), "evaluated task");
-  }
-
-  std::string Log(const std::string& name) const { return (dir_ / (name + ".log")).string(); }
-  const std::string& workers() const { return workers_; }
-  const std::string& control() const { return control_; }
-  const std::filesystem::path& dir() const { return dir_; }
-  pid_t coordinator() const { return coordinator_; }
-
- private:
-  std::filesystem::path dir_;
-  std::string workers_, control_;
-  std::vector<pid_t> pids_;
-  pid_t coordinator_ = 0;
-};
 
 // A finished job's results against the in-process reference run of the same job.
 void ExpectMatchesReference(const json& results, const ReferenceRun& reference) {
@@ -265,7 +164,7 @@ TEST(Cluster, TenThousandMalformedMessagesChangeNothing) {
   cluster.StartWorker("w2", 20);
   const std::string job = Submit(cluster.control(), TestJobYaml());
   zmq::context_t context(1);
-  Flood(context, cluster.workers(), cluster.control(), 10000);
+  Flood(context, cluster.workers(), cluster.control().endpoint, 10000);
   // Oversized messages (above the 1 MiB maximum) are cut off by the transport.
   zmq::socket_t big(context, zmq::socket_type::dealer);
   big.set(zmq::sockopt::linger, 0);
@@ -286,7 +185,7 @@ TEST(Cluster, InvalidJobIsRefusedWithEveryProblem) {
   cluster.StartCoordinator();
   const std::string file = (cluster.dir() / "bad.yaml").string();
   std::ofstream(file) << "name: ok\nsequences: []\nmetric: bogus\nga:\n  population: 1\n  colour: red\n";
-  const pid_t submit = cluster.Start({GALIMO_BINARY, "submit", file, "--control", cluster.control()}, "submit");
+  const pid_t submit = cluster.Start({GALIMO_BINARY, "submit", file, "--control", cluster.control().endpoint}, "submit");
   EXPECT_EQ(WaitExit(submit, 10000), 1);
   const std::string out = ReadText(cluster.Log("submit"));
   for (const char* needle : {"dataset: required", "sequences: required", "metric: unknown",

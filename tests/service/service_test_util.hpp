@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <set>
 #include <sstream>
 #include <string>
@@ -105,34 +106,44 @@ inline int CountOccurrences(const std::string& text, const std::string& needle) 
 }
 
 // A control request; json of the reply document (or {"errors": [...]} when refused / unanswered).
-inline json Control(const std::string& endpoint, const wire::ControlRequest& request,
-                    zmq::context_t* context = nullptr) {
-  StatusOr<wire::ControlReply> reply = cli::CallCoordinator(endpoint, request, 3000, context);
+// `target`: an endpoint, or a cli::ResolvedControl with keys.
+template <class Target>
+json Control(const Target& target, const wire::ControlRequest& request, zmq::context_t* context = nullptr) {
+  StatusOr<wire::ControlReply> reply = cli::CallCoordinator(target, request, 3000, context);
   if (!reply.ok()) return {{"errors", {reply.message()}}};
   if (!reply->ok()) return {{"errors", std::vector<std::string>(reply->errors().begin(), reply->errors().end())}};
   if (!reply->job_id().empty() && reply->json().empty()) return {{"job", reply->job_id()}};
   return json::parse(reply->json());
 }
 
-inline json Status(const std::string& endpoint, const std::string& job, zmq::context_t* context = nullptr) {
+template <class Target>
+json Status(const Target& target, const std::string& job, zmq::context_t* context = nullptr) {
   wire::ControlRequest request;
   request.mutable_status()->set_job_id(job);
-  return Control(endpoint, request, context);
+  return Control(target, request, context);
 }
 
-inline json Results(const std::string& endpoint, const std::string& job, zmq::context_t* context = nullptr) {
+template <class Target>
+json Results(const Target& target, const std::string& job, zmq::context_t* context = nullptr) {
   wire::ControlRequest request;
   request.mutable_results()->set_job_id(job);
-  return Control(endpoint, request, context);
+  return Control(target, request, context);
 }
 
-inline std::string Submit(const std::string& endpoint, const std::string& yaml,
-                          zmq::context_t* context = nullptr) {
+template <class Target>
+std::string Submit(const Target& target, const std::string& yaml, zmq::context_t* context = nullptr) {
   wire::ControlRequest request;
   request.mutable_submit()->set_yaml(yaml);
   request.mutable_submit()->set_source("test");
-  const json reply = Control(endpoint, request, context);
+  const json reply = Control(target, request, context);
   return reply.contains("job") ? reply["job"].get<std::string>() : "";
+}
+
+template <class Target>
+json Workers(const Target& target, zmq::context_t* context = nullptr) {
+  wire::ControlRequest request;
+  request.mutable_workers();
+  return Control(target, request, context);
 }
 
 inline bool IsFinished(const json& status) {
@@ -156,14 +167,26 @@ struct ReferenceRun {
   std::size_t distinct_evaluations = 0;  // (params, sequence) pairs incl. final best / stock
 };
 
-// The same job run in-process: the GA with the analytic fitness, no service in between.
-inline ReferenceRun InProcessRun(const std::string& yaml) {
+// One sequence's value of the job's metric for a parameter set (nullopt: a failed evaluation).
+using ErrorOf = std::function<std::optional<double>(const LimoParams& params, const std::string& sequence)>;
+
+inline std::optional<double> AnalyticError(const LimoParams& params, const std::string& sequence) {
+  return AnalyticErrors(params, sequence).t_err_pct;
+}
+
+// The same job run in-process: the GA with the given fitness (the analytic one by default), no
+// service in between.
+inline ReferenceRun InProcessRun(const std::string& yaml, const ErrorOf& error_of = AnalyticError) {
   const JobSpec spec = *ParseJobSpec(yaml).spec;
   GaEngine ga(spec.ga);
   std::set<std::string> evaluated;
+  std::map<std::string, std::optional<double>> memo;
   auto error = [&](const LimoParams& params, const std::string& sequence) {
-    evaluated.insert(FormatValues(params) + "|" + sequence);
-    return AnalyticErrors(params, sequence).t_err_pct;
+    const std::string key = FormatValues(params) + "|" + sequence;
+    evaluated.insert(key);
+    auto known = memo.find(key);
+    if (known == memo.end()) known = memo.emplace(key, error_of(params, sequence)).first;
+    return known->second;
   };
   while (!ga.done()) {
     std::vector<double> fitness;
