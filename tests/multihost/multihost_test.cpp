@@ -26,6 +26,7 @@
 
 #include "proto/endpoint_file.hpp"
 #include "tests/common/temp_dir.hpp"
+#include "tests/common/test_process.hpp"
 #include "tests/multihost/netns_lab.hpp"
 
 namespace galimo::testing {
@@ -34,29 +35,7 @@ namespace {
 using nlohmann::json;
 namespace fs = std::filesystem;
 
-bool WaitFor(const std::function<bool()>& condition, int timeout_ms, int period_ms = 100) {
-  const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
-  while (std::chrono::steady_clock::now() < until) {
-    if (condition()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(period_ms));
-  }
-  return condition();
-}
-
-std::string ReadText(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 void WriteText(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
-
-int CountOccurrences(const std::string& text, const std::string& needle) {
-  int n = 0;
-  for (std::size_t at = text.find(needle); at != std::string::npos; at = text.find(needle, at + 1)) ++n;
-  return n;
-}
 
 std::string Tail(const std::string& text, std::size_t max_chars = 3000) {
   return text.size() <= max_chars ? text : "..." + text.substr(text.size() - max_chars);

@@ -196,18 +196,6 @@ pid_t SpawnCommand(const std::vector<std::string>& argv, const std::string& log_
   return pid;
 }
 
-int WaitExit(pid_t pid, int timeout_ms) {
-  const auto until = Clock::now() + std::chrono::milliseconds(timeout_ms);
-  while (true) {
-    int status = 0;
-    const pid_t done = ::waitpid(pid, &status, WNOHANG);
-    if (done == pid) return DecodeStatus(status);
-    if (done < 0 && errno != EINTR) return -1;  // not our child (any more)
-    if (Clock::now() >= until) return -1;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-}
-
 bool NetnsLab::Available(std::string* why) {
   if (::geteuid() != 0) {
     *why = "network namespaces need root (this test runs as uid " + std::to_string(::geteuid()) + ")";

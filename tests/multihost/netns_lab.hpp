@@ -22,6 +22,8 @@
 #include <string>
 #include <vector>
 
+#include "tests/common/test_process.hpp"
+
 namespace galimo::testing {
 
 // What a command run to its end printed and returned.
@@ -38,10 +40,6 @@ CommandResult RunCommand(const std::vector<std::string>& argv, int timeout_ms = 
 // Starts argv (argv[0] looked up in PATH) in the background, stdin from /dev/null, stdout and
 // stderr appended to log_path. Returns its pid (-1 if fork failed). The caller reaps it.
 pid_t SpawnCommand(const std::vector<std::string>& argv, const std::string& log_path);
-
-// Exit status of `pid` once it ended (128 + signal if killed), or -1 if it did not end within
-// timeout_ms. Reaps it.
-int WaitExit(pid_t pid, int timeout_ms);
 
 class NetnsLab {
  public:

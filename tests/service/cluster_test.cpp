@@ -123,13 +123,19 @@ TEST(Cluster, StoppedWorkerLeaseExpiresAndItsLateResultIsDropped) {
 }
 
 // Garbage of every kind at both sockets while a job runs beside it.
-void Flood(zmq::context_t& context, const std::string& workers, const std::string& control, int n) {
+// The two flooding peers (a worker-side and a control-side DEALER). Kept open until the
+// coordinator has read everything: a closing socket may drop what its queue still holds.
+struct Flooders {
+  zmq::socket_t peer, client;
+};
+
+Flooders Flood(zmq::context_t& context, const std::string& workers, const std::string& control, int n) {
   Rng rng(5);
-  zmq::socket_t peer(context, zmq::socket_type::dealer);
-  zmq::socket_t client(context, zmq::socket_type::dealer);
-  // Deliver every message before the sockets close: the coordinator's queues are modest, so
-  // most of the flood waits in ours.
-  for (zmq::socket_t* s : {&peer, &client}) s->set(zmq::sockopt::linger, 20000);
+  Flooders flooders{zmq::socket_t(context, zmq::socket_type::dealer),
+                    zmq::socket_t(context, zmq::socket_type::dealer)};
+  zmq::socket_t& peer = flooders.peer;
+  zmq::socket_t& client = flooders.client;
+  for (zmq::socket_t* s : {&peer, &client}) s->set(zmq::sockopt::linger, 0);
   peer.connect(workers);
   client.connect(control);
   wire::Envelope result;
@@ -154,6 +160,7 @@ void Flood(zmq::context_t& context, const std::string& workers, const std::strin
       s->send(zmq::buffer(bytes), zmq::send_flags::none);
     }
   }
+  return flooders;
 }
 
 TEST(Cluster, TenThousandMalformedMessagesChangeNothing) {
@@ -164,7 +171,7 @@ TEST(Cluster, TenThousandMalformedMessagesChangeNothing) {
   cluster.StartWorker("w2", 20);
   const std::string job = Submit(cluster.control(), TestJobYaml());
   zmq::context_t context(1);
-  Flood(context, cluster.workers(), cluster.control().endpoint, 10000);
+  const Flooders flooders = Flood(context, cluster.workers(), cluster.control().endpoint, 10000);
   // Oversized messages (above the 1 MiB maximum) are cut off by the transport.
   zmq::socket_t big(context, zmq::socket_type::dealer);
   big.set(zmq::sockopt::linger, 0);
@@ -173,10 +180,11 @@ TEST(Cluster, TenThousandMalformedMessagesChangeNothing) {
   EXPECT_EQ(cluster.WaitDone(job)["state"], "done");
   ExpectMatchesReference(Results(cluster.control(), job), reference);
   // Control requests are served within a per-pass budget: the flood drains over a few passes.
+  json all;
   EXPECT_TRUE(WaitFor([&] {
-    const json all = Status(cluster.control(), "");
+    all = Status(cluster.control(), "");
     return all.contains("service") && all["service"]["messages_dropped"].get<int>() >= 10000;
-  }, 10000));
+  }, 10000)) << all.dump();
   EXPECT_EQ(WaitExit(cluster.coordinator(), 0), -1);  // still running
 }
 

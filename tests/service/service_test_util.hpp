@@ -22,6 +22,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/control_client.hpp"
+#include "tests/common/test_process.hpp"
 #include "coordinator/ga/ga_engine.hpp"
 #include "coordinator/service/fitness.hpp"
 #include "coordinator/service/job_spec.hpp"
@@ -54,56 +55,6 @@ class SilentListener {
   int fd_;
   std::string endpoint_;
 };
-
-inline pid_t Spawn(const std::vector<std::string>& args, const std::string& log_path) {
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    std::FILE* log = std::fopen(log_path.c_str(), "a");
-    ::dup2(fileno(log), 1);
-    ::dup2(fileno(log), 2);
-    std::vector<char*> argv;
-    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    ::execv(argv[0], argv.data());
-    std::_Exit(127);
-  }
-  return pid;
-}
-
-// Exit code of `pid`, or -1 if it did not end within timeout_ms.
-inline int WaitExit(pid_t pid, int timeout_ms) {
-  const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
-  while (std::chrono::steady_clock::now() < until) {
-    int status = 0;
-    if (::waitpid(pid, &status, WNOHANG) == pid) {
-      return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return -1;
-}
-
-inline bool WaitFor(const std::function<bool()>& condition, int timeout_ms) {
-  const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
-  while (std::chrono::steady_clock::now() < until) {
-    if (condition()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  return condition();
-}
-
-inline std::string ReadText(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-inline int CountOccurrences(const std::string& text, const std::string& needle) {
-  int n = 0;
-  for (std::size_t at = text.find(needle); at != std::string::npos; at = text.find(needle, at + 1)) ++n;
-  return n;
-}
 
 // A control request; json of the reply document (or {"errors": [...]} when refused / unanswered).
 // `target`: an endpoint, or a cli::ResolvedControl with keys.
