@@ -29,6 +29,7 @@
 #include "cli/control_client.hpp"
 #include "cli/commands.hpp"
 #include "coordinator/service/state_store.hpp"
+#include "proto/curve_keys.hpp"
 #include "proto/endpoint_file.hpp"
 #include "worker/service/analytic_evaluator.hpp"
 #include "worker/service/worker_service.hpp"
@@ -47,6 +48,7 @@ struct BenchOptions {
   int scaling_workers = 8;
   int scaling_delay_ms = 100;
   int scaling_generations = 4;
+  bool curve = false;        // CURVE keys on both sockets (as across machines)
   bool json = false;
 };
 
@@ -68,10 +70,11 @@ std::string JobYaml(int population, int generations, int sequences) {
 // A coordinator child process plus worker threads, for one measurement.
 class BenchCluster {
  public:
-  BenchCluster(int workers, int delay_ms, int sequences) {
+  BenchCluster(int workers, int delay_ms, int sequences, bool curve) {
     dir_ = std::filesystem::temp_directory_path() / ("galimo-bench-" + std::to_string(::getpid()));
     std::filesystem::remove_all(dir_);
     std::filesystem::create_directories(dir_);
+    if (curve) MakeKeys();
     StartCoordinator();
     const std::string dataset = VirtualDataset(sequences);
     for (int i = 0; i < workers; ++i) {
@@ -79,6 +82,7 @@ class BenchCluster {
         WorkerOptions options;
         options.coordinator_endpoint = worker_endpoint_;
         options.worker_id = "bench-" + std::to_string(i);
+        if (worker_key_) options.keys = wire::CurveClientKeys{*worker_key_, public_key_};
         WorkerService service(options, {*LoadWorkerDataset(dataset)},
                               std::make_unique<AnalyticEvaluator>(AnalyticEvaluatorOptions{delay_ms}),
                               &context_);
@@ -101,7 +105,7 @@ class BenchCluster {
     for (int i = 0; i < 200; ++i) {
       wire::ControlRequest request;
       request.mutable_workers();
-      StatusOr<wire::ControlReply> reply = CallCoordinator(control_, request, 1000);
+      StatusOr<wire::ControlReply> reply = CallCoordinator(Control(), request, 1000);
       if (reply.ok() && int(json::parse(reply->json())["workers"].size()) == n) return true;
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
@@ -109,7 +113,7 @@ class BenchCluster {
   }
 
   StatusOr<json> Call(const wire::ControlRequest& request) {
-    StatusOr<wire::ControlReply> reply = CallCoordinator(control_, request, 10000);
+    StatusOr<wire::ControlReply> reply = CallCoordinator(Control(), request, 10000);
     if (!reply.ok()) return reply.status();
     if (!reply->ok()) return Status::Error(reply->errors(0));
     return reply->json().empty() ? json{{"job", reply->job_id()}} : json::parse(reply->json());
@@ -139,6 +143,31 @@ class BenchCluster {
   }
 
  private:
+  ResolvedControl Control() const {
+    ResolvedControl target{control_, std::nullopt};
+    if (admin_key_) target.keys = wire::CurveClientKeys{*admin_key_, public_key_};
+    return target;
+  }
+
+  // A coordinator key, one worker key all worker threads share, and an admin key.
+  void MakeKeys() {
+    for (const char* sub : {"workers", "admins"}) std::filesystem::create_directories(dir_ / "keys" / sub);
+    for (const auto& [name, admitted] : {std::pair{"coordinator", ""}, std::pair{"bench-worker", "workers"},
+                                         std::pair{"bench-admin", "admins"}}) {
+      const StatusOr<wire::CurveKey> key = wire::GenerateCurveKey(name);
+      if (!key.ok() || !wire::WriteCurveKey(dir_ / "keys", *key).ok()) continue;
+      if (*admitted) {
+        std::filesystem::rename(dir_ / "keys" / (std::string(name) + ".pub"),
+                                dir_ / "keys" / admitted / (std::string(name) + ".pub"));
+      }
+    }
+    coordinator_key_ = (dir_ / "keys" / "coordinator.key").string();
+    const StatusOr<wire::CurveKey> worker = wire::ReadSecretKey(dir_ / "keys" / "bench-worker.key");
+    const StatusOr<wire::CurveKey> admin = wire::ReadSecretKey(dir_ / "keys" / "bench-admin.key");
+    if (worker.ok()) worker_key_ = *worker;
+    if (admin.ok()) admin_key_ = *admin;
+  }
+
   void StartCoordinator() {
     const std::string state = (dir_ / "state").string();
     const std::string log = (dir_ / "coordinator.log").string();
@@ -149,9 +178,18 @@ class BenchCluster {
       ::dup2(fileno(out), 1);
       ::dup2(fileno(out), 2);
       ::setenv("SPDLOG_LEVEL", "warn", 1);
-      ::execl("/proc/self/exe", "galimo", "coordinator", "--listen", "tcp://127.0.0.1:*",
-              "--control", "tcp://127.0.0.1:*", "--endpoint-file", endpoint_file.c_str(),
-              "--state-dir", state.c_str(), nullptr);
+      const std::string workers_dir = (dir_ / "keys" / "workers").string();
+      const std::string admins_dir = (dir_ / "keys" / "admins").string();
+      if (coordinator_key_.empty()) {
+        ::execl("/proc/self/exe", "galimo", "coordinator", "--listen", "tcp://127.0.0.1:*",
+                "--control", "tcp://127.0.0.1:*", "--endpoint-file", endpoint_file.c_str(),
+                "--state-dir", state.c_str(), nullptr);
+      } else {
+        ::execl("/proc/self/exe", "galimo", "coordinator", "--listen", "tcp://127.0.0.1:*",
+                "--control", "tcp://127.0.0.1:*", "--endpoint-file", endpoint_file.c_str(),
+                "--state-dir", state.c_str(), "--secret-key", coordinator_key_.c_str(),
+                "--worker-keys", workers_dir.c_str(), "--admin-keys", admins_dir.c_str(), nullptr);
+      }
       std::_Exit(127);
     }
     // The ports the OS chose, from the coordinator's endpoint file.
@@ -160,6 +198,7 @@ class BenchCluster {
       if (published.ok() && published->pid == pid_) {
         worker_endpoint_ = published->worker;
         control_ = published->control;
+        public_key_ = published->public_key;
       } else {
         std::this_thread::sleep_for(std::chrono::milliseconds(25));
       }
@@ -167,7 +206,8 @@ class BenchCluster {
   }
 
   std::filesystem::path dir_;
-  std::string worker_endpoint_, control_;
+  std::string worker_endpoint_, control_, public_key_, coordinator_key_;
+  std::optional<wire::CurveKey> worker_key_, admin_key_;
   pid_t pid_ = -1;
   zmq::context_t context_{2};
   std::atomic<bool> stop_{false};
@@ -205,7 +245,7 @@ StatusOr<std::vector<double>> RunJob(BenchCluster& cluster, const std::string& y
 StatusOr<json> Throughput(const BenchOptions& opt) {
   constexpr int kSequences = 8, kGenerations = 4;
   const int population = std::max(2, opt.tasks / (kSequences * kGenerations));
-  BenchCluster cluster(opt.workers, opt.delay_ms, kSequences);
+  BenchCluster cluster(opt.workers, opt.delay_ms, kSequences, opt.curve);
   if (!cluster.WaitWorkers(opt.workers)) return Status::Error("workers did not all join");
   std::string job;
   double elapsed_s = 0.0;
@@ -238,7 +278,7 @@ StatusOr<json> Throughput(const BenchOptions& opt) {
 StatusOr<json> Scaling(const BenchOptions& opt) {
   // population = 4 rounds of the workers + 1 elite: every later generation is 4 x workers tasks.
   const int population = 4 * opt.scaling_workers + 1;
-  BenchCluster cluster(opt.scaling_workers, opt.scaling_delay_ms, 1);
+  BenchCluster cluster(opt.scaling_workers, opt.scaling_delay_ms, 1, opt.curve);
   if (!cluster.WaitWorkers(opt.scaling_workers)) return Status::Error("workers did not all join");
   std::string job;
   double elapsed_s = 0.0;
@@ -354,8 +394,13 @@ int RunBench(const BenchOptions& opt) {
       !run("scaling", [&] { return Scaling(opt); }) || !run("checkpoint", [] { return Checkpoint(); })) {
     return kExitFailure;
   }
-  if (opt.json) PrintJson(report);
-  else PrintReport(report);
+  report["authentication"] = opt.curve ? "curve" : "none";
+  if (opt.json) {
+    PrintJson(report);
+  } else {
+    std::printf("authentication: %s\n", opt.curve ? "CURVE keys on both sockets" : "none (loopback)");
+    PrintReport(report);
+  }
   return kExitOk;
 }
 
@@ -376,6 +421,8 @@ void AddServiceBench(CLI::App& bench, int& exit_code) {
   cmd->add_option("--scaling-workers", opt->scaling_workers, "workers of the scaling mode")->capture_default_str();
   cmd->add_option("--scaling-delay-ms", opt->scaling_delay_ms, "task delay of the scaling mode [ms]")
       ->capture_default_str();
+  cmd->add_flag("--curve", opt->curve,
+                "CURVE keys on both sockets, as across machines (keys made for the run)");
   cmd->add_flag("--json", opt->json, "print the report as JSON");
   cmd->footer("Throughput: a job of 8 sequences x 4 generations through a `galimo coordinator` child "
               "process; tasks/s = evaluations / (submit -> done). Dispatch latency = task sent -> "

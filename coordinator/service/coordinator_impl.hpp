@@ -8,6 +8,7 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -182,8 +183,9 @@ class Coordinator::Impl {
   std::map<std::string, WorkerHealth> health_;       // by worker identity
   std::map<std::int64_t, std::unique_ptr<Job>> jobs_;
   std::map<std::uint64_t, TaskRef> tasks_;           // tasks of the jobs' current steps
-  std::map<std::string, TaskRef> leased_keys_;  // EvaluationKey string -> unit holding a lease
-  std::map<std::string, StoredEvaluation> cache_;                     // EvaluationKey string ->
+  // Hashed: looked up for every dispatch and result (docs/design.md, "The fitness cache").
+  std::unordered_map<std::string, TaskRef> leased_keys_;  // EvaluationKey string -> unit leasing it
+  std::unordered_map<std::string, StoredEvaluation> cache_;  // EvaluationKey string ->
   std::map<std::int64_t, std::map<std::string, OwnEntry>> own_;        // job -> unit key ->
   std::vector<std::pair<std::string, std::string>> pending_replies_;  // control client, payload
   std::int64_t rr_cursor_ = 0;

@@ -46,7 +46,7 @@ StatusOr<GaEngine> RestoreJobGa(const GaOptions& options, const std::vector<Gene
 Status Coordinator::Impl::LoadJobs() {
   StatusOr<std::map<std::string, StoredEvaluation>> cache = store_->LoadEvaluations();
   if (!cache.ok()) return cache.status();
-  cache_ = std::move(*cache);
+  cache_ = {cache->begin(), cache->end()};
   StatusOr<std::vector<JobRow>> rows = store_->LoadJobs();
   if (!rows.ok()) return rows.status();
   for (const JobRow& row : *rows) {

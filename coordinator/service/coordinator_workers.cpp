@@ -14,10 +14,11 @@ constexpr int kQuarantineAfter = 3;  // consecutive machine failures that set a 
 constexpr std::chrono::seconds kQuarantineBase{10};
 constexpr std::chrono::seconds kQuarantineMax{900};
 
-// Who a worker is: its key with CURVE; without keys, the name it gives plus the random session
-// of its process (a name alone proves nothing).
+// Who a worker is, for its health record: with CURVE its key and the name it gives under that key
+// (several workers may share a key, none can borrow another's); without keys the name plus the
+// random session of its process (a name alone proves nothing).
 std::string IdentityOf(const std::string& user_id, const wire::WorkerHello& hello) {
-  if (!user_id.empty()) return user_id;
+  if (!user_id.empty()) return user_id + "/" + hello.worker_id();
   return "name:" + hello.worker_id() + "/" + hello.session();
 }
 
@@ -56,17 +57,17 @@ void Coordinator::Impl::HandleHello(const std::string& rid, const std::string& u
   worker.stopping = false;
   worker.free_slots = 0;
   // An earlier connection of the same worker: the same process (session) hands its leases to the
-  // new connection; with CURVE, another process with the same key replaces it. A worker that
-  // merely gives the same name evicts nobody.
+  // new connection; with CURVE, a new process with the same name and the same key replaces it (a
+  // restart). A worker that merely gives the same name, with another key or none, evicts nobody.
   std::vector<std::string> replaced;
   for (auto& [other_rid, other] : workers_) {
-    if (other_rid == rid) continue;
-    if (other.identity == worker.identity) {
+    if (other_rid == rid || other.identity != worker.identity) continue;
+    if (other.hello.session() == hello.session()) {
       TakeOver(other, worker);
       replaced.push_back(other_rid);
-    } else if (options_.uses_keys() && other.user_id == user_id) {
-      RemoveWorker(other_rid, "replaced by a new process with the same key");
-      break;  // RemoveWorker invalidated the iteration; at most one connection per key
+    } else {
+      RemoveWorker(other_rid, "replaced by a new process with the same name and key");
+      break;  // RemoveWorker invalidated the iteration; at most one such connection
     }
   }
   for (const std::string& old : replaced) workers_.erase(old);

@@ -76,9 +76,13 @@ void Job::AddCandidate(const Candidate& candidate, const std::string& sequence,
 void Job::SortQueue() {
   // Longest sequence first (the tail of a generation is then made of short tasks); ties keep the
   // build order (individual index, then sequence order).
-  std::stable_sort(queue_.begin(), queue_.end(), [this](const std::string& a, const std::string& b) {
-    return units_.at(a).frames > units_.at(b).frames;
-  });
+  std::vector<std::pair<int, std::string>> by_length;  // one lookup per unit, not per comparison
+  by_length.reserve(queue_.size());
+  for (std::string& key : queue_) by_length.emplace_back(units_.at(key).frames, std::move(key));
+  std::stable_sort(by_length.begin(), by_length.end(),
+                   [](const auto& a, const auto& b) { return a.first > b.first; });
+  queue_.clear();
+  for (auto& [frames, key] : by_length) queue_.push_back(std::move(key));
 }
 
 // Forgets the previous step's units before a generation or the final evaluation is cut.
