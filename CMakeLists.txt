@@ -14,6 +14,8 @@ find_package(Ceres REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs video calib3d features2d)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq)
+# cpp-httplib (Debian libcpp-httplib-dev): the dashboard's HTTP server.
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(cppzmq REQUIRED)
 find_package(Protobuf REQUIRED)
 find_package(spdlog REQUIRED)

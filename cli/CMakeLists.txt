@@ -1,3 +1,5 @@
+add_subdirectory(report)
+
 # cli/: the one `galimo` executable (main.cpp), every subcommand and every `galimo bench`. Glue
 # only: each command parses flags, validates options once, calls a library, prints the outcome.
 
@@ -5,11 +7,12 @@ galimo_add_library(galimo_cli
   SOURCES cli.cpp control_client.cpp params_command.cpp metric_command.cpp metric_bench.cpp
           synth_command.cpp frontend_command.cpp frontend_bench.cpp evaluate_command.cpp
           backend_bench.cpp coordinator_command.cpp control_commands.cpp keygen_command.cpp
-          worker_command.cpp
+          worker_command.cpp report_source.cpp report_command.cpp dashboard_command.cpp
+          dashboard_page.cpp
           service_bench.cpp
   DEPS galimo_common galimo_params galimo_metrics galimo_evaluation galimo_kitti galimo_proto
        galimo_wire galimo_synth galimo_synth_io galimo_coordinator galimo_frontend galimo_backend
-       galimo_limo galimo_worker_service CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog
+       galimo_limo galimo_worker_service galimo_report PkgConfig::HTTPLIB CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog
        cppzmq PkgConfig::ZMQ)
 target_compile_definitions(galimo_cli PRIVATE
   GALIMO_DEFAULT_BENCH_DATASET="${PROJECT_SOURCE_DIR}/../shared/fixtures/kitti/seq00_first5")

@@ -21,6 +21,10 @@ void AddWorkerCommand(CLI::App& app, int& exit_code);
 void AddControlCommands(CLI::App& app, int& exit_code);  // submit status results cancel resume workers
 void AddKeygenCommand(CLI::App& app, int& exit_code);
 
+// Seeing the tuning.
+void AddReportCommand(CLI::App& app, int& exit_code);
+void AddDashboardCommand(CLI::App& app, int& exit_code);
+
 // Helpers.
 void AddParamsCommand(CLI::App& app, int& exit_code);
 

@@ -31,6 +31,8 @@ int main(int argc, char** argv) {
   galimo::cli::AddWorkerCommand(app, exit_code);
   galimo::cli::AddControlCommands(app, exit_code);
   galimo::cli::AddKeygenCommand(app, exit_code);
+  galimo::cli::AddReportCommand(app, exit_code);
+  galimo::cli::AddDashboardCommand(app, exit_code);
   galimo::cli::AddParamsCommand(app, exit_code);
 
   CLI::App* bench = app.add_subcommand(

@@ -9,6 +9,7 @@ packages=(
   libzmq3-dev cppzmq-dev libprotobuf-dev protobuf-compiler
   libspdlog-dev libgtest-dev libgmock-dev libcli11-dev libyaml-cpp-dev libsqlite3-dev
   nlohmann-json3-dev
+  libcpp-httplib-dev gnuplot-nox chromium
 )
 
 missing=()

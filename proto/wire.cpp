@@ -1,6 +1,10 @@
 #include "proto/wire.hpp"
 
+#include <bit>
 #include <cmath>
+#include <cstring>
+
+#include <zmq.h>
 
 namespace galimo::wire {
 namespace {
@@ -79,6 +83,11 @@ Status ValidateResult(const Result& result) {
   if (!IsShortText(result.worker_id())) return Missing("result", "worker_id");
   if (result.status() == RESULT_STATUS_UNSPECIFIED || !ResultStatus_IsValid(result.status())) {
     return Bad("result", "status", "must be ok, failed, timeout, rejected or error");
+  }
+  for (const std::string* poses : {&result.poses(), &result.ground_truth()}) {
+    if (poses->size() % (12 * sizeof(double)) != 0) {
+      return Bad("result", "poses", "must be 96 bytes per pose");
+    }
   }
   if (result.status() == RESULT_STATUS_OK) {
     if (!result.has_errors()) return Missing("result", "errors");
@@ -232,6 +241,38 @@ void ResultToWire(const EvaluationResult& r, const std::string& sequence, Result
   e.set_prior_fallbacks(r.prior_fallbacks);
   out->mutable_timings()->set_frontend_s(r.frontend_s);
   out->mutable_timings()->set_backend_s(r.backend_s);
+  if (!r.poses.empty()) out->set_poses(PackPoses(r.poses));
+  if (!r.ground_truth.empty()) out->set_ground_truth(PackPoses(r.ground_truth));
+}
+
+std::string PackPoses(const Trajectory& poses) {
+  static_assert(std::endian::native == std::endian::little, "poses travel little-endian");
+  std::string bytes(poses.size() * 12 * sizeof(double), '\0');
+  char* at = bytes.data();
+  for (const Eigen::Isometry3d& pose : poses) {
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 4; ++c, at += sizeof(double)) {
+        const double value = pose.matrix()(r, c);
+        std::memcpy(at, &value, sizeof value);
+      }
+    }
+  }
+  return bytes;
+}
+
+StatusOr<Trajectory> UnpackPoses(std::string_view bytes) {
+  constexpr std::size_t kPoseBytes = 12 * sizeof(double);
+  if (bytes.size() % kPoseBytes != 0) {
+    return Status::Error("poses: " + std::to_string(bytes.size()) + " bytes is no multiple of 96");
+  }
+  Trajectory poses(bytes.size() / kPoseBytes, Eigen::Isometry3d::Identity());
+  const char* at = bytes.data();
+  for (Eigen::Isometry3d& pose : poses) {
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 4; ++c, at += sizeof(double)) std::memcpy(&pose.matrix()(r, c), at, sizeof(double));
+    }
+  }
+  return poses;
 }
 
 EvaluationResult ResultFromWire(const Result& result) {
@@ -254,6 +295,8 @@ EvaluationResult ResultFromWire(const Result& result) {
   r.prior_fallbacks = e.prior_fallbacks();
   r.frontend_s = result.timings().frontend_s();
   r.backend_s = result.timings().backend_s();
+  if (StatusOr<Trajectory> poses = UnpackPoses(result.poses()); poses.ok()) r.poses = std::move(*poses);
+  if (StatusOr<Trajectory> gt = UnpackPoses(result.ground_truth()); gt.ok()) r.ground_truth = std::move(*gt);
   return r;
 }
 
@@ -275,6 +318,31 @@ std::string_view BodyName(const Envelope& envelope) {
     case Envelope::BODY_NOT_SET: return "nothing";
   }
   return "unknown";
+}
+
+}  // namespace galimo::wire
+
+namespace galimo::wire {
+
+std::string PosesToText(const Trajectory& poses) {
+  const std::string bytes = PackPoses(poses);  // 96 bytes a pose: a multiple of 4, as Z85 needs
+  std::string text(bytes.size() / 4 * 5 + 1, '\0');
+  zmq_z85_encode(text.data(), reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size());
+  text.pop_back();
+  return text;
+}
+
+StatusOr<Trajectory> PosesFromText(std::string_view text) {
+  if (text.size() % 5 != 0) {
+    return Status::Error("poses: " + std::to_string(text.size()) + " characters is no multiple of 5");
+  }
+  const std::string terminated(text);
+  std::string bytes(text.size() / 5 * 4, '\0');
+  if (!bytes.empty() &&
+      !zmq_z85_decode(reinterpret_cast<std::uint8_t*>(bytes.data()), terminated.c_str())) {
+    return Status::Error("poses: not Z85 text");
+  }
+  return UnpackPoses(bytes);
 }
 
 }  // namespace galimo::wire

@@ -11,6 +11,7 @@
 #include <string>
 #include <string_view>
 
+#include "common/geometry.hpp"
 #include "common/params/limo_params.hpp"
 #include "common/status.hpp"
 #include "proto/galimo.pb.h"
@@ -45,9 +46,19 @@ Status ValidateControlRequest(const Envelope& envelope);
 Params ToWire(const LimoParams& params);
 StatusOr<LimoParams> FromWire(const Params& params);
 
-// A worker's evaluation on the wire and back (the sequence's errors, timings, status).
+// A worker's evaluation on the wire and back (the sequence's errors, timings, status, and the
+// trajectories when it carries them).
 void ResultToWire(const EvaluationResult& result, const std::string& sequence, Result* out);
 EvaluationResult ResultFromWire(const Result& result);
+
+// Poses as 12 little-endian float64 each (the rows of [R|t]): exact, and compact enough to travel
+// with a result. Unpack fails on a size that is no multiple of 96 bytes.
+std::string PackPoses(const Trajectory& poses);
+StatusOr<Trajectory> UnpackPoses(std::string_view bytes);
+// Packed poses as text for JSON documents (ZeroMQ's Z85, 5 characters per 4 bytes), and back;
+// decoding fails on a length that is no multiple of 5 or a character outside Z85.
+std::string PosesToText(const Trajectory& poses);
+StatusOr<Trajectory> PosesFromText(std::string_view text);
 
 std::string_view BodyName(const Envelope& envelope);  // "hello", "task", ... for log lines
 

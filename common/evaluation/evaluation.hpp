@@ -10,6 +10,7 @@
 #include <string>
 
 #include "common/enum_names.hpp"
+#include "common/geometry.hpp"
 #include "common/params/limo_params.hpp"
 
 namespace galimo {
@@ -19,6 +20,7 @@ struct EvaluationRequest {
   std::string dataset_root;  // the worker's local root of that dataset
   std::string sequence;      // "04"
   LimoParams params;
+  bool with_poses = false;   // also return the scored trajectory and the ground truth
 };
 
 enum class EvaluationStatus {
@@ -47,6 +49,8 @@ struct EvaluationResult {
   int prior_fallbacks = 0;
   double frontend_s = 0.0;                  // seconds to build or load the frontend cache
   double backend_s = 0.0;                   // seconds in the backend
+  Trajectory poses;                         // with_poses: the scored trajectory
+  Trajectory ground_truth;                  // with_poses: poses/NN.txt
 };
 
 // Progress in [0, 1] of the current evaluation, called from the evaluating thread between steps

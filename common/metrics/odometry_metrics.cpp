@@ -18,6 +18,9 @@ struct SegmentSums {
   std::array<int, kNumLengths> count{};
   std::array<double, kNumLengths> t_err_per_m{};    // sum of t_err / length
   std::array<double, kNumLengths> r_err_rad_per_m{};  // sum of r_err / length
+  std::array<int, kKittiSpeedBins> speed_count{};   // the same, binned by segment speed
+  std::array<double, kKittiSpeedBins> speed_t_err_per_m{};
+  std::array<double, kKittiSpeedBins> speed_r_err_rad_per_m{};
 };
 
 Status CheckFinite(const Trajectory& poses, const std::string& what) {
@@ -87,9 +90,17 @@ Status AccumulateSequence(const Trajectory& gt, const Trajectory& est, SegmentSu
       while (last < n && !(dist[last] > threshold)) ++last;
       if (last == n) break;  // no frame that far: this and every longer length are skipped
       const Eigen::Matrix4d E = est_inverse[last] * est_f_gt_f_inv * gt[last].matrix();
+      const double t_err = E.block<3, 1>(0, 3).norm() / length;
+      const double r_err = RotationAngle(E) / length;
       sums->count[k] += 1;
-      sums->t_err_per_m[k] += E.block<3, 1>(0, 3).norm() / length;
-      sums->r_err_rad_per_m[k] += RotationAngle(E) / length;
+      sums->t_err_per_m[k] += t_err;
+      sums->r_err_rad_per_m[k] += r_err;
+      // The devkit's segment speed: its length over (frames + 1) x 0.1 s.
+      const double speed_mps = length / (0.1 * (last - first + 1));
+      const int bin = std::min(kKittiSpeedBins - 1, static_cast<int>(speed_mps / kKittiSpeedBinMps));
+      sums->speed_count[bin] += 1;
+      sums->speed_t_err_per_m[bin] += t_err;
+      sums->speed_r_err_rad_per_m[bin] += r_err;
     }
   }
   return Status::Ok();
@@ -111,6 +122,12 @@ KittiErrors Summarise(const SegmentSums& sums, int frames) {
     errors.segments += sums.count[k];
     t_sum += sums.t_err_per_m[k];
     r_sum += sums.r_err_rad_per_m[k];
+  }
+  for (int b = 0; b < kKittiSpeedBins; ++b) {
+    if (sums.speed_count[b] == 0) continue;
+    errors.per_speed.push_back({b * kKittiSpeedBinMps, sums.speed_count[b],
+                                100.0 * sums.speed_t_err_per_m[b] / sums.speed_count[b],
+                                kRadToDeg * sums.speed_r_err_rad_per_m[b] / sums.speed_count[b]});
   }
   if (errors.segments > 0) {  // otherwise both stay empty: no 0/0 NaN (docs/design.md, "Metrics")
     errors.t_err_pct = 100.0 * t_sum / errors.segments;

@@ -30,6 +30,17 @@ struct LengthErrors {
   double r_err_deg_per_m = 0.0;  // mean of r_err / length, in degrees per metre
 };
 
+// Errors of the segments whose speed (length over its frames at the devkit's 10 Hz) falls in
+// [speed_mps, speed_mps + kKittiSpeedBinMps): the devkit's error-versus-speed plot.
+inline constexpr double kKittiSpeedBinMps = 2.0;
+inline constexpr int kKittiSpeedBins = 13;  // 0 .. 26 m/s
+struct SpeedErrors {
+  double speed_mps = 0.0;  // lower edge of the bin
+  int segments = 0;
+  double t_err_pct = 0.0;
+  double r_err_deg_per_m = 0.0;
+};
+
 // The devkit result: the unweighted mean over all segments (pooled over sequences).
 struct KittiErrors {
   int frames = 0;    // total over the sequences
@@ -37,6 +48,7 @@ struct KittiErrors {
   std::optional<double> t_err_pct;        // empty when segments == 0, never NaN
   std::optional<double> r_err_deg_per_m;  // empty when segments == 0
   std::vector<LengthErrors> per_length;   // only lengths with at least one segment
+  std::vector<SpeedErrors> per_speed;     // only speed bins with at least one segment
 };
 
 struct TrajectoryPair {

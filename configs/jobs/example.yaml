@@ -49,3 +49,11 @@ ga:
 evaluation:
   task_timeout_s: 1800     # lease of one task on a worker [s], (0, 1e6]; default 3600
   max_attempts: 3          # dispatches of a task before it is final as failed (fitness 0), [1, 100]; default 3
+
+# What `galimo report` draws beyond the GA's history: extra evaluations, run and cached like any
+# other task. Default: neither.
+report:
+  holdout_every: 1         # best chromosome so far on the holdout sequences every K generations
+                           # (the overfitting curve); needs holdout sequences; [0, 1000]; 0 = off
+  sensitivity_points: 11   # at the end, each parameter swept alone over this many values around
+                           # the best and around stock; 0 or [3, 101]

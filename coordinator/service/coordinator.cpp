@@ -91,6 +91,10 @@ void CoordinatorOptions::CheckRelations(options::Check& check) const {
   }
 }
 
+double UnixNow() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
 std::chrono::milliseconds LeaseGrace(const CoordinatorOptions& options) {
   return std::chrono::milliseconds(std::max(2000, 2 * options.heartbeat_ms * options.liveness));
 }

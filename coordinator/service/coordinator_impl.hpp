@@ -142,6 +142,7 @@ class Coordinator::Impl {
   void PinJobs();
   Job::Lookup LookupFor(Job& job);
   EvaluationKey KeyOf(const Job& job, const Unit& unit) const;
+  bool MissesTrajectory(const Unit& unit, const std::string& key) const;
   Status AdvanceJobs();
   Status AdvanceJob(Job& job);
   wire::ControlReply Submit(const wire::SubmitRequest& request);
@@ -156,13 +157,22 @@ class Coordinator::Impl {
   nlohmann::json StatusJson(const Job& job) const;
   std::string WaitingReason(const Job& job) const;
   nlohmann::json ServiceJson() const;
-  nlohmann::json ResultsJson(const Job& job, bool with_evaluations);
+  nlohmann::json ResultsJson(const Job& job, bool with_evaluations, bool with_report = false);
   nlohmann::json WorkersJson() const;
   nlohmann::json ErrorsJson(const Job& job, const LimoParams& params,
                             const std::vector<std::string>& sequences,
                             std::vector<std::optional<double>>* metric_values) const;
   std::optional<StoredEvaluation> Known(const Job& job, const LimoParams& params,
                                         const std::string& sequence) const;
+
+  // --- what a report draws (coordinator_report_data.cpp)
+  StatusOr<nlohmann::json> ReportJson(const Job& job, const std::vector<TaskResultRow>& results) const;
+  nlohmann::json FitnessJson(const Job& job, const LimoParams& params,
+                             const std::vector<std::string>& sequences) const;
+  StatusOr<nlohmann::json> PopulationJson(const Job& job) const;
+  nlohmann::json HoldoutCurveJson(const Job& job) const;
+  nlohmann::json SensitivityJson(const Job& job) const;
+  StatusOr<nlohmann::json> TrajectoriesJson(const Job& job) const;
 
   CoordinatorOptions options_;
   zmq::context_t own_context_;
@@ -186,6 +196,7 @@ class Coordinator::Impl {
   // Hashed: looked up for every dispatch and result (docs/design.md, "The fitness cache").
   std::unordered_map<std::string, TaskRef> leased_keys_;  // EvaluationKey string -> unit leasing it
   std::unordered_map<std::string, StoredEvaluation> cache_;  // EvaluationKey string ->
+  std::set<std::string> trajectory_keys_;  // EvaluationKey strings with stored trajectories
   std::map<std::int64_t, std::map<std::string, OwnEntry>> own_;        // job -> unit key ->
   std::vector<std::pair<std::string, std::string>> pending_replies_;  // control client, payload
   std::int64_t rr_cursor_ = 0;
@@ -195,6 +206,9 @@ class Coordinator::Impl {
   RateLimitedLog log_;
   ServiceStats stats_;
 };
+
+// Seconds since the Unix epoch (wall clock: for reports, never for leases).
+double UnixNow();
 
 // How long the coordinator waits after a lease's task timeout for the worker's own timeout
 // report, before it takes the lease back.

@@ -10,10 +10,6 @@
 namespace galimo {
 namespace {
 
-double UnixNow() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
-
 // The GA as it was right after generation `row` completed: restore the checkpoint taken while
 // that generation was pending and tell it the stored fitness (the GA is deterministic, so this is
 // the state an uninterrupted run had).
@@ -47,6 +43,9 @@ Status Coordinator::Impl::LoadJobs() {
   StatusOr<std::map<std::string, StoredEvaluation>> cache = store_->LoadEvaluations();
   if (!cache.ok()) return cache.status();
   cache_ = {cache->begin(), cache->end()};
+  StatusOr<std::set<std::string>> trajectories = store_->LoadTrajectoryKeys();
+  if (!trajectories.ok()) return trajectories.status();
+  trajectory_keys_ = std::move(*trajectories);
   StatusOr<std::vector<JobRow>> rows = store_->LoadJobs();
   if (!rows.ok()) return rows.status();
   for (const JobRow& row : *rows) {
@@ -93,6 +92,14 @@ StatusOr<std::unique_ptr<Job>> Coordinator::Impl::LoadJob(
   return job;
 }
 
+// A final evaluation of best or stock is run again (with its trajectories) when the cache holds
+// its errors but not its trajectories; a failed one has none to give.
+bool Coordinator::Impl::MissesTrajectory(const Unit& unit, const std::string& key) const {
+  if (!unit.with_poses || trajectory_keys_.count(key)) return false;
+  auto cached = cache_.find(key);
+  return cached == cache_.end() || cached->second.result.status == EvaluationStatus::kOk;
+}
+
 EvaluationKey Coordinator::Impl::KeyOf(const Job& job, const Unit& unit) const {
   return {unit.params_key, job.pins()->fingerprints.at(unit.sequence), unit.sequence,
           job.spec().metric, job.pins()->pipeline_hash};
@@ -106,8 +113,9 @@ Job::Lookup Coordinator::Impl::LookupFor(Job& job) {
       *hit = mine->second.generation != job.step_generation();
       return mine->second.not_ok;
     }
-    auto cached = cache_.find(KeyOf(job, unit).ToString());
-    if (cached == cache_.end()) return std::nullopt;
+    const std::string key = KeyOf(job, unit).ToString();
+    auto cached = cache_.find(key);
+    if (cached == cache_.end() || MissesTrajectory(unit, key)) return std::nullopt;
     // Evaluated by this job for this very step (before a restart) is not a cache hit.
     *hit = !(mine != own.end() && mine->second.generation == job.step_generation());
     return cached->second;
@@ -184,6 +192,7 @@ Status Coordinator::Impl::AdvanceJob(Job& job) {
   generation.best_fitness = summary.best_fitness;
   generation.mean_fitness = summary.mean_fitness;
   generation.best_chromosome = summary.best_chromosome.ToString();
+  generation.finished_unix_s = UnixNow();
   if (Status s = store_->PutGeneration(generation); !s.ok()) return s;
   if (Status s = Persist(job); !s.ok()) return s;
   spdlog::info("job {} generation {} done: best {:.6g} mean {:.6g}", job.id(),

@@ -92,7 +92,11 @@ wire::ControlReply Coordinator::Impl::HandleControl(const wire::ControlRequest& 
       break;
     case wire::ControlRequest::kResults:
       if (Job* job = find(request.results().job_id())) {
-        reply.set_json(ResultsJson(*job, request.results().with_evaluations()).dump(-1, ' ', false, json::error_handler_t::replace));
+        const json doc = ResultsJson(*job, request.results().with_evaluations(),
+                                     request.results().with_report());
+        if (doc.contains("error")) reply.add_errors("job " + request.results().job_id() + ": " +
+                                                    doc["error"].get<std::string>());
+        else reply.set_json(doc.dump(-1, ' ', false, json::error_handler_t::replace));
       }
       break;
     default: reply.add_errors("unknown request"); break;
@@ -206,7 +210,7 @@ json Coordinator::Impl::ErrorsJson(const Job& job, const LimoParams& params,
   return out;
 }
 
-json Coordinator::Impl::ResultsJson(const Job& job, bool with_evaluations) {
+json Coordinator::Impl::ResultsJson(const Job& job, bool with_evaluations, bool with_report) {
   const JobRow& row = job.row();
   json doc;
   doc["job"] = job.id();
@@ -257,11 +261,30 @@ json Coordinator::Impl::ResultsJson(const Job& job, bool with_evaluations) {
                               {"mean_fitness", s.mean_fitness},
                               {"best_chromosome", s.best_chromosome.ToString()}});
   }
+  // Apart from the history (which equals any run's with the same seed): the worst fitness and
+  // when each generation was committed.
+  StatusOr<std::vector<GenerationRow>> generations = store_->LoadGenerations(row.id);
+  if (!generations.ok()) return {{"error", generations.message()}};
+  doc["generation_details"] = json::array();
+  for (const GenerationRow& g : *generations) {
+    const json fitness = json::parse(g.fitness_json, nullptr, false);
+    const bool listed = fitness.is_array() && !fitness.empty();
+    doc["generation_details"].push_back(
+        {{"generation", g.generation},
+         {"worst_fitness", listed ? *std::min_element(fitness.begin(), fitness.end()) : json(nullptr)},
+         {"finished_unix_s", g.finished_unix_s > 0.0 ? json(g.finished_unix_s) : json(nullptr)}});
+  }
+  doc["generations"] = row.generations;
   doc["metric"] = job.spec().metric;
   doc["fitness"] = std::string(ToString(job.spec().fitness));
   doc["sequences"] = job.spec().sequences;
   doc["holdout_sequences"] = job.spec().holdout;
   if (with_evaluations) doc["all_evaluations"] = evaluations;
+  if (with_report) {
+    StatusOr<json> report = ReportJson(job, *results);
+    if (!report.ok()) return {{"error", report.message()}};
+    doc["report"] = std::move(*report);
+  }
   return doc;
 }
 

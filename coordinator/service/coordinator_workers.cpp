@@ -278,8 +278,18 @@ void Coordinator::Impl::AcceptResult(WorkerInfo& worker, Job& job, Unit& unit,
 void Coordinator::Impl::FinishUnit(Job& job, Unit& unit, StoredEvaluation evaluation,
                                    const std::string& source) {
   const EvaluationKey key = KeyOf(job, unit);
+  evaluation.finished_unix_s = UnixNow();
   Status stored = Status::Ok();
-  if (evaluation.result.status == EvaluationStatus::kOk) {
+  EvaluationResult& result = evaluation.result;
+  // Kept apart: the cache and memory hold the errors only. An evaluator that gives no poses
+  // (analytic) stores an empty row, so the unit is not run again for them.
+  if (unit.with_poses && result.status == EvaluationStatus::kOk) {
+    stored = store_->PutTrajectory(key, wire::PackPoses(result.poses), wire::PackPoses(result.ground_truth));
+    trajectory_keys_.insert(key.ToString());
+    result.poses.clear();
+    result.ground_truth.clear();
+  }
+  if (stored.ok() && evaluation.result.status == EvaluationStatus::kOk) {
     stored = store_->PutEvaluation(key, evaluation);
     cache_.emplace(key.ToString(), evaluation);
   }
@@ -434,7 +444,7 @@ Unit* Coordinator::Impl::NextDispatchable(Job& job, const WorkerInfo& worker) {
     Unit* unit = job.PopQueued();
     if (!unit) return nullptr;
     const std::string key = KeyOf(job, *unit).ToString();
-    if (auto cached = cache_.find(key); cached != cache_.end()) {
+    if (auto cached = cache_.find(key); cached != cache_.end() && !MissesTrajectory(*unit, key)) {
       job.MarkCached(*unit, cached->second);
       continue;
     }
@@ -507,6 +517,7 @@ void Coordinator::Impl::SendTask(WorkerInfo& worker, Job& job, Unit& unit) {
   task.set_metric(job.spec().metric);
   task.set_fingerprint(job.pins()->fingerprints.at(unit.sequence));
   task.set_timeout_s(job.spec().evaluation.task_timeout_s);
+  task.set_with_poses(unit.with_poses);
   ++stats_.tasks_dispatched;
   if (!SendToWorker(worker.routing_id, envelope)) {
     // Not delivered (the peer's connection is gone): not an attempt of the task.

@@ -1,6 +1,7 @@
 #include "coordinator/service/job.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 #include <nlohmann/json.hpp>
 
@@ -45,6 +46,22 @@ std::vector<std::string> Job::AllSequences() const {
   return all;
 }
 
+std::vector<double> SweepValues(int param, int points) {
+  const ParamSpec& spec = kParamTable[param];
+  std::vector<double> values;
+  for (int i = 0; i < points; ++i) {
+    const double raw = spec.min + (spec.max - spec.min) * i / (points - 1);
+    values.push_back(std::clamp(std::round(raw / spec.step) * spec.step, spec.min, spec.max));
+  }
+  return values;
+}
+
+LimoParams WithValue(const LimoParams& around, int param, double value) {
+  LimoParams params = around;
+  kParamTable[param].set(params, value);
+  return params;
+}
+
 void Job::AddCandidate(const Candidate& candidate, const std::string& sequence,
                        const Lookup& lookup) {
   const std::string params_key = FormatValues(candidate.params);
@@ -54,6 +71,7 @@ void Job::AddCandidate(const Candidate& candidate, const std::string& sequence,
     return;
   }
   Unit& unit = units_[key];
+  unit.with_poses = candidate.with_poses;
   unit.key = key;
   unit.params_key = params_key;
   unit.params = candidate.params;
@@ -105,19 +123,36 @@ void Job::BuildGenerationUnits(const Lookup& lookup) {
     individual_params_.push_back(FormatValues(candidate.params));
     for (const std::string& sequence : spec_.sequences) AddCandidate(candidate, sequence, lookup);
   }
+  // The overfitting curve: the best so far (after the last completed generation) on the holdout.
+  const int completed = static_cast<int>(ga_.history().size()) - 1;
+  const int every = spec_.report.holdout_every;
+  if (every > 0 && completed >= 0 && completed % every == 0) {
+    const GenerationSummary best = *BestEver();
+    const Candidate candidate{Decode(best.best_chromosome, spec_.decoding), best.best_chromosome.ToString(), -1};
+    for (const std::string& sequence : spec_.holdout) AddCandidate(candidate, sequence, lookup);
+  }
   SortQueue();
 }
 
 void Job::BuildFinalUnits(const Lookup& lookup) {
   StartStep(JobPhase::kFinal);
-  std::vector<Candidate> candidates;
+  std::vector<Candidate> candidates;  // first: best and stock, which carry their trajectories
   if (const std::optional<GenerationSummary> best = BestEver()) {
     candidates.push_back({Decode(best->best_chromosome, spec_.decoding),
-                          best->best_chromosome.ToString(), -1});
+                          best->best_chromosome.ToString(), -1, true});
   }
-  candidates.push_back({LimoParams{}, "", -1});
+  candidates.push_back({LimoParams{}, "", -1, true});
   for (const Candidate& candidate : candidates) {
     for (const std::string& sequence : AllSequences()) AddCandidate(candidate, sequence, lookup);
+  }
+  const int points = spec_.report.sensitivity_points;
+  for (std::size_t c = 0; points > 0 && c < candidates.size(); ++c) {
+    for (int param = 0; param < kNumParams; ++param) {
+      for (const double value : SweepValues(param, points)) {
+        const Candidate swept{WithValue(candidates[c].params, param, value), "", -1};
+        for (const std::string& sequence : spec_.sequences) AddCandidate(swept, sequence, lookup);
+      }
+    }
   }
   SortQueue();
 }

@@ -43,6 +43,7 @@ struct Unit {
   int individual = -1;      // the first individual's index (-1 in the final step)
   std::string sequence;
   int frames = 0;
+  bool with_poses = false;  // a final evaluation of best or stock: its trajectories are stored
   // Dispatch state.
   std::uint64_t task_id = 0;
   int attempt = 0;           // leases so far (a result must name the current one)
@@ -65,7 +66,15 @@ struct Candidate {
   LimoParams params;
   std::string chromosome;
   int individual = -1;
+  bool with_poses = false;
 };
+
+// The values of the sensitivity sweep of parameter `param` (ReportOptions::sensitivity_points
+// evenly spaced over its range, on its step).
+std::vector<double> SweepValues(int param, int points);
+
+// `around` with parameter `param` set to `value`.
+LimoParams WithValue(const LimoParams& around, int param, double value);
 
 class Job {
  public:
@@ -91,7 +100,10 @@ class Job {
   std::vector<std::string> AllSequences() const;
 
   // Builds the units of the current GA generation (or of the final step) and queues those the
-  // lookup cannot resolve, longest sequence first. Precondition: pins() set.
+  // lookup cannot resolve, longest sequence first. A generation step also evaluates the best so
+  // far on the holdout sequences when the report asks for it (ReportOptions::holdout_every); the
+  // final step evaluates best and stock everywhere with their trajectories, and the sensitivity
+  // sweep. Precondition: pins() set.
   void BuildGenerationUnits(const Lookup& lookup);
   void BuildFinalUnits(const Lookup& lookup);
   void Stop() {

@@ -12,7 +12,7 @@
 namespace galimo {
 namespace {
 
-const std::set<std::string> kTopKeys = {"name", "dataset", "sequences", "holdout", "metric",
+const std::set<std::string> kTopKeys = {"name", "dataset", "sequences", "holdout", "metric", "report",
                                         "fitness", "ga", "evaluation"};
 // The YAML keys of a section: the field names of its options table (YAML keys equal field names)
 // but `without`, plus the keys the section reads itself.
@@ -28,6 +28,7 @@ std::set<std::string> KeysOf(std::initializer_list<const char*> extra, std::stri
 
 const std::set<std::string> kGaKeys = KeysOf<GaOptions>({"decoding", "seeds"}, "seed_chromosomes");
 const std::set<std::string> kEvaluationKeys = KeysOf<EvaluationOptions>({});
+const std::set<std::string> kReportKeys = KeysOf<ReportOptions>({});
 
 // Collects problems while reading one file.
 class Reader {
@@ -213,6 +214,14 @@ JobSpecParse ParseJobSpec(std::string_view yaml_text) {
   ReadSection(r, root, "evaluation",
               [&](const YAML::Node& n) { ReadEvaluation(r, n, spec.evaluation); });
   r.Validate(spec.evaluation, "evaluation");
+  ReadSection(r, root, "report", [&](const YAML::Node& n) {
+    r.CheckKeys(n, kReportKeys, "report.");
+    r.NumericFields(n, "report.", &spec.report);
+  });
+  r.Validate(spec.report, "report");
+  if (spec.report.holdout_every > 0 && spec.holdout.empty()) {
+    r.Problem("report.holdout_every", "needs holdout sequences");
+  }
   out.errors = std::move(r.errors);
   if (out.errors.empty()) out.spec = std::move(spec);
   return out;

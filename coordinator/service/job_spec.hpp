@@ -26,6 +26,27 @@ struct EvaluationOptions {
   }
 };
 
+// What a report of the job draws beyond the GA's own history (extra tasks, cached like any other).
+struct ReportOptions {
+  // Evaluate the best chromosome so far on the holdout sequences after every Kth generation (and
+  // so draw the overfitting curve); 0: only at the end. [0, 1000]
+  int holdout_every = 0;
+  // At the end, sweep each of the five parameters alone across its range in this many evenly
+  // spaced values, the others at the best's and at the stock values (fitness sequences); 0: none.
+  // 0 or [3, 101]
+  int sensitivity_points = 0;
+
+  static constexpr auto Fields() {
+    using O = ReportOptions;
+    return std::tuple{options::Field{"holdout_every", &O::holdout_every, options::Closed(0, 1000)},
+                      options::Field{"sensitivity_points", &O::sensitivity_points, options::Closed(0, 101)}};
+  }
+  void CheckRelations(options::Check& check) const {
+    check.Require(sensitivity_points == 0 || sensitivity_points >= 3, "sensitivity_points",
+                  "must be 0 or at least 3");
+  }
+};
+
 struct JobSpec {
   std::string name;                    // [A-Za-z0-9_.-]{1,64}
   std::string dataset;                 // dataset name workers announce (--dataset NAME=DIR)
@@ -36,6 +57,7 @@ struct JobSpec {
   Decoding decoding = Decoding::kScaled;  // chromosome -> parameters
   GaOptions ga;                        // seed_chromosomes resolved from ga.seeds
   EvaluationOptions evaluation;
+  ReportOptions report;
 };
 
 struct JobSpecParse {

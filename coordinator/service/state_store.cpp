@@ -34,7 +34,14 @@ CREATE TABLE IF NOT EXISTS task_results (
   keyframes INTEGER, prior_fallbacks INTEGER, frontend_s REAL, backend_s REAL, total_s REAL,
   worker_id TEXT NOT NULL);
 CREATE INDEX IF NOT EXISTS task_results_job ON task_results (job_id);
+CREATE TABLE IF NOT EXISTS trajectories (
+  key TEXT PRIMARY KEY, poses BLOB NOT NULL, ground_truth BLOB NOT NULL);
 )sql";
+
+// Columns added after the first release, for state dirs made before them.
+constexpr std::pair<const char*, const char*> kAddedColumns[] = {
+    {"evaluations", "finished_unix_s REAL"}, {"task_results", "finished_unix_s REAL"},
+    {"generations", "finished_unix_s REAL"}};
 
 void BindText(sqlite3_stmt* s, int i, const std::string& text) {
   sqlite3_bind_text(s, i, text.data(), static_cast<int>(text.size()), SQLITE_TRANSIENT);
@@ -70,6 +77,7 @@ void BindEvaluation(sqlite3_stmt* s, int first, const StoredEvaluation& e) {
   sqlite3_bind_double(s, first + 10, r.backend_s);
   sqlite3_bind_double(s, first + 11, e.total_s);
   BindText(s, first + 12, e.worker_id);
+  sqlite3_bind_double(s, first + 13, e.finished_unix_s);
 }
 
 StoredEvaluation ColumnEvaluation(sqlite3_stmt* s, int first) {
@@ -90,12 +98,13 @@ StoredEvaluation ColumnEvaluation(sqlite3_stmt* s, int first) {
   r.backend_s = sqlite3_column_double(s, first + 10);
   e.total_s = sqlite3_column_double(s, first + 11);
   e.worker_id = ColumnText(s, first + 12);
+  e.finished_unix_s = sqlite3_column_double(s, first + 13);
   return e;
 }
 
 constexpr const char* kEvaluationColumns =
     "status, message, frames, segments, t_err_pct, r_err_deg_per_m, ape_rmse_m, keyframes, "
-    "prior_fallbacks, frontend_s, backend_s, total_s, worker_id";
+    "prior_fallbacks, frontend_s, backend_s, total_s, worker_id, finished_unix_s";
 
 }  // namespace
 
@@ -120,6 +129,9 @@ StatusOr<std::unique_ptr<StateStore>> StateStore::Open(const std::filesystem::pa
   if (Status intact = store->CheckIntegrity(); !intact.ok()) return intact;
   const Status schema = store->Exec(kSchema);
   if (!schema.ok()) return schema;
+  for (const auto& [table, column] : kAddedColumns) {
+    if (Status added = store->AddColumnIfMissing(table, column); !added.ok()) return added;
+  }
   if (Status sync = store->Exec(full_sync ? "PRAGMA synchronous = FULL" : "PRAGMA synchronous = NORMAL");
       !sync.ok()) {
     return sync;
@@ -142,6 +154,62 @@ Status StateStore::CheckIntegrity() {
   if (verdict == "ok") return Status::Ok();
   return Status::Error(file_.string() + ": the state database is corrupt (" + verdict +
                        "); it is left as it is: restore a backup or start with another --state-dir");
+}
+
+// ALTER TABLE ADD COLUMN unless `table` has it (PRAGMA table_info).
+Status StateStore::AddColumnIfMissing(const char* table, const std::string& column) {
+  const std::string name = column.substr(0, column.find(' '));
+  sqlite3_stmt* s = nullptr;
+  const std::string info = std::string("PRAGMA table_info(") + table + ")";
+  if (sqlite3_prepare_v2(db_, info.c_str(), -1, &s, nullptr) != SQLITE_OK) return Error(info);
+  bool present = false;
+  while (sqlite3_step(s) == SQLITE_ROW) present = present || ColumnText(s, 1) == name;
+  sqlite3_finalize(s);
+  if (present) return Status::Ok();
+  return Exec(("ALTER TABLE " + std::string(table) + " ADD COLUMN " + column).c_str());
+}
+
+Status StateStore::PutTrajectory(const EvaluationKey& key, const std::string& poses,
+                                 const std::string& ground_truth) {
+  sqlite3_stmt* s = Prepare(
+      "INSERT OR REPLACE INTO trajectories (key, poses, ground_truth) VALUES (?1, ?2, ?3)");
+  if (!s) return Error("preparing trajectory insert");
+  BindText(s, 1, key.ToString());
+  sqlite3_bind_blob(s, 2, poses.data(), static_cast<int>(poses.size()), SQLITE_TRANSIENT);
+  sqlite3_bind_blob(s, 3, ground_truth.data(), static_cast<int>(ground_truth.size()), SQLITE_TRANSIENT);
+  return Step(s);
+}
+
+StatusOr<std::set<std::string>> StateStore::LoadTrajectoryKeys() {
+  std::set<std::string> keys;
+  sqlite3_stmt* s = Prepare("SELECT key FROM trajectories");
+  if (!s) return Error("preparing the trajectory keys query");
+  int rc = SQLITE_DONE;
+  while ((rc = sqlite3_step(s)) == SQLITE_ROW) keys.insert(ColumnText(s, 0));
+  const Status finished = Finished(rc, "table trajectories");
+  sqlite3_reset(s);
+  if (!finished.ok()) return finished;
+  return keys;
+}
+
+StatusOr<std::optional<StoredTrajectory>> StateStore::LoadTrajectory(const EvaluationKey& key) {
+  sqlite3_stmt* s = Prepare("SELECT poses, ground_truth FROM trajectories WHERE key = ?1");
+  if (!s) return Error("preparing the trajectory query");
+  BindText(s, 1, key.ToString());
+  std::optional<StoredTrajectory> found;
+  const int rc = sqlite3_step(s);
+  if (rc == SQLITE_ROW) {
+    auto blob = [s](int column) {
+      const char* data = static_cast<const char*>(sqlite3_column_blob(s, column));
+      return std::string(data ? data : "", static_cast<std::size_t>(sqlite3_column_bytes(s, column)));
+    };
+    found = StoredTrajectory{blob(0), blob(1)};
+  }
+  const Status finished = rc == SQLITE_ROW ? Status::Ok() : Finished(rc, "table trajectories");
+  sqlite3_reset(s);
+  sqlite3_clear_bindings(s);
+  if (!finished.ok()) return finished;
+  return found;
 }
 
 Status StateStore::Finished(int rc, const char* what) const {
@@ -292,7 +360,7 @@ StatusOr<std::vector<JobRow>> StateStore::LoadJobs() {
 Status StateStore::PutGeneration(const GenerationRow& row) {
   sqlite3_stmt* s = Prepare(
       "INSERT OR REPLACE INTO generations (job_id, generation, ga_state, fitness, best_fitness, "
-      "mean_fitness, best_chromosome) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)");
+      "mean_fitness, best_chromosome, finished_unix_s) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)");
   if (!s) return Error("preparing generation insert");
   sqlite3_bind_int64(s, 1, row.job_id);
   sqlite3_bind_int(s, 2, row.generation);
@@ -301,14 +369,15 @@ Status StateStore::PutGeneration(const GenerationRow& row) {
   sqlite3_bind_double(s, 5, row.best_fitness);
   sqlite3_bind_double(s, 6, row.mean_fitness);
   BindText(s, 7, row.best_chromosome);
+  sqlite3_bind_double(s, 8, row.finished_unix_s);
   return Step(s);
 }
 
 StatusOr<std::vector<GenerationRow>> StateStore::LoadGenerations(std::int64_t job_id) {
   std::vector<GenerationRow> rows;
   sqlite3_stmt* s = Prepare(
-      "SELECT job_id, generation, ga_state, fitness, best_fitness, mean_fitness, best_chromosome "
-      "FROM generations WHERE job_id = ?1 ORDER BY generation");
+      "SELECT job_id, generation, ga_state, fitness, best_fitness, mean_fitness, best_chromosome, "
+      "finished_unix_s FROM generations WHERE job_id = ?1 ORDER BY generation");
   if (!s) return Error("preparing the generations query");
   sqlite3_bind_int64(s, 1, job_id);
   int rc = SQLITE_DONE;
@@ -321,6 +390,7 @@ StatusOr<std::vector<GenerationRow>> StateStore::LoadGenerations(std::int64_t jo
     r.best_fitness = sqlite3_column_double(s, 4);
     r.mean_fitness = sqlite3_column_double(s, 5);
     r.best_chromosome = ColumnText(s, 6);
+    r.finished_unix_s = sqlite3_column_double(s, 7);
     rows.push_back(std::move(r));
   }
   const Status finished = Finished(rc, "table generations");
@@ -333,8 +403,9 @@ Status StateStore::PutEvaluation(const EvaluationKey& key, const StoredEvaluatio
   sqlite3_stmt* s = Prepare(
       "INSERT OR IGNORE INTO evaluations (key, params, fingerprint, sequence, metric, "
       "pipeline_hash, status, message, frames, segments, t_err_pct, r_err_deg_per_m, ape_rmse_m, "
-      "keyframes, prior_fallbacks, frontend_s, backend_s, total_s, worker_id) VALUES (?1, ?2, ?3, "
-      "?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19)");
+      "keyframes, prior_fallbacks, frontend_s, backend_s, total_s, worker_id, finished_unix_s) "
+      "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, "
+      "?19, ?20)");
   if (!s) return Error("preparing evaluation insert");
   BindText(s, 1, key.ToString());
   BindText(s, 2, key.params);
@@ -365,8 +436,8 @@ Status StateStore::PutTaskResult(const TaskResultRow& row) {
   sqlite3_stmt* s = Prepare(
       "INSERT INTO task_results (job_id, generation, params, sequence, task_id, attempt, source, "
       "status, message, frames, segments, t_err_pct, r_err_deg_per_m, ape_rmse_m, keyframes, "
-      "prior_fallbacks, frontend_s, backend_s, total_s, worker_id) VALUES (?1, ?2, ?3, ?4, ?5, "
-      "?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?20)");
+      "prior_fallbacks, frontend_s, backend_s, total_s, worker_id, finished_unix_s) VALUES (?1, "
+      "?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?20, ?21)");
   if (!s) return Error("preparing task result insert");
   sqlite3_bind_int64(s, 1, row.job_id);
   sqlite3_bind_int(s, 2, row.generation);

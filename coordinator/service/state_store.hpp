@@ -6,6 +6,7 @@
 //   generations   one row per completed generation: population, fitness, the GA checkpoint
 //   evaluations   the fitness cache: one row per (params, fingerprint, sequence, metric, pipeline)
 //   task_results  every final task result of every job (evaluated or failed after max_attempts)
+//   trajectories  the estimate and ground truth of final evaluations (keyed like evaluations)
 // Writes happen inside Begin()/Commit(); the coordinator counts a result only after Commit()
 // returned OK ("committed before it counts"), batching one transaction per event-loop pass.
 
@@ -14,6 +15,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -52,13 +54,21 @@ struct GenerationRow {
   double best_fitness = 0.0;
   double mean_fitness = 0.0;
   std::string best_chromosome;
+  double finished_unix_s = 0.0;  // when the generation was committed (0: before this was kept)
 };
 
 // A final evaluation of one chromosome's parameters on one sequence.
 struct StoredEvaluation {
-  EvaluationResult result;
+  EvaluationResult result;   // without trajectories (those are stored apart)
   std::string worker_id;
-  double total_s = 0.0;
+  double total_s = 0.0;      // wall time on the worker [s]
+  double finished_unix_s = 0.0;  // when the coordinator accepted it (0: before this was kept)
+};
+
+// The trajectories of a final evaluation, packed (wire::PackPoses).
+struct StoredTrajectory {
+  std::string poses;
+  std::string ground_truth;
 };
 
 struct EvaluationKey {
@@ -113,11 +123,18 @@ class StateStore {
   StatusOr<std::map<std::string, StoredEvaluation>> LoadEvaluations();
 
   Status PutTaskResult(const TaskResultRow& row);
+
+  // Trajectories of final evaluations, keyed like the fitness cache.
+  Status PutTrajectory(const EvaluationKey& key, const std::string& poses,
+                       const std::string& ground_truth);
+  StatusOr<std::set<std::string>> LoadTrajectoryKeys();
+  StatusOr<std::optional<StoredTrajectory>> LoadTrajectory(const EvaluationKey& key);
   StatusOr<std::vector<TaskResultRow>> LoadTaskResults(std::int64_t job_id);
 
  private:
   StateStore(sqlite3* db, std::filesystem::path file) : db_(db), file_(std::move(file)) {}
   Status CheckIntegrity();
+  Status AddColumnIfMissing(const char* table, const std::string& column);
   Status Exec(const char* sql);
   sqlite3_stmt* Prepare(const char* sql);  // cached per SQL text
   Status Step(sqlite3_stmt* statement);    // runs to completion and resets

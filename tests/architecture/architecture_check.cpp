@@ -196,10 +196,11 @@ const std::map<std::string, Layer>& Layers() {
       {"worker/service",
        {{"common", "common/params", "common/evaluation", "common/kitti", "proto", "worker/limo"},
         false}},
+      {"cli/report", {{"common", "common/params", "common/metrics"}, false}},
       {"cli",
        {{"common", "common/params", "common/metrics", "common/evaluation", "common/kitti", "proto",
          "synth", "synth/io", "coordinator/ga", "coordinator/service", "worker/frontend",
-         "worker/backend", "worker/limo", "worker/service"},
+         "worker/backend", "worker/limo", "worker/service", "cli/report"},
         false}},
   };
   return kLayers;

@@ -251,7 +251,7 @@ TEST(Security, AnImpostorWithAnotherWorkersNameEvictsNobody) {
   for (const json& w : workers["workers"]) {
     if (w["id"] != "w1") continue;
     ++named_w1;
-    if (w["key"] == "mallory") EXPECT_FALSE(w["last_failure"].is_null());
+    if (w["key"] == "mallory") { EXPECT_FALSE(w["last_failure"].is_null()); }
   }
   EXPECT_EQ(named_w1, 2);  // the real one stayed
   EXPECT_GT(cluster.Evaluations("w1"), 0);

@@ -115,7 +115,8 @@ inline const char* kTestDataset = "kitti=virtual:04=271,01=1101,00=4541";
 
 struct ReferenceRun {
   std::vector<GenerationSummary> history;
-  std::size_t distinct_evaluations = 0;  // (params, sequence) pairs incl. final best / stock
+  std::size_t distinct_evaluations = 0;  // (params, sequence) pairs incl. final best / stock, and
+                                          // the final ones run again for their trajectories
 };
 
 // One sequence's value of the job's metric for a parameter set (nullopt: a failed evaluation).
@@ -154,11 +155,18 @@ inline ReferenceRun InProcessRun(const std::string& yaml, const ErrorOf& error_o
   }
   std::vector<std::string> all = spec.sequences;
   all.insert(all.end(), spec.holdout.begin(), spec.holdout.end());
+  // The final evaluations of best and stock record their trajectories: those already evaluated
+  // during the GA (without them) run once more.
+  const std::set<std::string> before_final = evaluated;
+  std::set<std::string> again;
   for (const std::string& s : all) {
-    error(Decode(best.best_chromosome, spec.decoding), s);
-    error(LimoParams{}, s);
+    for (const LimoParams& params : {Decode(best.best_chromosome, spec.decoding), LimoParams{}}) {
+      const std::string key = FormatValues(params) + "|" + s;
+      if (before_final.count(key)) again.insert(key);
+      error(params, s);
+    }
   }
-  return {ga.history(), evaluated.size()};
+  return {ga.history(), evaluated.size() + again.size()};
 }
 
 inline json HistoryJson(const std::vector<GenerationSummary>& history) {

@@ -156,6 +156,10 @@ LimoEvaluation LimoEvaluator::EvaluateOrThrow(const EvaluationRequest& request,
   }
   result.status = EvaluationStatus::kOk;
   Score(sequence->ground_truth(), evaluation.poses, result);
+  if (request.with_poses) {
+    result.poses = evaluation.poses;
+    result.ground_truth = sequence->ground_truth();
+  }
   if (!loaded_->tracks.has_labels && result.message.empty()) {
     result.message = "no labels_0: every landmark is ordinary, shrubbery_weight has no effect";
   }

@@ -502,7 +502,7 @@ wire::Envelope WorkerService::Impl::Evaluate(const wire::Task& task) {
     result.message = "fingerprint of " + task.sequence() + " here is " + sequence->fingerprint;
   } else {
     EvaluationRequest request{task.dataset(), dataset->root, task.sequence(),
-                              *wire::FromWire(task.params())};
+                              *wire::FromWire(task.params()), task.with_poses()};
     const auto keep_going = [this](double fraction) {
       progress_ = fraction;
       return !cancel_ && Clock::now().time_since_epoch().count() < deadline_.load();
