@@ -93,7 +93,9 @@ function drawWorkers(workers) {
   for (const w of workers) {
     const row = body.insertRow(); row.dataset.worker = w.id;
     cell(row, w.id); cell(row, w.state, w.state === "quarantined" ? "quarantined" : "");
-    cell(row, w.tasks.length ? w.tasks.join(", ") : "-");
+    const held = (w.task_details || []).map(t => "job " + t.job + ", " + t.sequence + ", " +
+                                             (t.generation < 0 ? "final" : "generation " + t.generation));
+    cell(row, held.length ? held.join("; ") : w.tasks.length ? "task " + w.tasks.join(", ") : "-");
     if (w.tasks.length) bar(row, w.progress, 1, Math.round(100 * w.progress) + " %"); else cell(row, "-");
     cell(row, w.tasks_done);
     cell(row, w.quarantine_reason ? w.quarantine_reason + " (" + duration(w.quarantine_left_s) + " left)" : "-",

@@ -7,8 +7,8 @@
 #      only pays for the backend;
 #   4. start a coordinator and two workers in the background (deploy/local-cluster.sh);
 #   5. submit configs/jobs/demo.yaml, show its progress, print the stock-versus-tuned table;
-#   6. write the best parameters, the job's history and evaluations, and the KITTI-format
-#      trajectories of the best and the stock parameters to out/demo/.
+#   6. write the best parameters, the job's history and evaluations, and the tuning report
+#      (index.html, figures, and the KITTI-format trajectories of best and stock) to out/demo/.
 # Whatever happens (also Ctrl-C), the processes it started are stopped.
 #
 # Environment: GALIMO_DEMO_OUT (default out/demo), GALIMO_LISTEN / GALIMO_CONTROL (endpoints,
@@ -65,14 +65,11 @@ step "results"
 "$galimo" results "$job" --export "$out/results"
 "$galimo" results "$job" --json >"$out/results/results.json"
 
-step "trajectories of the best and the stock parameters"
-best=$(sed -n 's/.*"chromosome": *"\([01]\{55\}\)".*/\1/p' "$out/results/results.json" | head -n 1)
-"$galimo" evaluate --dataset "$data" --sequences 04,01,00 --chromosome "$best" \
-  --cache-dir "$cluster/cache" --poses-out "$out/trajectories/tuned"
-"$galimo" evaluate --dataset "$data" --sequences 04,01,00 \
-  --cache-dir "$cluster/cache" --poses-out "$out/trajectories/stock"
+step "report"
+"$galimo" report "$job" --out "$out/report"
 
 step "done"
 echo "best parameters:  $out/results/best_params.yaml"
 echo "history, evaluations: $out/results/*.csv"
-echo "trajectories (KITTI format): $out/trajectories/{tuned,stock}/NN.txt, ground truth: $data/poses/"
+echo "trajectories (KITTI format): $out/report/poses/{tuned,stock,ground_truth}/NN.txt"
+echo "report: $out/report/index.html (figures as SVG and PDF in $out/report/figures)"

@@ -18,6 +18,9 @@ ga:
   seed: 7
   decoding: scaled
   seeds: [stock]
+report:
+  holdout_every: 1        # the overfitting curve: the best so far on 00 after every generation
+  sensitivity_points: 3   # each parameter alone at its minimum, middle and maximum
 evaluation:
   task_timeout_s: 600
   max_attempts: 3

@@ -159,6 +159,7 @@ class Coordinator::Impl {
   nlohmann::json ServiceJson() const;
   nlohmann::json ResultsJson(const Job& job, bool with_evaluations, bool with_report = false);
   nlohmann::json WorkersJson() const;
+  nlohmann::json TaskDetailsJson(const WorkerInfo& worker) const;
   nlohmann::json ErrorsJson(const Job& job, const LimoParams& params,
                             const std::vector<std::string>& sequences,
                             std::vector<std::optional<double>>* metric_values) const;

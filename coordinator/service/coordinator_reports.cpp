@@ -288,6 +288,23 @@ json Coordinator::Impl::ResultsJson(const Job& job, bool with_evaluations, bool 
   return doc;
 }
 
+// What each task in a worker's hand is: its job, sequence and step (generation, or -1 for the
+// final evaluations).
+json Coordinator::Impl::TaskDetailsJson(const WorkerInfo& worker) const {
+  json out = json::array();
+  for (const std::uint64_t id : worker.tasks) {
+    auto task = tasks_.find(id);
+    if (task == tasks_.end()) continue;
+    auto job = jobs_.find(task->second.job_id);
+    if (job == jobs_.end()) continue;
+    const Unit* unit = job->second->FindUnit(task->second.unit_key);
+    if (!unit) continue;
+    out.push_back({{"task", id}, {"job", job->second->id()}, {"sequence", unit->sequence},
+                   {"generation", job->second->step_generation()}});
+  }
+  return out;
+}
+
 json Coordinator::Impl::WorkersJson() const {
   json doc = {{"workers", json::array()}};
   const auto now = Clock::now();
@@ -320,6 +337,7 @@ json Coordinator::Impl::WorkersJson() const {
          {"last_failure", health == health_.end() || health->second.reason.empty()
                               ? json(nullptr) : json(health->second.reason)},
          {"tasks", std::vector<std::uint64_t>(worker.tasks.begin(), worker.tasks.end())},
+         {"task_details", TaskDetailsJson(worker)},
          {"progress", worker.progress},
          {"tasks_done", worker.tasks_done},
          {"last_seen_s", std::chrono::duration<double>(now - worker.last_seen).count()},

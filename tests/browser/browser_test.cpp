@@ -75,11 +75,12 @@ int ChartPoints(const std::string& dom, const std::string& group_id) {
 
 class Dashboard {
  public:
-  Dashboard(Cluster& cluster) : cluster_(cluster) {
+  explicit Dashboard(Cluster& cluster, const std::vector<std::string>& extra = {}) : cluster_(cluster) {
     const std::string url_file = (cluster.dir() / "dashboard.url").string();
-    pid_ = cluster.Start({GALIMO_BINARY, "dashboard", "--control", cluster.control().endpoint,
-                          "--listen", "http://127.0.0.1:0", "--url-file", url_file},
-                         "dashboard");
+    std::vector<std::string> args = {GALIMO_BINARY, "dashboard", "--control", cluster.control().endpoint,
+                                     "--listen", "http://127.0.0.1:0", "--url-file", url_file};
+    args.insert(args.end(), extra.begin(), extra.end());
+    pid_ = cluster.Start(args, "dashboard");
     EXPECT_TRUE(WaitFor([&] { return std::filesystem::exists(url_file); }, 10000));
     url_ = ReadText(url_file);
     url_.erase(url_.find_last_not_of("\n") + 1);
@@ -149,7 +150,11 @@ TEST(DashboardBrowser, ShowsTheRunningJobItsGenerationsEveryWorkerAndNoErrors) {
 
   const json done = cluster.WaitDone(job, 120000);
   ASSERT_EQ(done["state"], "done");
-  ASSERT_TRUE(WaitFor([&] { return (*FindJob(dashboard.State(), job))["state"] == "done"; }, 10000));
+  ASSERT_TRUE(WaitFor([&] {
+    const json state = dashboard.State();
+    const json* j = FindJob(state, job);
+    return j && (*j)["state"] == "done";
+  }, 10000));
   const std::string final_dom = Dom(dashboard.url());
   EXPECT_EQ(ChartPoints(final_dom, "gnuplot_plot_1"), 6) << "one point per finished generation";
   EXPECT_NE(final_dom.find("6 of 6"), std::string::npos);
@@ -169,12 +174,49 @@ TEST(DashboardBrowser, AStoppedCoordinatorIsShownAsStaleNotAsAnEmptyPage) {
   Dashboard dashboard(cluster);
   const std::string job = Submit(cluster.control(), TestJobYaml(2, "stale"));
   cluster.WaitDone(job);
-  ASSERT_TRUE(WaitFor([&] { return (*FindJob(dashboard.State(), job))["state"] == "done"; }, 10000));
+  ASSERT_TRUE(WaitFor([&] {
+    const json state = dashboard.State();
+    const json* j = FindJob(state, job);
+    return j && (*j)["state"] == "done";
+  }, 10000));
   cluster.Signal(coordinator, SIGKILL);
   ASSERT_TRUE(WaitFor([&] { return dashboard.State()["error"].is_string(); }, 15000));
   const std::string dom = Dom(dashboard.url());
   EXPECT_NE(ElementText(dom, "stale").find("coordinator"), std::string::npos) << ElementText(dom, "stale");
   EXPECT_EQ(Count(dom, std::regex("<tr data-job=")), 1) << "the last known jobs stay on the page";
+}
+
+TEST(DashboardBrowser, WithKeysItReadsWithAReadOnlyKeyAndAWrongKeyIsShownNotHidden) {
+  if (!OnPath("chromium") || !OnPath("gnuplot")) GTEST_SKIP() << "needs chromium and gnuplot (Debian chromium, gnuplot-nox)";
+  Cluster cluster("dashboard-keys");
+  cluster.UseKeys({"alpha"});
+  cluster.StartCoordinator();
+  cluster.StartWorker("alpha", 20);
+  const std::string pub = (cluster.dir() / "keys" / "coordinator.pub").string();
+  std::ofstream(pub) << "name=coordinator\npublic=" << cluster.CoordinatorPublicKey() << '\n';
+  const std::string job = Submit(cluster.control(), TestJobYaml(2, "keyed"));
+  ASSERT_EQ(cluster.WaitDone(job)["state"], "done");
+  Dashboard reader(cluster, {"--secret-key", cluster.SecretKey("reader"), "--coordinator-key", pub});
+  ASSERT_TRUE(WaitFor([&] {
+    const json state = reader.State();
+    const json* j = FindJob(state, job);
+    return j && (*j)["state"] == "done";
+  }, 10000));
+  const std::string dom = Dom(reader.url());
+  EXPECT_EQ(Count(dom, std::regex("<tr data-worker=")), 1);
+  EXPECT_EQ(ChartPoints(dom, "gnuplot_plot_1"), 2);
+  // A key the coordinator does not list: the handshake is refused, and the page says so.
+  cluster.MakeKey("stranger", "secret");
+  Cluster other("dashboard-keys-url");  // its own directory for the second dashboard's URL file
+  std::vector<std::string> args = {GALIMO_BINARY, "dashboard", "--control", cluster.control().endpoint,
+                                   "--listen", "http://127.0.0.1:0", "--url-file",
+                                   (other.dir() / "dashboard.url").string(), "--secret-key",
+                                   cluster.SecretKey("stranger"), "--coordinator-key", pub};
+  other.Start(args, "dashboard");
+  ASSERT_TRUE(WaitFor([&] { return std::filesystem::exists(other.dir() / "dashboard.url"); }, 15000));
+  std::string url = ReadText(other.dir() / "dashboard.url");
+  url.erase(url.find_last_not_of("\n") + 1);
+  EXPECT_NE(ElementText(Dom(url), "stale").find("coordinator"), std::string::npos);
 }
 
 }  // namespace
