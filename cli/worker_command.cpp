@@ -1,8 +1,14 @@
 // `galimo worker`: evaluate tasks for a coordinator until SIGTERM / SIGINT.
 
+#include <signal.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 
@@ -13,6 +19,7 @@
 #include "cli/commands.hpp"
 #include "worker/service/evaluator_factory.hpp"
 #include "proto/curve_keys.hpp"
+#include "proto/endpoint_file.hpp"
 #include "worker/service/worker_service.hpp"
 
 namespace galimo::cli {
@@ -56,15 +63,85 @@ Status ResolveKeys(WorkerCommandOptions& opt) {
   return Status::Ok();
 }
 
+std::string HostName() {
+  char name[256] = {};
+  ::gethostname(name, sizeof name - 1);
+  return name;
+}
+
+// "worker NAME on host H" (the default name is made later, by the service): which worker of
+// which node a failure or a warning concerns, in a log of many.
+std::string Who(const WorkerCommandOptions& opt) {
+  return "worker " + (opt.service.worker_id.empty() ? std::string() : opt.service.worker_id + " ") +
+         "on host " + HostName();
+}
+
+// Whether the coordinator named by an endpoint file is known to be gone: the file was written on
+// this host by a process that no longer runs. Unknown (false) for another host.
+bool WriterGone(const wire::CoordinatorEndpoints& endpoints) {
+  const std::string host = HostName();
+  const std::string short_host = host.substr(0, host.find('.'));
+  const bool here = endpoints.host == host || endpoints.host == short_host ||
+                    endpoints.host == "localhost";
+  return here && endpoints.pid > 0 && ::kill(static_cast<pid_t>(endpoints.pid), 0) != 0 &&
+         errno == ESRCH;
+}
+
+// Says what the endpoint file holds before the first connection: without it, a worker started
+// before its coordinator, or after the coordinator died and left the file behind, only repeats
+// "no answer from the coordinator" (docs/design.md, "Liveness, leases and retries"). An error only for a file
+// of a coordinator without keys given to a worker with keys: no connection could ever work.
+Status DescribeEndpointFile(const WorkerCommandOptions& opt) {
+  const std::filesystem::path& file = opt.service.coordinator_file;
+  const std::string wait = "waiting: the worker reads the file again before every reconnect (" +
+                           std::to_string(opt.service.reconnect_initial_ms) + " ms apart, doubling to " +
+                           std::to_string(opt.service.reconnect_max_ms) + " ms)";
+  std::error_code ec;
+  if (!std::filesystem::exists(file, ec)) {
+    spdlog::warn("{}: endpoint file {} does not exist (yet): no coordinator has published its "
+                 "endpoints there (galimo coordinator --endpoint-file {}); {}",
+                 Who(opt), file.string(), file.string(), wait);
+    return Status::Ok();
+  }
+  StatusOr<wire::CoordinatorEndpoints> read = wire::ReadEndpointFile(file);
+  if (!read.ok()) {
+    spdlog::warn("{}: {}; {}", Who(opt), read.message(), wait);
+    return Status::Ok();
+  }
+  if (opt.service.keys && opt.coordinator_key.empty() && read->public_key.empty()) {
+    return Status::Error(file.string() + " has no public_key=: its coordinator (pid " +
+                         std::to_string(read->pid) + " on " + read->host + ") runs without keys, "
+                         "this worker with --secret-key; give both keys or neither");
+  }
+  const auto written = std::filesystem::last_write_time(file, ec);
+  const long age_s = ec ? -1L : static_cast<long>(std::chrono::duration_cast<std::chrono::seconds>(
+                                    std::filesystem::file_time_type::clock::now() - written).count());
+  const std::string origin = "coordinator pid " + std::to_string(read->pid) + " on " + read->host +
+                             ", written " + std::to_string(age_s) + " s ago";
+  if (WriterGone(*read)) {
+    spdlog::warn("{}: endpoint file {} is stale: it names {} of {}, which no longer runs (killed "
+                 "before it could remove the file); {}", Who(opt), file.string(), read->worker,
+                 origin, wait);
+    return Status::Ok();
+  }
+  spdlog::info("{}: endpoint file {} names {} ({}); if 'no answer from the coordinator' follows again and "
+               "again, nothing answers there: the file is stale (a coordinator that was killed or "
+               "lost its node leaves it behind) or a firewall blocks the port",
+               Who(opt), file.string(), read->worker, origin);
+  return Status::Ok();
+}
+
 int RunWorker(WorkerCommandOptions& opt) {
   std::string why;
   if (!opt.service.IsValid(&why)) return Fail("worker", why, kExitUsage);
-  if (Status keys = ResolveKeys(opt); !keys.ok()) return Fail("worker", keys.message(), kExitUsage);
+  if (Status keys = ResolveKeys(opt); !keys.ok()) {
+    return Fail("worker", Who(opt) + ": keys: " + keys.message(), kExitUsage);
+  }
   if (opt.datasets.empty()) return Fail("worker", "give at least one --dataset NAME=DIR", kExitUsage);
   std::vector<WorkerDataset> datasets;
   for (const std::string& argument : opt.datasets) {
     StatusOr<WorkerDataset> dataset = LoadWorkerDataset(argument);
-    if (!dataset.ok()) return Fail("worker", dataset.message());
+    if (!dataset.ok()) return Fail("worker", Who(opt) + ": " + dataset.message());
     datasets.push_back(std::move(*dataset));
   }
   for (const WorkerDataset& dataset : datasets) {
@@ -74,7 +151,12 @@ int RunWorker(WorkerCommandOptions& opt) {
     }
   }
   StatusOr<std::unique_ptr<Evaluator>> evaluator = MakeEvaluator(opt.evaluator, opt.cache_dir);
-  if (!evaluator.ok()) return Fail("worker", evaluator.message());
+  if (!evaluator.ok()) return Fail("worker", Who(opt) + ": " + evaluator.message());
+  if (!opt.service.coordinator_file.empty()) {
+    if (Status file = DescribeEndpointFile(opt); !file.ok()) {
+      return Fail("worker", Who(opt) + ": " + file.message(), kExitUsage);
+    }
+  }
   std::signal(SIGTERM, OnSignal);
   std::signal(SIGINT, OnSignal);
   auto service = std::make_unique<WorkerService>(opt.service, std::move(datasets),

@@ -10,6 +10,7 @@ packages=(
   libspdlog-dev libgtest-dev libgmock-dev libcli11-dev libyaml-cpp-dev libsqlite3-dev
   nlohmann-json3-dev
   libcpp-httplib-dev gnuplot-nox chromium
+  slurm-wlm munge systemd
 )
 
 missing=()

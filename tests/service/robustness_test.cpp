@@ -210,7 +210,7 @@ TEST(Robustness, TenThousandStatusRequestsStarveNoHeartbeat) {
   const std::string log = ReadText(cluster.Log("coordinator"));
   EXPECT_EQ(log.find("removed: silent"), std::string::npos) << log;
   for (const char* w : {"w1", "w2"}) {
-    EXPECT_EQ(ReadText(cluster.Log(w)).find("coordinator silent"), std::string::npos) << w;
+    EXPECT_EQ(ReadText(cluster.Log(w)).find("no answer from the coordinator"), std::string::npos) << w;
   }
 }
 

@@ -114,6 +114,7 @@ class WorkerService::Impl {
   // stop path can flush Goodbye (zmq_ctx_term waits out the linger) before the process exits.
   std::unique_ptr<zmq::context_t> dealer_context_;
   std::unique_ptr<zmq::socket_t> socket_;
+  std::string endpoint_;  // the coordinator endpoint of the last connection attempt
   const std::string session_;
 
   // Socket thread only.
@@ -203,12 +204,21 @@ bool WorkerService::Impl::Connect() {
     endpoint = published->worker;
     if (keys && !published->public_key.empty()) keys->server_public_z85 = published->public_key;
   }
-  socket_ = std::make_unique<zmq::socket_t>(dealer_context_ ? *dealer_context_ : *context_,
-                                            zmq::socket_type::dealer);
-  socket_->set(zmq::sockopt::linger, 0);
-  socket_->set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(wire::kMaxMessageBytes));
-  if (keys) wire::MakeCurveClient(*socket_, *keys);
-  socket_->connect(endpoint);
+  endpoint_ = endpoint;
+  try {
+    socket_ = std::make_unique<zmq::socket_t>(dealer_context_ ? *dealer_context_ : *context_,
+                                              zmq::socket_type::dealer);
+    socket_->set(zmq::sockopt::linger, 0);
+    socket_->set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(wire::kMaxMessageBytes));
+    if (keys) wire::MakeCurveClient(*socket_, *keys);
+    socket_->connect(endpoint);
+  } catch (const zmq::error_t& e) {  // a host that does not resolve, a malformed endpoint or key
+    spdlog::warn("cannot connect to {}{}: {}", endpoint,
+                 options_.coordinator_file.empty() ? "" : " (from " + options_.coordinator_file.string() + ")",
+                 e.what());
+    socket_.reset();
+    return false;
+  }
   last_heard_ = Clock::now();
   next_heartbeat_ = last_heard_ + std::chrono::milliseconds(heartbeat_ms_);
   SendHello();
@@ -218,7 +228,9 @@ bool WorkerService::Impl::Connect() {
 // Waits out the back-off (collecting a finished evaluation meanwhile); false if stopped.
 bool WorkerService::Impl::Backoff(const std::atomic<bool>& stop) {
   while (true) {
-    spdlog::warn("coordinator silent for {} ms: reconnecting in {} ms",
+    spdlog::warn("no answer from the coordinator at {}{} for {} ms: reconnecting in {} ms",
+                 endpoint_.empty() ? "(none yet)" : endpoint_,
+                 options_.coordinator_file.empty() ? "" : " (" + options_.coordinator_file.string() + ")",
                  heartbeat_ms_ * options_.liveness, backoff_ms_);
     socket_.reset();
     const auto until = Clock::now() + std::chrono::milliseconds(backoff_ms_);
@@ -226,7 +238,12 @@ bool WorkerService::Impl::Backoff(const std::atomic<bool>& stop) {
     while (Clock::now() < until) {
       if (stop.load()) return false;
       zmq::pollitem_t items[] = {{signal_in_.handle(), 0, ZMQ_POLLIN, 0}};
-      zmq::poll(items, 1, std::chrono::milliseconds(50));
+      try {
+        zmq::poll(items, 1, std::chrono::milliseconds(50));
+      } catch (const zmq::error_t& e) {  // EINTR: a signal (SIGTERM) arrived; `stop` says what to do
+        if (e.num() != EINTR) spdlog::warn("poll: {}", e.what());
+        continue;
+      }
       if (items[0].revents & ZMQ_POLLIN) CollectDone();
     }
     if (Connect()) return true;
