@@ -83,6 +83,8 @@ void Coordinator::Impl::HandleHello(const std::string& rid, const std::string& u
     const bool kept = std::any_of(welcome.welcome().adopted().begin(), welcome.welcome().adopted().end(),
                                   [&](const wire::Adoption& a) { return a.old_task_id() == task.task_id(); });
     if (kept) continue;
+    spdlog::info("worker {} rejoined holding task {}, no longer wanted: told to abandon it",
+                 hello.worker_id(), task.task_id());
     wire::Envelope abandon;
     abandon.mutable_abandon()->set_task_id(task.task_id());
     abandon.mutable_abandon()->set_reason("no longer wanted (finished, held by another worker, or "

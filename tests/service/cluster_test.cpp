@@ -114,9 +114,13 @@ TEST(Cluster, StoppedWorkerLeaseExpiresAndItsLateResultIsDropped) {
   cluster.Signal(sleeper, SIGSTOP);
   EXPECT_EQ(cluster.WaitDone(job)["state"], "done");
   cluster.Signal(sleeper, SIGCONT);
+  // Its stale task ends either way: the result arrives on the expired lease and is dropped, or
+  // the worker rejoins first, still holding it, and is told to abandon it.
   EXPECT_TRUE(WaitFor([&] {
-    return ReadText(cluster.Log("coordinator")).find("late result dropped") != std::string::npos;
-  }, 10000));
+    const std::string log = ReadText(cluster.Log("coordinator"));
+    return log.find("late result dropped") != std::string::npos ||
+           log.find("worker sleeper rejoined holding task") != std::string::npos;
+  }, 10000)) << ReadText(cluster.Log("coordinator"));
   const json results = Results(cluster.control(), job);
   ExpectMatchesReference(results, reference);
   EXPECT_NE(ReadText(cluster.Log("coordinator")).find("worker sleeper removed"), std::string::npos);
