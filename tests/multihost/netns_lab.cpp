@@ -23,52 +23,6 @@ using Clock = std::chrono::steady_clock;
 constexpr const char* kPrefix = "glm-";
 constexpr const char* kNetnsDir = "/run/netns";  // where `ip netns add` mounts the namespaces
 
-// In a forked child before exec: die with the test process (even a kill -9 of it), stdin empty.
-void PrepareChild(pid_t parent) {
-  ::prctl(PR_SET_PDEATHSIG, SIGKILL);
-  if (::getppid() != parent) std::_Exit(127);  // the parent died before prctl
-  const int null_fd = ::open("/dev/null", O_RDONLY);
-  if (null_fd >= 0) ::dup2(null_fd, 0);
-}
-
-[[noreturn]] void Exec(const std::vector<std::string>& argv) {
-  std::vector<char*> args;
-  for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-  args.push_back(nullptr);
-  ::execvp(args[0], args.data());
-  std::_Exit(127);
-}
-
-int DecodeStatus(int status) {
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
-
-// Reads both pipes until both are closed or the deadline passes. False on timeout.
-bool Drain(int out_fd, int err_fd, Clock::time_point deadline, CommandResult* result) {
-  pollfd fds[2] = {{out_fd, POLLIN, 0}, {err_fd, POLLIN, 0}};
-  std::string* sinks[2] = {&result->out, &result->err};
-  int open_count = 2;
-  char buffer[4096];
-  while (open_count > 0) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
-    if (left.count() <= 0) return false;
-    const int ready = ::poll(fds, 2, static_cast<int>(left.count()));
-    if (ready < 0 && errno == EINTR) continue;
-    if (ready < 0) return false;
-    for (int i = 0; i < 2; ++i) {
-      if (fds[i].fd < 0 || fds[i].revents == 0) continue;
-      const ssize_t n = ::read(fds[i].fd, buffer, sizeof buffer);
-      if (n > 0) {
-        sinks[i]->append(buffer, static_cast<std::size_t>(n));
-      } else if (n == 0 || errno != EINTR) {
-        fds[i].fd = -1;  // poll ignores negative descriptors
-        --open_count;
-      }
-    }
-  }
-  return true;
-}
-
 // The `ip` binary: PATH first, then the usual places (a test's PATH may lack /usr/sbin).
 std::string FindIp() {
   std::vector<std::string> dirs;
@@ -82,12 +36,6 @@ std::string FindIp() {
     if (!dir.empty() && ::access(candidate.c_str(), X_OK) == 0) return candidate;
   }
   return "";
-}
-
-std::string Describe(const std::vector<std::string>& argv, const CommandResult& r) {
-  std::string text;
-  for (const std::string& a : argv) text += (text.empty() ? "" : " ") + a;
-  return "`" + text + "` exited with " + std::to_string(r.exit_code) + ": " + r.err + r.out;
 }
 
 // The pid a lab namespace name carries ("glm-<pid>-..."), or -1 if the name is not one.
@@ -143,55 +91,19 @@ std::string WorkerDevice(int w) { return Numbered("w", w + 1, "-c"); }
 }  // namespace
 
 CommandResult RunCommand(const std::vector<std::string>& argv, int timeout_ms) {
-  CommandResult result;
-  int out_pipe[2], err_pipe[2];
-  if (::pipe2(out_pipe, O_CLOEXEC) != 0) return result;
-  if (::pipe2(err_pipe, O_CLOEXEC) != 0) {
-    ::close(out_pipe[0]);
-    ::close(out_pipe[1]);
-    return result;
-  }
-  const pid_t parent = ::getpid();
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    PrepareChild(parent);
-    ::dup2(out_pipe[1], 1);
-    ::dup2(err_pipe[1], 2);
-    Exec(argv);
-  }
-  ::close(out_pipe[1]);
-  ::close(err_pipe[1]);
-  if (pid < 0) {
-    ::close(out_pipe[0]);
-    ::close(err_pipe[0]);
-    return result;
-  }
-  const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
-  const bool drained = Drain(out_pipe[0], err_pipe[0], deadline, &result);
-  ::close(out_pipe[0]);
-  ::close(err_pipe[0]);
-  const int left_ms = static_cast<int>(
-      std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count());
-  // Both pipes closed: the command is ending, give it a moment even at the deadline.
-  const int code = drained ? WaitExit(pid, std::max(left_ms, 1000)) : -1;
-  if (code < 0) {
-    ::kill(pid, SIGKILL);
-    WaitExit(pid, 5000);
-  }
-  result.exit_code = code;
-  return result;
+  return RunChild(argv, timeout_ms);
 }
 
 pid_t SpawnCommand(const std::vector<std::string>& argv, const std::string& log_path) {
   const pid_t parent = ::getpid();
   const pid_t pid = ::fork();
   if (pid == 0) {
-    PrepareChild(parent);
+    DieWithParent(parent);
     const int log = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
     if (log < 0) std::_Exit(127);
     ::dup2(log, 1);
     ::dup2(log, 2);
-    Exec(argv);
+    ExecArgv(argv);
   }
   return pid;
 }

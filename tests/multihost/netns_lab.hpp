@@ -22,16 +22,10 @@
 #include <string>
 #include <vector>
 
+#include "tests/common/run_command.hpp"
 #include "tests/common/test_process.hpp"
 
 namespace galimo::testing {
-
-// What a command run to its end printed and returned.
-struct CommandResult {
-  int exit_code = -1;  // its exit status; 128 + signal if killed; -1 if not started or timed out
-  std::string out;     // its standard output
-  std::string err;     // its standard error
-};
 
 // Runs argv (argv[0] looked up in PATH) with stdin from /dev/null and waits for it, at most
 // timeout_ms (then it is killed and exit_code is -1).

@@ -40,51 +40,19 @@ constexpr int kLockWaitS = 600;
 const std::vector<std::string> kPrograms = {"munged", "mungekey", "slurmctld", "slurmd", "sbatch",
                                             "squeue", "scontrol", "scancel", "sinfo", "srun"};
 
-// In a forked child before exec: die with the test process, stdin empty, `env` set, and PATH with
-// the sbin directories (the daemons live there; a test's PATH may lack them).
-void PrepareChild(pid_t parent, const EnvVars& env) {
-  ::prctl(PR_SET_PDEATHSIG, SIGKILL);
-  if (::getppid() != parent) std::_Exit(127);
-  const int null_fd = ::open("/dev/null", O_RDONLY);
-  if (null_fd >= 0) ::dup2(null_fd, 0);
+// In a forked child before exec: `env` set, and PATH with the sbin directories (the daemons live
+// there; a test's PATH may lack them).
+void SetChildEnvironment(const EnvVars& env) {
   const char* path = std::getenv("PATH");
   const std::string full = std::string(path ? path : "/usr/bin:/bin") + ":/usr/sbin:/sbin";
   ::setenv("PATH", full.c_str(), 1);
   for (const auto& [name, value] : env) ::setenv(name.c_str(), value.c_str(), 1);
 }
 
-[[noreturn]] void Exec(const std::vector<std::string>& argv) {
-  std::vector<char*> args;
-  for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-  args.push_back(nullptr);
-  ::execvp(args[0], args.data());
-  std::_Exit(127);
-}
-
-// Reads both pipes until both are closed or the deadline passes. False on timeout.
-bool Drain(int out_fd, int err_fd, Clock::time_point deadline, CommandResult* result) {
-  pollfd fds[2] = {{out_fd, POLLIN, 0}, {err_fd, POLLIN, 0}};
-  std::string* sinks[2] = {&result->out, &result->err};
-  int open_count = 2;
-  char buffer[4096];
-  while (open_count > 0) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
-    if (left.count() <= 0) return false;
-    const int ready = ::poll(fds, 2, static_cast<int>(left.count()));
-    if (ready < 0 && errno == EINTR) continue;
-    if (ready < 0) return false;
-    for (int i = 0; i < 2; ++i) {
-      if (fds[i].fd < 0 || fds[i].revents == 0) continue;
-      const ssize_t n = ::read(fds[i].fd, buffer, sizeof buffer);
-      if (n > 0) {
-        sinks[i]->append(buffer, static_cast<std::size_t>(n));
-      } else if (n == 0 || errno != EINTR) {
-        fds[i].fd = -1;
-        --open_count;
-      }
-    }
-  }
-  return true;
+// In a forked child before exec: die with the test process, stdin empty, the environment above.
+void PrepareChild(pid_t parent, const EnvVars& env) {
+  DieWithParent(parent);
+  SetChildEnvironment(env);
 }
 
 // A TCP port nobody listens on right now (the OS picks it; slurmctld and slurmd bind it soon after).
@@ -282,44 +250,7 @@ std::pair<pid_t, int> StartGuardian(int lock_fd, const fs::path& dir) {
 }  // namespace
 
 CommandResult RunCommand(const std::vector<std::string>& argv, const EnvVars& env, int timeout_ms) {
-  CommandResult result;
-  int out_pipe[2], err_pipe[2];
-  if (::pipe2(out_pipe, O_CLOEXEC) != 0) return result;
-  if (::pipe2(err_pipe, O_CLOEXEC) != 0) {
-    ::close(out_pipe[0]);
-    ::close(out_pipe[1]);
-    return result;
-  }
-  const pid_t parent = ::getpid();
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    PrepareChild(parent, env);
-    ::dup2(out_pipe[1], 1);
-    ::dup2(err_pipe[1], 2);
-    Exec(argv);
-  }
-  ::close(out_pipe[1]);
-  ::close(err_pipe[1]);
-  const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
-  const bool drained = pid > 0 && Drain(out_pipe[0], err_pipe[0], deadline, &result);
-  ::close(out_pipe[0]);
-  ::close(err_pipe[0]);
-  if (pid < 0) return result;
-  const int left_ms = static_cast<int>(
-      std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count());
-  const int code = drained ? WaitExit(pid, std::max(left_ms, 1000)) : -1;
-  if (code < 0) {
-    ::kill(pid, SIGKILL);
-    WaitExit(pid, 5000);
-  }
-  result.exit_code = code;
-  return result;
-}
-
-std::string Describe(const std::vector<std::string>& argv, const CommandResult& r) {
-  std::string text;
-  for (const std::string& a : argv) text += (text.empty() ? "" : " ") + a;
-  return "`" + text + "` exited with " + std::to_string(r.exit_code) + ": " + r.err + r.out;
+  return RunChild(argv, timeout_ms, [&env] { SetChildEnvironment(env); });
 }
 
 std::string SlurmLab::Unavailable() {
@@ -401,7 +332,7 @@ pid_t SlurmLab::Spawn(const std::vector<std::string>& argv, const fs::path& log)
       ::dup2(fd, 1);
       ::dup2(fd, 2);
     }
-    Exec(argv);
+    ExecArgv(argv);
   }
   return pid;
 }
@@ -417,7 +348,7 @@ bool SlurmLab::Daemon(const std::vector<std::string>& argv, const std::string& l
       ::dup2(fd, 1);
       ::dup2(fd, 2);
     }
-    Exec(argv);
+    ExecArgv(argv);
   }
   const int code = pid > 0 ? WaitExit(pid, 20000) : -1;  // the daemon forks away and this returns
   if (code == 0) return true;

@@ -25,24 +25,17 @@
 #include <utility>
 #include <vector>
 
+#include "tests/common/run_command.hpp"
+
 namespace galimo::testing {
 
 using EnvVars = std::vector<std::pair<std::string, std::string>>;
-
-// What a command run to its end printed and returned.
-struct CommandResult {
-  int exit_code = -1;  // its exit status; 128 + signal if killed; -1 if not started or timed out
-  std::string out;     // standard output
-  std::string err;     // standard error
-};
 
 // Runs argv (argv[0] looked up in PATH, plus /usr/sbin and /sbin) with `env` added to this
 // process's environment and stdin from /dev/null; kills it after timeout_ms (exit_code -1).
 CommandResult RunCommand(const std::vector<std::string>& argv, const EnvVars& env = {},
                          int timeout_ms = 30000);
 
-// "`argv...` exited with N: <stderr><stdout>", for failure messages.
-std::string Describe(const std::vector<std::string>& argv, const CommandResult& result);
 
 class SlurmLab {
  public:
