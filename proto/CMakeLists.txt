@@ -10,5 +10,5 @@ target_compile_features(galimo_proto PUBLIC cxx_std_20)
 galimo_record_target(galimo_proto ${CMAKE_CURRENT_SOURCE_DIR} "galimo.pb.h" "")
 
 galimo_add_library(galimo_wire
-  SOURCES wire.cpp endpoint_file.cpp curve_keys.cpp
+  SOURCES wire.cpp endpoint_file.cpp curve_keys.cpp key_value_file.cpp
   DEPS galimo_proto galimo_common galimo_params galimo_evaluation cppzmq PkgConfig::ZMQ)

@@ -1,5 +1,7 @@
 #include "proto/curve_keys.hpp"
 
+#include "proto/key_value_file.hpp"
+
 #include <sys/stat.h>
 
 #include <algorithm>
@@ -13,10 +15,6 @@
 
 namespace galimo::wire {
 namespace {
-
-Status FileError(const std::filesystem::path& file, const std::string& what) {
-  return Status::Error(file.string() + ": " + what);
-}
 
 bool IsZ85Key(const std::string& text) {
   static const std::regex kZ85(R"([0-9a-zA-Z.\-:+=^!/*?&<>()\[\]{}@%$#]{40})");
@@ -33,18 +31,14 @@ StatusOr<CurveKey> ParseKeyFile(const std::filesystem::path& file) {
   std::ifstream in(file);
   if (!in) return FileError(file, "cannot read the key file");
   CurveKey key;
-  std::string line;
-  for (int number = 1; std::getline(in, line); ++number) {
-    if (line.empty() || line[0] == '#') continue;
-    const std::size_t eq = line.find('=');
-    const std::string where = "line " + std::to_string(number) + ": ";
-    if (eq == std::string::npos) return FileError(file, where + "expected key=value");
-    const std::string field = line.substr(0, eq), value = line.substr(eq + 1);
+  const Status read = ReadKeyValueLines(in, file, "field", [&key](const std::string& field, const std::string& value) {
     if (field == "name") key.name = value;
     else if (field == "public") key.public_z85 = value;
     else if (field == "secret") key.secret_z85 = value;
-    else return FileError(file, where + "unknown field '" + field + "'");
-  }
+    else return false;
+    return true;
+  });
+  if (!read.ok()) return read;
   if (!IsKeyName(key.name)) return FileError(file, "name= missing or not [A-Za-z0-9_.@-]{1,64}");
   if (!IsZ85Key(key.public_z85)) return FileError(file, "public= missing or not a 40-character Z85 key");
   if (!key.secret_z85.empty() && !IsZ85Key(key.secret_z85)) {

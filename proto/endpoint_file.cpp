@@ -1,5 +1,7 @@
 #include "proto/endpoint_file.hpp"
 
+#include "proto/key_value_file.hpp"
+
 #include <unistd.h>
 
 #include <cerrno>
@@ -9,14 +11,6 @@
 #include <system_error>
 
 namespace galimo::wire {
-namespace {
-
-Status FileError(const std::filesystem::path& file, const std::string& what) {
-  return Status::Error(file.string() + ": " + what);
-}
-
-}  // namespace
-
 Status WriteEndpointFile(const std::filesystem::path& file, const CoordinatorEndpoints& endpoints) {
   std::ostringstream text;
   text << "# galimo coordinator endpoints (rewritten at every start)\n"
@@ -47,20 +41,16 @@ StatusOr<CoordinatorEndpoints> ReadEndpointFile(const std::filesystem::path& fil
                                std::strerror(errno) + "): is the coordinator running?");
   }
   CoordinatorEndpoints endpoints;
-  std::string line;
-  for (int number = 1; std::getline(in, line); ++number) {
-    if (line.empty() || line[0] == '#') continue;
-    const std::size_t eq = line.find('=');
-    const std::string where = "line " + std::to_string(number) + ": ";
-    if (eq == std::string::npos) return FileError(file, where + "expected key=value");
-    const std::string key = line.substr(0, eq), value = line.substr(eq + 1);
+  const Status read = ReadKeyValueLines(in, file, "key", [&endpoints](const std::string& key, const std::string& value) {
     if (key == "worker") endpoints.worker = value;
     else if (key == "control") endpoints.control = value;
     else if (key == "public_key") endpoints.public_key = value;
     else if (key == "host") endpoints.host = value;
     else if (key == "pid") endpoints.pid = std::atoll(value.c_str());
-    else return FileError(file, where + "unknown key '" + key + "'");
-  }
+    else return false;
+    return true;
+  });
+  if (!read.ok()) return read;
   if (endpoints.worker.empty() || endpoints.control.empty()) {
     return FileError(file, "names no worker= or no control= endpoint (half written?)");
   }
