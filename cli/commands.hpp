@@ -34,5 +34,6 @@ void AddSynthBench(CLI::App& bench, int& exit_code);
 void AddFrontendBench(CLI::App& bench, int& exit_code);
 void AddBackendBench(CLI::App& bench, int& exit_code);
 void AddServiceBench(CLI::App& bench, int& exit_code);
+void AddScalingBench(CLI::App& bench, int& exit_code);  // length, coordinator, cluster
 
 }  // namespace galimo::cli

@@ -44,6 +44,7 @@ int main(int argc, char** argv) {
   galimo::cli::AddFrontendBench(*bench, exit_code);
   galimo::cli::AddBackendBench(*bench, exit_code);
   galimo::cli::AddServiceBench(*bench, exit_code);
+  galimo::cli::AddScalingBench(*bench, exit_code);
 
   try {
     app.parse(argc, argv);

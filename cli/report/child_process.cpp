@@ -4,6 +4,7 @@
 #include <poll.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -148,6 +149,7 @@ bool Exchange(Channels* c, std::string_view input, ChildResult* result, double t
 StatusOr<ChildResult> RunChild(const std::vector<std::string>& argv, std::string_view input,
                                double timeout_s) {
   assert(!argv.empty() && timeout_s > 0);
+  const auto start = std::chrono::steady_clock::now();
   Channels channels;
   if (Status status = OpenChannels(&channels); !status.ok()) return status;
   StatusOr<pid_t> pid = Spawn(argv, channels);
@@ -160,7 +162,8 @@ StatusOr<ChildResult> RunChild(const std::vector<std::string>& argv, std::string
   const bool finished = Exchange(&channels, input, &result, timeout_s);
   if (!finished) ::kill(*pid, SIGKILL);
   int wait_status = 0;
-  while (::waitpid(*pid, &wait_status, 0) < 0 && errno == EINTR) {
+  rusage usage{};
+  while (::wait4(*pid, &wait_status, 0, &usage) < 0 && errno == EINTR) {
   }
   if (!finished) {
     char limit[32];
@@ -168,6 +171,8 @@ StatusOr<ChildResult> RunChild(const std::vector<std::string>& argv, std::string
     return Status::Error("'" + argv[0] + "' killed after its time limit of " + limit + " s");
   }
   result.exit_code = ExitCode(wait_status);
+  result.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  result.peak_rss_mib = usage.ru_maxrss / 1024.0;  // Linux reports KiB
   return result;
 }
 
