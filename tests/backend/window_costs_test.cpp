@@ -1,6 +1,7 @@
-// The analytic Jacobians of the window residuals (window_costs.hpp) against central differences,
-// at random poses (unit and slightly non-unit quaternions: Ceres evaluates the residual after each
-// Plus, so the formula, not an idealised rotation, is what must be differentiated) and points.
+// The analytic Jacobians of the window residuals (window_costs.hpp: reprojection, depth, ground
+// plane) against central differences, at random poses (unit and slightly non-unit quaternions:
+// Ceres evaluates the residual after each Plus, so the formula, not an idealised rotation, is
+// what must be differentiated) and points.
 
 #include <array>
 
@@ -81,7 +82,45 @@ TEST(WindowCosts, DepthJacobiansMatchCentralDifferences) {
   }
 }
 
-TEST(WindowCosts, ResidualsAreTheProjectionAndTheDepthError) {
+TEST(WindowCosts, GroundPlaneJacobiansMatchCentralDifferences) {
+  Rng rng(14);
+  const GroundPlaneCost cost;
+  for (int i = 0; i < 200; ++i) {
+    Case c = RandomCase(rng, i % 2 ? 1.0 : 1.02);
+    std::array<double, 3> normal{rng.Uniform(-0.1, 0.1), -1.0, rng.Uniform(-0.1, 0.1)};
+    std::array<double, 1> distance{rng.Uniform(1.0, 2.0)};
+    double* parameters[4] = {c.pose.data(), normal.data(), distance.data(), c.point.data()};
+    const int sizes[4] = {7, 3, 1, 3};
+    double residuals[2];
+    std::array<double, 14> d_pose{};
+    std::array<double, 6> d_normal{}, d_point{};
+    std::array<double, 2> d_distance{};
+    double* jacobians[4] = {d_pose.data(), d_normal.data(), d_distance.data(), d_point.data()};
+    ASSERT_TRUE(cost.Evaluate(parameters, residuals, jacobians));
+    EXPECT_EQ(residuals[1], 0.0);
+    for (int block = 0; block < 4; ++block) {
+      for (int column = 0; column < sizes[block]; ++column) {
+        double& x = parameters[block][column];
+        const double original = x;
+        const double step = 1e-6 * std::max(1.0, std::abs(original));
+        double plus[2], minus[2];
+        x = original + step;
+        ASSERT_TRUE(cost.Evaluate(parameters, plus, nullptr));
+        x = original - step;
+        ASSERT_TRUE(cost.Evaluate(parameters, minus, nullptr));
+        x = original;
+        for (int row = 0; row < 2; ++row) {
+          const double numeric = (plus[row] - minus[row]) / (2.0 * step);
+          EXPECT_NEAR(jacobians[block][row * sizes[block] + column], numeric,
+                      1e-5 * std::max(1.0, std::abs(numeric)))
+              << "block " << block << " row " << row << " column " << column;
+        }
+      }
+    }
+  }
+}
+
+TEST(WindowCosts, ResidualsAreTheProjectionTheDepthAndTheHeightError) {
   Rng rng(13);
   const Case c = RandomCase(rng, 1.0);
   const Eigen::Quaterniond q(c.pose[0], c.pose[1], c.pose[2], c.pose[3]);
@@ -97,6 +136,11 @@ TEST(WindowCosts, ResidualsAreTheProjectionAndTheDepthError) {
   ASSERT_TRUE(DepthCost(p_cam.z() - 0.25).Evaluate(parameters, residuals, nullptr));
   EXPECT_NEAR(residuals[0], 0.25, 1e-9);
   EXPECT_EQ(residuals[1], 0.0);
+  // The ground plane y = 1.5 (n up, d = 1.5): the height of the point above it.
+  const double normal[3] = {0.0, -1.0, 0.0}, distance = 1.5;
+  const double* ground_parameters[4] = {c.pose.data(), normal, &distance, c.point.data()};
+  ASSERT_TRUE(GroundPlaneCost().Evaluate(ground_parameters, residuals, nullptr));
+  EXPECT_NEAR(residuals[0], 1.5 - p_cam.y(), 1e-9);
 }
 
 TEST(WindowCosts, ReprojectionFailsAtTheCameraPlane) {

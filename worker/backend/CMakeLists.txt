@@ -1,7 +1,7 @@
 # All Ceres autodiff functors live in optimization.cpp (compile time on 2 cores); the analytic
-# window residuals in window_costs.cpp.
+# residuals in prior_costs.cpp (motion refinement) and window_costs.cpp (window).
 galimo_add_library(galimo_backend
   SOURCES backend.cpp backend_options.cpp landmark_selection.cpp motion_prior.cpp optimization.cpp
-          window_costs.cpp
+          prior_costs.cpp window_costs.cpp
   DEPS galimo_frontend galimo_common galimo_params Eigen3::Eigen Ceres::ceres opencv_core
        opencv_calib3d)

@@ -1,12 +1,13 @@
-// The Ceres cost functors of the backend (autodiff; the two most frequent window residuals are
-// analytic, window_costs.hpp), the per-frame motion refinement and the trimmed window bundle
-// adjustment. Kept in one translation unit: autodiff instantiation is the
-// slowest part of the build.
+// The per-frame motion refinement (analytic residuals, prior_costs.hpp) and the trimmed window
+// bundle adjustment with its autodiff functors (the reprojection, depth and ground residuals,
+// almost every block, are analytic, window_costs.hpp). The autodiff functors are kept in one
+// translation unit: their instantiation is the slowest part of the build.
 
 #include "worker/backend/optimization.hpp"
 
 #include <algorithm>
 #include <cmath>
+#include <deque>
 #include <memory>
 #include <set>
 #include <utility>
@@ -15,69 +16,11 @@
 #include <ceres/product_manifold.h>
 #include <ceres/rotation.h>
 
+#include "worker/backend/prior_costs.hpp"
 #include "worker/backend/window_costs.hpp"
 
 namespace galimo::backend {
 namespace {
-
-// ---------------------------------------------------------------------------------------------
-// Motion prior functors. Parameters: angle-axis aa[3] and t[3] of T_cur_prev.
-
-// Paper eq. 1-2: a point with LIDAR depth in the previous frame, reprojected into the current one.
-struct PriorReprojectionCost {
-  PriorReprojectionCost(const Eigen::Vector3d& p_prev, const Eigen::Vector2d& uv_cur,
-                        const CameraIntrinsics& k)
-      : p_prev_(p_prev), uv_cur_(uv_cur), k_(k) {}
-
-  template <class T>
-  bool operator()(const T* aa, const T* t, T* residual) const {
-    const T p_prev[3] = {T(p_prev_.x()), T(p_prev_.y()), T(p_prev_.z())};
-    T p_cur[3];
-    ceres::AngleAxisRotatePoint(aa, p_prev, p_cur);
-    for (int i = 0; i < 3; ++i) p_cur[i] += t[i];
-    // Clamp instead of failing: a failed evaluation at the initial point would abort the solve.
-    const T z = p_cur[2] < T(0.01) ? T(0.01) : p_cur[2];
-    residual[0] = T(k_.fx) * p_cur[0] / z + T(k_.cx) - T(uv_cur_.x());
-    residual[1] = T(k_.fy) * p_cur[1] / z + T(k_.cy) - T(uv_cur_.y());
-    return true;
-  }
-
-  Eigen::Vector3d p_prev_;
-  Eigen::Vector2d uv_cur_;
-  CameraIntrinsics k_;
-};
-
-// Paper eq. 3, as the Sampson distance of x_cur^T E x_prev = 0 with E = [t]x R, in pixels (scaled
-// by the mean focal length) so that the Cauchy scale reads in pixels. Sampson rather than the
-// algebraic error: it does not shrink with |t|, so it cannot pull the translation to zero.
-struct PriorEpipolarCost {
-  PriorEpipolarCost(const Eigen::Vector3d& x_prev, const Eigen::Vector3d& x_cur, double focal_px)
-      : x_prev_(x_prev), x_cur_(x_cur), focal_px_(focal_px) {}
-
-  template <class T>
-  bool operator()(const T* aa, const T* t, T* residual) const {
-    const T x1[3] = {T(x_prev_.x()), T(x_prev_.y()), T(1.0)};
-    const T x2[3] = {T(x_cur_.x()), T(x_cur_.y()), T(1.0)};
-    T r_x1[3];
-    ceres::AngleAxisRotatePoint(aa, x1, r_x1);
-    T e_x1[3];  // E x1 = t x (R x1)
-    ceres::CrossProduct(t, r_x1, e_x1);
-    T x2_cross_t[3];  // E^T x2 = R^T (x2 x t)
-    ceres::CrossProduct(x2, t, x2_cross_t);
-    const T minus_aa[3] = {-aa[0], -aa[1], -aa[2]};
-    T et_x2[3];
-    ceres::AngleAxisRotatePoint(minus_aa, x2_cross_t, et_x2);
-    const T numerator = ceres::DotProduct(x2, e_x1);
-    const T denominator = e_x1[0] * e_x1[0] + e_x1[1] * e_x1[1] + et_x2[0] * et_x2[0] +
-                          et_x2[1] * et_x2[1] + T(1e-12);
-    residual[0] = T(focal_px_) * numerator / sqrt(denominator);
-    return true;
-  }
-
-  Eigen::Vector3d x_prev_;
-  Eigen::Vector3d x_cur_;
-  double focal_px_;
-};
 
 // ---------------------------------------------------------------------------------------------
 // Window BA functors. A KF pose is one block pose[7] = (q_w, q_x, q_y, q_z, t_x, t_y, t_z) of
@@ -96,20 +39,6 @@ void CameraCenter(const T* pose, T* center) {
   ceres::UnitQuaternionRotatePoint(q_inverse, pose + 4, center);
   for (int i = 0; i < 3; ++i) center[i] = -center[i];
 }
-
-// Height of a ground landmark over the KF's local plane: n . p_cam + d (second row 0, see
-// DepthCost).
-struct GroundPlaneCost {
-  template <class T>
-  bool operator()(const T* pose, const T* normal, const T* distance, const T* p_world,
-                  T* residual) const {
-    T p[3];
-    WorldToCamera(pose, p_world, p);
-    residual[0] = ceres::DotProduct(normal, p) + distance[0];
-    residual[1] = T(0.0);
-    return true;
-  }
-};
 
 // Scale term (the paper's w0): the distance between the two oldest active KFs keeps its value.
 struct ScaleCost {
@@ -177,16 +106,26 @@ ceres::LossFunction* Weighted(ceres::LossFunction* loss, double weight) {
 // ---------------------------------------------------------------------------------------------
 // Motion refinement.
 
+// The refinement's residuals and their losses, owned here: one allocation per kind instead of
+// two per residual (thousands per frame).
+struct PriorResiduals {
+  explicit PriorResiduals(const MotionPriorOptions& options)
+      : reprojection_loss(options.reprojection_loss_px),
+        epipolar_loss(new ceres::CauchyLoss(options.epipolar_loss_px), options.epipolar_weight,
+                      ceres::TAKE_OWNERSHIP) {}
+
+  std::deque<PriorReprojectionCost> reprojection;  // deques: Ceres cost functions do not move
+  std::deque<PriorEpipolarCost> epipolar;
+  ceres::CauchyLoss reprojection_loss;
+  ceres::ScaledLoss epipolar_loss;
+};
+
 void AddPriorResiduals(const std::vector<PriorCorrespondence>& correspondences,
                        const std::vector<int>& pnp_inliers, const CameraIntrinsics& k,
-                       const MotionPriorOptions& options, double* aa, double* t,
-                       ceres::Problem& problem) {
+                       const MotionPriorOptions& options, PriorResiduals& residuals) {
   auto add_reprojection = [&](const PriorCorrespondence& c) {
     const Eigen::Vector3d p_prev = k.BackProject(c.uv_prev.x(), c.uv_prev.y(), c.depth_prev_m);
-    problem.AddResidualBlock(
-        new ceres::AutoDiffCostFunction<PriorReprojectionCost, 2, 3, 3>(
-            new PriorReprojectionCost(p_prev, c.uv_cur, k)),
-        new ceres::CauchyLoss(options.reprojection_loss_px), aa, t);
+    residuals.reprojection.emplace_back(p_prev, c.uv_cur, k);
   };
   if (pnp_inliers.empty()) {
     for (const PriorCorrespondence& c : correspondences) {
@@ -205,11 +144,8 @@ void AddPriorResiduals(const std::vector<PriorCorrespondence>& correspondences,
   int index = 0;
   for (const PriorCorrespondence& c : correspondences) {
     if (c.depth_prev_m > 0.0 || (index++ % stride) != 0) continue;
-    problem.AddResidualBlock(
-        new ceres::AutoDiffCostFunction<PriorEpipolarCost, 1, 3, 3>(
-            new PriorEpipolarCost(k.Ray(c.uv_prev.x(), c.uv_prev.y()), k.Ray(c.uv_cur.x(), c.uv_cur.y()),
-                                  focal_px)),
-        Weighted(new ceres::CauchyLoss(options.epipolar_loss_px), options.epipolar_weight), aa, t);
+    residuals.epipolar.emplace_back(k.Ray(c.uv_prev.x(), c.uv_prev.y()),
+                                    k.Ray(c.uv_cur.x(), c.uv_cur.y()), focal_px);
   }
 }
 
@@ -227,9 +163,19 @@ Eigen::Isometry3d RefineMotion(const std::vector<PriorCorrespondence>& correspon
     aa[i] = aa_init[i];
     t[i] = T_cur_prev_init.translation()[i];
   }
-  ceres::Problem problem;
-  AddPriorResiduals(correspondences, pnp_inliers, intrinsics, options, aa, t, problem);
-  if (problem.NumResidualBlocks() == 0) return T_cur_prev_init;
+  PriorResiduals residuals(options);
+  AddPriorResiduals(correspondences, pnp_inliers, intrinsics, options, residuals);
+  if (residuals.reprojection.empty() && residuals.epipolar.empty()) return T_cur_prev_init;
+  ceres::Problem::Options problem_options;
+  problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;  // residuals owns them
+  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+  for (PriorReprojectionCost& cost : residuals.reprojection) {
+    problem.AddResidualBlock(&cost, &residuals.reprojection_loss, aa, t);
+  }
+  for (PriorEpipolarCost& cost : residuals.epipolar) {
+    problem.AddResidualBlock(&cost, &residuals.epipolar_loss, aa, t);
+  }
   ceres::Solver::Options solver;
   solver.linear_solver_type = ceres::DENSE_QR;
   solver.max_num_iterations = options.max_iterations;
@@ -324,7 +270,10 @@ class WindowProblem {
 
   void Build() {
     ceres::Problem::Options problem_options;
-    problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;  // losses_ owns them
+    // costs_ and losses_ own them: the window's thousands of reprojection and depth residuals
+    // then take one allocation per deque chunk, not one each.
+    problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     problem_options.enable_fast_removal = true;  // trimming removes landmarks from this problem
     problem_ = std::make_unique<ceres::Problem>(problem_options);
     for (std::uint64_t id : input_.selected) AddLandmark(landmarks_.at(id));
@@ -413,6 +362,10 @@ class WindowProblem {
     losses_.emplace_back(loss);
     return loss;
   }
+  ceres::CostFunction* Owned(ceres::CostFunction* cost) {
+    costs_.emplace_back(cost);
+    return cost;
+  }
 
   void AddLandmark(const Landmark& landmark) {
     const double weight = landmark.shrubbery ? input_.shrubbery_weight : 1.0;
@@ -437,13 +390,13 @@ class WindowProblem {
     double* pose = x_.pose(x_.slot(kf));
     blocks_[kReprojection].push_back(
         {problem_->AddResidualBlock(
-             new ReprojectionCost(obs.u, obs.v, input_.intrinsics),
+             &reprojection_costs_.emplace_back(obs.u, obs.v, input_.intrinsics),
              SharedLoss(kReprojection, weight), pose, p),
          id});
     if (obs.depth_kind == DepthKind::kNone || obs.depth_m <= 0.0f) return;
     blocks_[kDepth].push_back(
         {problem_->AddResidualBlock(
-             new DepthCost(obs.depth_m),
+             &depth_costs_.emplace_back(obs.depth_m),
              SharedLoss(kDepth, weight), pose, p),
          id});
   }
@@ -461,7 +414,7 @@ class WindowProblem {
     const double weight = options_.ground_weight * (1.0 - nearest_m / options_.ground_range_m);
     blocks_[kGround].push_back(
         {problem_->AddResidualBlock(
-             new ceres::AutoDiffCostFunction<GroundPlaneCost, 2, 7, 3, 1, 3>(new GroundPlaneCost),
+             &ground_costs_.emplace_back(),
              Owned(Weighted(new ceres::HuberLoss(options_.ground_huber_m), weight)), x_.pose(nearest),
              x_.normal(nearest), x_.distance(nearest), p),
          landmark.id});
@@ -482,7 +435,7 @@ class WindowProblem {
     const Keyframe& k1 = keyframes_[input_.active[1]];
     const double distance_m = (k1.position_world() - k0.position_world()).norm();
     problem_->AddResidualBlock(
-        new ceres::AutoDiffCostFunction<ScaleCost, 1, 7, 7>(new ScaleCost(distance_m)),
+        Owned(new ceres::AutoDiffCostFunction<ScaleCost, 1, 7, 7>(new ScaleCost(distance_m))),
         Owned(Weighted(nullptr, weight)), x_.pose(0), x_.pose(1));
     scale_term_ = true;
   }
@@ -491,18 +444,22 @@ class WindowProblem {
     const double w = options_.plane_regularization_weight;
     const int n = static_cast<int>(input_.active.size());
     for (int a = 0; a < n; ++a) {
-      problem_->AddResidualBlock(new ceres::AutoDiffCostFunction<NormalUpCost, 3, 3>(new NormalUpCost),
-                                 Owned(Weighted(nullptr, w)), x_.normal(a));
+      problem_->AddResidualBlock(
+          Owned(new ceres::AutoDiffCostFunction<NormalUpCost, 3, 3>(new NormalUpCost)),
+          Owned(Weighted(nullptr, w)), x_.normal(a));
       if (a + 1 == n) break;
       const int b = a + 1;
       problem_->AddResidualBlock(
-          new ceres::AutoDiffCostFunction<NormalDifferenceCost, 3, 3, 3>(new NormalDifferenceCost),
+          Owned(new ceres::AutoDiffCostFunction<NormalDifferenceCost, 3, 3, 3>(
+              new NormalDifferenceCost)),
           Owned(Weighted(nullptr, 3 * w)), x_.normal(a), x_.normal(b));
       problem_->AddResidualBlock(
-          new ceres::AutoDiffCostFunction<DistanceDifferenceCost, 1, 1, 1>(new DistanceDifferenceCost),
+          Owned(new ceres::AutoDiffCostFunction<DistanceDifferenceCost, 1, 1, 1>(
+              new DistanceDifferenceCost)),
           Owned(Weighted(nullptr, w)), x_.distance(a), x_.distance(b));
       problem_->AddResidualBlock(
-          new ceres::AutoDiffCostFunction<MotionInPlaneCost, 1, 7, 7, 3>(new MotionInPlaneCost),
+          Owned(new ceres::AutoDiffCostFunction<MotionInPlaneCost, 1, 7, 7, 3>(
+              new MotionInPlaneCost)),
           Owned(Weighted(nullptr, 2 * w)), x_.pose(a), x_.pose(b), x_.normal(a));
     }
   }
@@ -556,7 +513,12 @@ class WindowProblem {
   const std::vector<Keyframe>& keyframes_;
   const LandmarkMap& landmarks_;
   WindowParameters& x_;
-  std::vector<std::unique_ptr<ceres::LossFunction>> losses_;  // declared before problem_: outlives it
+  // Declared before problem_: they outlive it.
+  std::vector<std::unique_ptr<ceres::LossFunction>> losses_;
+  std::vector<std::unique_ptr<ceres::CostFunction>> costs_;
+  std::deque<ReprojectionCost> reprojection_costs_;  // deques: Ceres cost functions do not move
+  std::deque<DepthCost> depth_costs_;
+  std::deque<GroundPlaneCost> ground_costs_;
   ceres::LossFunction* shared_[2][2] = {{nullptr, nullptr}, {nullptr, nullptr}};
   std::unique_ptr<ceres::Problem> problem_;
   std::vector<Block> blocks_[3];

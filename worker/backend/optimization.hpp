@@ -1,8 +1,9 @@
 #pragma once
 // The two Ceres problems of the backend (pure, internal): the per-frame motion refinement of the
-// paper's estimator and the trimmed window bundle adjustment. The cost functors are autodiff in
-// optimization.cpp (compile time), except the reprojection and depth residuals of the window
-// (analytic, window_costs.hpp: they are almost every residual block).
+// paper's estimator and the trimmed window bundle adjustment. The refinement's residuals are
+// analytic (prior_costs.hpp), as are the reprojection, depth and ground residuals of the
+// window (window_costs.hpp: they are almost every residual block); the window's other functors are
+// autodiff in optimization.cpp (compile time).
 
 #include <cstdint>
 #include <vector>

@@ -98,4 +98,40 @@ bool DepthCost::Evaluate(double const* const* parameters, double* residuals,
   return true;
 }
 
+bool GroundPlaneCost::Evaluate(double const* const* parameters, double* residuals,
+                               double** jacobians) const {
+  const double* normal = parameters[1];
+  const bool want_pose = jacobians && jacobians[0];
+  const bool want_point = jacobians && jacobians[3];
+  double p[3];
+  double d_pose[21], d_point[9];
+  WorldToCameraWithJacobians(parameters[0], parameters[3], p, want_pose ? d_pose : nullptr,
+                             want_point ? d_point : nullptr);
+  residuals[0] = normal[0] * p[0] + normal[1] * p[1] + normal[2] * p[2] + parameters[2][0];
+  residuals[1] = 0.0;
+  if (!jacobians) return true;
+  const Eigen::Map<const Eigen::RowVector3d> n(normal);
+  if (want_pose) {
+    Eigen::Map<Eigen::Matrix<double, 2, 7, Eigen::RowMajor>> J(jacobians[0]);
+    J.row(0) = n * Eigen::Map<const RowMajor3x7>(d_pose);
+    J.row(1).setZero();
+  }
+  if (jacobians[1]) {
+    for (int c = 0; c < 3; ++c) {
+      jacobians[1][c] = p[c];
+      jacobians[1][3 + c] = 0.0;
+    }
+  }
+  if (jacobians[2]) {
+    jacobians[2][0] = 1.0;
+    jacobians[2][1] = 0.0;
+  }
+  if (want_point) {
+    Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> J(jacobians[3]);
+    J.row(0) = n * Eigen::Map<const RowMajor3x3>(d_point);
+    J.row(1).setZero();
+  }
+  return true;
+}
+
 }  // namespace galimo::backend

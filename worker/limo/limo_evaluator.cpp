@@ -18,7 +18,7 @@ namespace galimo {
 namespace {
 
 // Bump when a change of the backend code changes its poses.
-constexpr const char* kPipelineVersion = "limo-v2";
+constexpr const char* kPipelineVersion = "limo-v3";
 
 // A diverged run is the chromosome's (any worker reproduces it); bad tracks are this machine's
 // data; a stopped run hit the caller's time limit.

@@ -38,7 +38,7 @@ class LimoEvaluator final : public Evaluator {
   explicit LimoEvaluator(LimoEvaluatorOptions options);
 
   std::string name() const override { return "limo"; }
-  // "limo-v2-" + a digest of the frontend and backend option fingerprints and the output kind.
+  // "limo-v3-" + a digest of the frontend and backend option fingerprints and the output kind.
   std::string pipeline_hash() const override;
   EvaluationResult Evaluate(const EvaluationRequest& request,
                             const ProgressCallback& progress) override;
