@@ -12,6 +12,9 @@ option(GALIMO_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Ceres REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs video calib3d features2d)
+# libpng (Debian libpng-dev): synth/io writes its PNGs with a chosen row filter.
+find_package(PNG REQUIRED)
+find_package(ZLIB REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq)
 # cpp-httplib (Debian libcpp-httplib-dev): the dashboard's HTTP server.

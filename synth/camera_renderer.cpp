@@ -168,20 +168,18 @@ double CameraRenderer::PixelRadiance(const RayHit& hit, const Ray& ray, const Sc
   // Footprint of the pixel on the surface: distance x pixel angle, widened by the obliquity
   // (geometric mean of the two footprint axes).
   const double footprint = hit.t / camera_.k.fx / std::sqrt(cos_incidence);
-  const ShadeSample shade = Shade(hit.point, world_->profile(), footprint, snapshot.time_s);
+  const double albedo = ShadeAlbedo(hit.point, world_->profile(), footprint, snapshot.time_s);
   const double sun_cos = hit.normal.dot(world_->sun_dir());
   double sun = 0.0;
   if (sun_cos > 0.0) {
     sun = kSunIrradiance * sun_cos;
     if (options_.shadows && hit.t < options_.fog_start_m) {  // farther shadows drown in the haze
-      Ray shadow;
-      shadow.origin = ray.origin + hit.t * ray.dir + 0.03 * hit.normal;
-      shadow.dir = world_->sun_dir();
-      if (world_->Occluded(shadow, 120.0, snapshot, hints)) sun = 0.0;
+      const Eigen::Vector3d shadow_origin = ray.origin + hit.t * ray.dir + 0.03 * hit.normal;
+      if (world_->SunOccluded(shadow_origin, 120.0, snapshot, hints)) sun = 0.0;
     }
   }
   const double sky_light = 0.6 + 0.1 * hit.normal.z();
-  const double radiance = shade.albedo * (sky_light + sun);
+  const double radiance = albedo * (sky_light + sun);
   const double fog = Smoothstep(options_.fog_start_m, options_.max_range_m, hit.t);
   return radiance + (SkyRadiance(ray.dir) - radiance) * fog;
 }

@@ -26,6 +26,16 @@ RoadProjection EndProjection(const RoadSegment& seg, const SegmentGeometry& g, c
   return out;
 }
 
+// Lower bound of ProjectOntoSegment(seg, g, p).distance_m: the distance to the segment's line or
+// circle, on which its end points lie too.
+double DistanceLowerBound(const RoadSegment& seg, const SegmentGeometry& g, const Eigen::Vector2d& p) {
+  if (std::abs(seg.curvature_per_m) < 1e-9) return std::abs((p - seg.start).dot(g.left));
+  return std::abs(1.0 / std::abs(seg.curvature_per_m) - (p - g.center).norm());
+}
+
+// Rounding allowance of that bound [m] (both distances are computed in double precision).
+constexpr double kBoundSlackM = 1e-9;
+
 }  // namespace
 
 RoadPose SegmentPointAt(const RoadSegment& seg, double s) {
@@ -162,6 +172,8 @@ RoadProjection RoadNetwork::Nearest(const Eigen::Vector2d& p) const {
   if (cell < 0) return best;
   for (int k = cell_begin_[cell]; k < cell_begin_[cell + 1]; ++k) {
     const int i = cell_items_[k];
+    // A segment that cannot be nearer is not projected (which costs an atan2 on arcs).
+    if (DistanceLowerBound(segments_[i], geometry_[i], p) - kBoundSlackM >= best.distance_m) continue;
     const RoadProjection proj = ProjectOntoSegment(segments_[i], geometry_[i], p);
     if (proj.distance_m < best.distance_m) {
       best = proj;

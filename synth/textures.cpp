@@ -368,10 +368,15 @@ double FilteredBox(double x, double a, double b, double w) {
   return Clamp01((hi - lo) / w);
 }
 
+double ShadeAlbedo(const SurfacePoint& point, const RoadProfile& profile, double footprint_m,
+                   double time_s) {
+  return Clamp01(Albedo(point, profile, footprint_m, time_s));
+}
+
 ShadeSample Shade(const SurfacePoint& point, const RoadProfile& profile, double footprint_m,
                   double time_s) {
   ShadeSample out;
-  out.albedo = Clamp01(Albedo(point, profile, footprint_m, time_s));
+  out.albedo = ShadeAlbedo(point, profile, footprint_m, time_s);
   // LIDAR intensity follows the material, brighter where paint or bright texture is.
   out.reflectance = Clamp01(BaseReflectance(point.material) * (0.7 + 0.6 * out.albedo));
   if (point.material == Material::kAsphalt) {

@@ -56,6 +56,9 @@ struct ShadeSample {
 // time_s animates leaf flutter on foliage.
 ShadeSample Shade(const SurfacePoint& point, const RoadProfile& profile, double footprint_m,
                   double time_s);
+// Shade(...).albedo alone (the camera needs no LIDAR reflectance).
+double ShadeAlbedo(const SurfacePoint& point, const RoadProfile& profile, double footprint_m,
+                   double time_s);
 
 // Building blocks, exposed for tests.
 // Value noise in [0, 1] on the integer lattice (smooth, C1).

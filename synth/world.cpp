@@ -9,12 +9,12 @@ namespace {
 // Bound of Sway() along x and y [m].
 constexpr double kMaxSwayM = 0.05;
 
-// True if the ray passes through the box before t_max (slab test).
-bool Enters(const Aabb& box, const Ray& ray, double t_max) {
+// True if the ray passes through the box before t_max (slab test); inv_dir: 1 / ray.dir per axis.
+bool Enters(const Aabb& box, const Ray& ray, const Eigen::Vector3d& inv_dir, double t_max) {
   double t0 = 0.0, t1 = t_max;
   for (int i = 0; i < 3; ++i) {
     // An axis-parallel ray gives +-inf (NaN on a slab plane, which max and min ignore).
-    const double inv = 1.0 / ray.dir[i];
+    const double inv = inv_dir[i];
     double a = (box.lo[i] - ray.origin[i]) * inv, b = (box.hi[i] - ray.origin[i]) * inv;
     if (a > b) std::swap(a, b);
     t0 = std::max(t0, a);
@@ -60,6 +60,7 @@ void World::Finalize() {
     static_bounds_.push_back(BoundingBox(p, p.sways ? kMaxSwayM : 0.0));
   }
   bvh_ = Bvh(static_bounds_);
+  sun_grid_ = ParallelRayGrid(static_bounds_, sun_dir_);
 }
 
 Eigen::Vector3d World::Sway(const Primitive& p, double t) const {
@@ -93,14 +94,28 @@ SceneSnapshot World::Snapshot(double t_s, double ego_s_m, const Eigen::Vector3d&
     const Eigen::Vector2d left(-std::sin(road.heading_rad), std::cos(road.heading_rad));
     const Eigen::Vector2d xy = road.position + m.lane_offset_m * left;
     if ((xy - center.head<2>()).norm() > radius_m + 8.0) continue;
-    const double heading = road.heading_rad + (m.speed_mps < 0.0 ? M_PI : 0.0);
-    for (const Primitive& part : m.parts) {
-      snap.dynamic.push_back(PoseMoverPart(part, xy, heading));
-      const Primitive& p = snap.dynamic.back();
-      snap.bounds.emplace_back(p.center.x(), p.center.y(), p.center.z(), p.half.norm());
-    }
+    AddVehicle(m, xy, road.heading_rad + (m.speed_mps < 0.0 ? M_PI : 0.0), &snap);
   }
   return snap;
+}
+
+void World::AddVehicle(const Mover& m, const Eigen::Vector2d& xy, double heading, SceneSnapshot* snap) const {
+  const size_t first = snap->dynamic.size();
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const Primitive& part : m.parts) {
+    snap->dynamic.push_back(PoseMoverPart(part, xy, heading));
+    const Primitive& p = snap->dynamic.back();
+    snap->bounds.emplace_back(p.center.x(), p.center.y(), p.center.z(), p.half.norm());
+    sum += p.center;
+  }
+  const Eigen::Vector3d center = sum / std::max<size_t>(1, m.parts.size());
+  double radius = 0.0;
+  for (size_t i = first; i < snap->bounds.size(); ++i) {
+    radius = std::max(radius, (snap->bounds[i].head<3>() - center).norm() + snap->bounds[i].w());
+  }
+  // A millimetre more, so rounding never lets the outer sphere cut a part's sphere.
+  snap->vehicle_bounds.emplace_back(center.x(), center.y(), center.z(), radius + 1e-3);
+  snap->part_begin.push_back(static_cast<std::uint32_t>(snap->dynamic.size()));
 }
 
 void World::SetHit(const Primitive& p, const SurfaceHit& hit, RayHit* best) const {
@@ -119,19 +134,22 @@ void World::SetHit(const Primitive& p, const SurfaceHit& hit, RayHit* best) cons
 bool World::TestDynamic(const Ray& ray, const SceneSnapshot& snap, bool any_hit, RayHit* best) const {
   bool found = false;
   SurfaceHit hit;
-  for (size_t i = 0; i < snap.dynamic.size(); ++i) {
-    if (MissesSphere(ray, snap.bounds[i], best->t)) continue;
-    if (IntersectPrimitive(snap.dynamic[i], Eigen::Vector3d::Zero(), ray, best->t, &hit)) {
-      SetHit(snap.dynamic[i], hit, best);
-      found = true;
-      if (any_hit) return true;
+  for (size_t k = 0; k < snap.vehicle_bounds.size(); ++k) {
+    if (MissesSphere(ray, snap.vehicle_bounds[k], best->t)) continue;
+    for (size_t i = snap.part_begin[k]; i < snap.part_begin[k + 1]; ++i) {
+      if (MissesSphere(ray, snap.bounds[i], best->t)) continue;
+      if (IntersectPrimitive(snap.dynamic[i], Eigen::Vector3d::Zero(), ray, best->t, &hit)) {
+        SetHit(snap.dynamic[i], hit, best);
+        found = true;
+        if (any_hit) return true;
+      }
     }
   }
   return found;
 }
 
-std::uint32_t World::TestStatic(const Ray& ray, const SceneSnapshot& snap, bool any_hit,
-                               std::uint32_t hint, RayHit* best) const {
+std::uint32_t World::TestStatic(const Ray& ray, const SceneSnapshot& snap, std::uint32_t hint,
+                               RayHit* best) const {
   std::uint32_t found = RayHints::kNone;
   SurfaceHit hit;
   double t_max = best->t;
@@ -142,18 +160,25 @@ std::uint32_t World::TestStatic(const Ray& ray, const SceneSnapshot& snap, bool 
     SetHit(p, hit, best);
     *t = hit.t;
     found = id;
-    return any_hit;
+    return false;
   };
-  if (hint != RayHints::kNone && test(hint, &t_max)) return found;
+  if (hint != RayHints::kNone) test(hint, &t_max);
   bvh_.Traverse(ray, &t_max, test);
   return found;
+}
+
+bool World::StaticBlocks(std::uint32_t id, const Ray& ray, double t_max, const SceneSnapshot& snap) const {
+  const Primitive& p = statics_[id];
+  const Eigen::Vector3d offset = p.sways ? snap.sway[p.sway_slot] : Eigen::Vector3d::Zero();
+  SurfaceHit hit;
+  return IntersectPrimitive(p, offset, ray, t_max, &hit);
 }
 
 RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap, RayHints* hints) const {
   RayHit best;
   best.t = std::min(t_max, PlaneDistance(ray, 0.0));
   bool found = TestDynamic(ray, snap, false, &best);
-  const std::uint32_t nearest = TestStatic(ray, snap, false, hints->nearest, &best);
+  const std::uint32_t nearest = TestStatic(ray, snap, hints->nearest, &best);
   if (nearest != RayHints::kNone) hints->nearest = nearest;
   found = found || nearest != RayHints::kNone;
   return ObjectOrGround(ray, t_max, found, best);
@@ -165,9 +190,10 @@ RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap,
   best.t = std::min(t_max, PlaneDistance(ray, 0.0));
   bool found = TestDynamic(ray, snap, false, &best);
   SurfaceHit hit;
+  const Eigen::Vector3d inv_dir = ray.dir.cwiseInverse();
   for (const RayCandidate& c : candidates) {
     if (c.near_m >= best.t) break;
-    if (!Enters(static_bounds_[c.id], ray, best.t)) continue;
+    if (!Enters(static_bounds_[c.id], ray, inv_dir, best.t)) continue;
     const Primitive& p = statics_[c.id];
     const Eigen::Vector3d offset = p.sways ? snap.sway[p.sway_slot] : Eigen::Vector3d::Zero();
     if (IntersectPrimitive(p, offset, ray, best.t, &hit)) {
@@ -178,14 +204,20 @@ RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap,
   return ObjectOrGround(ray, t_max, found, best);
 }
 
-bool World::Occluded(const Ray& ray, double t_max, const SceneSnapshot& snap, RayHints* hints) const {
+bool World::SunOccluded(const Eigen::Vector3d& origin, double t_max, const SceneSnapshot& snap,
+                        RayHints* hints) const {
+  Ray ray;
+  ray.origin = origin;
+  ray.dir = sun_dir_;
   RayHit best;
   best.t = t_max;
   if (TestDynamic(ray, snap, true, &best)) return true;
-  const std::uint32_t occluder = TestStatic(ray, snap, true, hints->occluder, &best);
-  if (occluder == RayHints::kNone) return false;
-  hints->occluder = occluder;
-  return true;
+  if (hints->occluder != RayHints::kNone && StaticBlocks(hints->occluder, ray, t_max, snap)) return true;
+  return sun_grid_.AnyOf(origin, t_max, [&](std::uint32_t id) {
+    if (!StaticBlocks(id, ray, t_max, snap)) return false;
+    hints->occluder = id;
+    return true;
+  });
 }
 
 }  // namespace galimo::synth

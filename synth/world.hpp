@@ -18,6 +18,7 @@
 
 #include "common/enum_names.hpp"
 #include "synth/bvh.hpp"
+#include "synth/parallel_ray_grid.hpp"
 #include "synth/road_network.hpp"
 #include "synth/scene.hpp"
 #include "synth/textures.hpp"
@@ -47,6 +48,10 @@ struct SceneSnapshot {
   double time_s = 0.0;                  // also drives vegetation sway
   std::vector<Primitive> dynamic;       // world frame
   std::vector<Eigen::Vector4d> bounds;  // bounding sphere (centre, radius) per dynamic primitive
+  // Per vehicle: a sphere around the spheres of its parts, which are dynamic[part_begin[k],
+  // part_begin[k + 1]) (a ray that misses it skips them all).
+  std::vector<Eigen::Vector4d> vehicle_bounds;
+  std::vector<std::uint32_t> part_begin{0};
   std::vector<Eigen::Vector3d> sway;    // offset of every swaying static primitive (by sway_slot)
 };
 
@@ -97,8 +102,11 @@ class World {
                  std::span<const RayCandidate> candidates) const;
   // Bounding box of each static primitive (sway included), by id.
   const std::vector<Aabb>& static_bounds() const { return static_bounds_; }
-  // True if anything blocks the ray before t_max (shadow rays; the ground does not count).
-  bool Occluded(const Ray& ray, double t_max, const SceneSnapshot& snapshot, RayHints* hints) const;
+  // True if anything blocks the ray from `origin` towards the sun before t_max (shadow rays; the
+  // ground does not count, it lies below every such ray). The static primitives come from a grid
+  // on the plane perpendicular to the sun (parallel_ray_grid.hpp), no BVH traversal.
+  bool SunOccluded(const Eigen::Vector3d& origin, double t_max, const SceneSnapshot& snapshot,
+                   RayHints* hints) const;
 
   // Construction (used by the scenario builders).
   World(RoadNetwork roads, RoadProfile profile, MotionOptions motion, std::uint64_t seed);
@@ -108,9 +116,12 @@ class World {
 
  private:
   bool TestDynamic(const Ray& ray, const SceneSnapshot& snapshot, bool any_hit, RayHit* best) const;
-  // Tests `hint` (a static primitive or RayHints::kNone) first; returns the primitive hit or kNone.
-  std::uint32_t TestStatic(const Ray& ray, const SceneSnapshot& snapshot, bool any_hit,
-                           std::uint32_t hint, RayHit* best) const;
+  // Tests `hint` (a static primitive or RayHints::kNone) first; returns the nearest primitive hit
+  // or kNone.
+  std::uint32_t TestStatic(const Ray& ray, const SceneSnapshot& snapshot, std::uint32_t hint,
+                           RayHit* best) const;
+  // True if static primitive `id` (swayed as in the snapshot) meets the ray before t_max.
+  bool StaticBlocks(std::uint32_t id, const Ray& ray, double t_max, const SceneSnapshot& snapshot) const;
   void SetHit(const Primitive& p, const SurfaceHit& hit, RayHit* best) const;
   // The object hit `best` (if found) or the ground, whichever is nearer (world_ground.cpp).
   RayHit ObjectOrGround(const Ray& ray, double t_max, bool found, const RayHit& best) const;
@@ -121,6 +132,8 @@ class World {
   RayHit CurbFace(const Ray& ray, double t_top, double t_road, const RoadProjection& road) const;
   Eigen::Vector3d Sway(const Primitive& p, double time_s) const;
   Primitive PoseMoverPart(const Primitive& part, const Eigen::Vector2d& xy, double heading) const;
+  // Appends the parts of one vehicle posed at (xy, heading) to the snapshot.
+  void AddVehicle(const Mover& mover, const Eigen::Vector2d& xy, double heading, SceneSnapshot* snap) const;
 
   static constexpr float kCurbTone = 0.55f;  // base albedo of the curb stones
 
@@ -135,6 +148,7 @@ class World {
   std::vector<Mover> movers_;
   std::vector<Aabb> static_bounds_;
   Bvh bvh_;
+  ParallelRayGrid sun_grid_;
 };
 
 }  // namespace galimo::synth

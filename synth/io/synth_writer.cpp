@@ -17,10 +17,12 @@
 #include <thread>
 
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <png.h>
+#include <zlib.h>
 
 #include "common/kitti/kitti_dataset.hpp"
+#include "synth/io/png_file.hpp"
 
 namespace galimo::synth {
 namespace fs = std::filesystem;
@@ -36,22 +38,19 @@ cv::Mat ImageMat(const CameraFrame& f, const std::vector<std::uint8_t>& data) {
   return cv::Mat(f.height, f.width, CV_8UC1, const_cast<std::uint8_t*>(data.data()));
 }
 
-// zlib strategy per kind of image, the fastest that also gives the smallest files at level 1 (the
-// default level 3 costs ~1.5x the time for ~5 % smaller files): sensor noise defeats string
-// matching (Huffman coding alone), label images are long runs.
-enum class PngContent { kGrey = cv::IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY, kLabels = cv::IMWRITE_PNG_STRATEGY_RLE,
-                        kDepth = cv::IMWRITE_PNG_STRATEGY_DEFAULT };
-
-Status WritePng(const fs::path& file, const cv::Mat& image, PngContent content) {
-  const std::vector<int> params = {cv::IMWRITE_PNG_COMPRESSION, 1, cv::IMWRITE_PNG_STRATEGY, static_cast<int>(content)};
-  bool ok = false;
-  try {
-    ok = cv::imwrite(file.string(), image, params);
-  } catch (const cv::Exception& e) {
-    return Status::Error(file.string() + ": cannot write PNG: " + e.what());
-  }
-  return ok ? Status::Ok() : Status::Error(file.string() + ": cannot write PNG");
+template <class Sample>
+GreyImage Grey(const CameraFrame& f, const std::vector<Sample>& data) {
+  return {f.width, f.height, 8 * static_cast<int>(sizeof(Sample)), data.data()};
 }
+
+// Row filter and zlib strategy per kind of image, the fastest that keeps the files about as small
+// as libpng's per-row search over all five filters (measured on urban frames): sensor noise
+// defeats string matching (Huffman coding alone, Paeth rows), label images are long runs of equal
+// rows (Up), depth is smooth (Paeth). zlib level 1: level 3 costs ~1.5x the time for ~5 % smaller
+// files.
+constexpr PngEncoding kGreyPng{PNG_FILTER_PAETH, 1, Z_HUFFMAN_ONLY};
+constexpr PngEncoding kLabelPng{PNG_FILTER_UP, 1, Z_RLE};
+constexpr PngEncoding kDepthPng{PNG_FILTER_PAETH, 1, Z_DEFAULT_STRATEGY};
 
 LidarScan ToScan(const LidarSweep& sweep) {
   LidarScan scan(sweep.points.size());
@@ -64,12 +63,9 @@ LidarScan ToScan(const LidarSweep& sweep) {
 
 Status WriteFrame(const fs::path& dir, int frame, const SynthFrame& f) {
   const CameraFrame& c = f.camera;
-  Status s = WritePng(dir / "image_0" / FrameName(frame, "png"), ImageMat(c, c.image), PngContent::kGrey);
-  if (s.ok()) s = WritePng(dir / "labels_0" / FrameName(frame, "png"), ImageMat(c, c.labels), PngContent::kLabels);
-  if (s.ok()) {
-    const cv::Mat depth(c.height, c.width, CV_16UC1, const_cast<std::uint16_t*>(c.depth.data()));
-    s = WritePng(dir / "depth_0" / FrameName(frame, "png"), depth, PngContent::kDepth);
-  }
+  Status s = WriteGreyPng(dir / "image_0" / FrameName(frame, "png"), Grey(c, c.image), kGreyPng);
+  if (s.ok()) s = WriteGreyPng(dir / "labels_0" / FrameName(frame, "png"), Grey(c, c.labels), kLabelPng);
+  if (s.ok()) s = WriteGreyPng(dir / "depth_0" / FrameName(frame, "png"), Grey(c, c.depth), kDepthPng);
   if (s.ok()) s = WriteScan(dir / "velodyne" / FrameName(frame, "bin"), ToScan(f.lidar));
   return s;
 }

@@ -125,9 +125,37 @@ TEST(World, RaycastDoesNotDependOnTheHints) {
     const RayHit a = world->Raycast(ray, 250.0, snap, &carried), b = world->Raycast(ray, 250.0, snap, &fresh);
     ASSERT_EQ(a.t, b.t) << "ray " << k;
     ASSERT_EQ(a.label, b.label) << "ray " << k;
-    ray.dir = world->sun_dir();
-    ASSERT_EQ(world->Occluded(ray, 120.0, snap, &carried), world->Occluded(ray, 120.0, snap, &fresh)) << "ray " << k;
+    ASSERT_EQ(world->SunOccluded(ray.origin, 120.0, snap, &carried), world->SunOccluded(ray.origin, 120.0, snap, &fresh))
+        << "ray " << k;
   }
+}
+
+// Shadow rays start just off the surfaces that camera rays hit; the sun grid must find a blocker
+// exactly when the BVH ray cast along the sun does (upward rays never meet the ground).
+TEST(World, SunOcclusionAgreesWithTheRayCastTowardsTheSun) {
+  const auto world = World::Build(Scenario::kUrban, 3, 300.0);
+  const SceneSnapshot snap = world->Snapshot(1.0, 130.0, Eigen::Vector3d(130, 0, 0), 250.0);
+  Rng rng(7);
+  RayHints hints, shadow_hints;
+  int tested = 0, occluded = 0;
+  for (int k = 0; k < 4000; ++k) {
+    Ray ray;
+    ray.origin = {rng.Uniform(100.0, 200.0), rng.Uniform(-3.0, 3.0), 1.65};
+    ray.dir = Eigen::Vector3d(rng.Normal(), rng.Normal(), 0.5 * rng.Normal()).normalized();
+    const RayHit hit = world->Raycast(ray, 250.0, snap, &hints);
+    if (hit.sky()) continue;
+    Ray shadow;
+    shadow.origin = ray.origin + hit.t * ray.dir + 0.03 * hit.normal;
+    shadow.dir = world->sun_dir();
+    RayHints fresh;
+    const bool expected = !world->Raycast(shadow, 120.0, snap, &fresh).sky();
+    ASSERT_EQ(world->SunOccluded(shadow.origin, 120.0, snap, &shadow_hints), expected) << "ray " << k;
+    ++tested;
+    occluded += expected;
+  }
+  EXPECT_GT(tested, 3000);
+  EXPECT_GT(occluded, tested / 20);  // both outcomes are seen
+  EXPECT_LT(occluded, tested - tested / 20);
 }
 
 // The first hit of a ray from 1.65 m above the centre line of a straight road (along x) aimed at
