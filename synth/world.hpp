@@ -5,7 +5,8 @@
 // Ground: the road at z = 0; beyond the asphalt edge the curb stones, sidewalk and what lies
 // beyond are raised by the profile's curb height, and the curb face is the step between them.
 // Acceleration: static primitives sit in a bounding volume hierarchy (bvh.hpp), traversed nearest
-// first; the road plane bounds every downward ray before the traversal starts. Moving vehicles
+// first; the road plane bounds every downward ray before the traversal starts. Shadow rays, all
+// parallel to the sun, look their primitives up in a grid across the sun (parallel_ray_grid.hpp). Moving vehicles
 // are posed per time into a SceneSnapshot, culled to the sensor's surroundings.
 
 #include <cstdint>
