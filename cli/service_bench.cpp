@@ -45,6 +45,7 @@ struct BenchOptions {
   int workers = 32;          // worker threads of the throughput mode
   int tasks = 20000;         // evaluations of the throughput job (approximately)
   int delay_ms = 0;          // evaluation delay of the throughput mode [ms]
+  int capacity = 8;          // tasks each throughput worker holds at once (its prefetch window)
   int scaling_workers = 8;
   int scaling_delay_ms = 100;
   int scaling_generations = 4;
@@ -70,7 +71,7 @@ std::string JobYaml(int population, int generations, int sequences) {
 // A coordinator child process plus worker threads, for one measurement.
 class BenchCluster {
  public:
-  BenchCluster(int workers, int delay_ms, int sequences, bool curve) {
+  BenchCluster(int workers, int capacity, int delay_ms, int sequences, bool curve) {
     dir_ = std::filesystem::temp_directory_path() / ("galimo-bench-" + std::to_string(::getpid()));
     std::filesystem::remove_all(dir_);
     std::filesystem::create_directories(dir_);
@@ -78,10 +79,11 @@ class BenchCluster {
     StartCoordinator();
     const std::string dataset = VirtualDataset(sequences);
     for (int i = 0; i < workers; ++i) {
-      threads_.emplace_back([this, i, delay_ms, dataset] {
+      threads_.emplace_back([this, i, capacity, delay_ms, dataset] {
         WorkerOptions options;
         options.coordinator_endpoint = worker_endpoint_;
         options.worker_id = "bench-" + std::to_string(i);
+        options.capacity = capacity;
         if (worker_key_) options.keys = wire::CurveClientKeys{*worker_key_, public_key_};
         WorkerService service(options, {*LoadWorkerDataset(dataset)},
                               std::make_unique<AnalyticEvaluator>(AnalyticEvaluatorOptions{delay_ms}),
@@ -245,7 +247,7 @@ StatusOr<std::vector<double>> RunJob(BenchCluster& cluster, const std::string& y
 StatusOr<json> Throughput(const BenchOptions& opt) {
   constexpr int kSequences = 8, kGenerations = 4;
   const int population = std::max(2, opt.tasks / (kSequences * kGenerations));
-  BenchCluster cluster(opt.workers, opt.delay_ms, kSequences, opt.curve);
+  BenchCluster cluster(opt.workers, opt.capacity, opt.delay_ms, kSequences, opt.curve);
   if (!cluster.WaitWorkers(opt.workers)) return Status::Error("workers did not all join");
   std::string job;
   double elapsed_s = 0.0;
@@ -262,6 +264,7 @@ StatusOr<json> Throughput(const BenchOptions& opt) {
   const int evaluations = (*r)["evaluations"]["unique"].get<int>();
   const json& service = (*s)["service"];
   return json{{"workers", opt.workers},
+              {"capacity", opt.capacity},
               {"delay_ms", opt.delay_ms},
               {"evaluations", evaluations},
               {"population", population},
@@ -278,7 +281,7 @@ StatusOr<json> Throughput(const BenchOptions& opt) {
 StatusOr<json> Scaling(const BenchOptions& opt) {
   // population = 4 rounds of the workers + 1 elite: every later generation is 4 x workers tasks.
   const int population = 4 * opt.scaling_workers + 1;
-  BenchCluster cluster(opt.scaling_workers, opt.scaling_delay_ms, 1, opt.curve);
+  BenchCluster cluster(opt.scaling_workers, 1, opt.scaling_delay_ms, 1, opt.curve);
   if (!cluster.WaitWorkers(opt.scaling_workers)) return Status::Error("workers did not all join");
   std::string job;
   double elapsed_s = 0.0;
@@ -348,9 +351,10 @@ StatusOr<json> Checkpoint() {
 void PrintReport(const json& report) {
   if (report.contains("throughput")) {
     const json& t = report["throughput"];
-    std::printf("throughput: %d evaluations, %d workers, delay %d ms: %.0f tasks/s end to end "
+    std::printf("throughput: %d evaluations, %d workers of capacity %d, delay %d ms: %.0f tasks/s end to end "
                 "(%.2f s); dispatch latency p50 %.3f ms p99 %.3f ms; coordinator peak RSS %.1f MB, CPU %.2f s\n",
-                t["evaluations"].get<int>(), t["workers"].get<int>(), t["delay_ms"].get<int>(),
+                t["evaluations"].get<int>(), t["workers"].get<int>(), t["capacity"].get<int>(),
+                t["delay_ms"].get<int>(),
                 t["tasks_per_s"].get<double>(), t["elapsed_s"].get<double>(),
                 t["dispatch_latency_p50_ms"].get<double>(), t["dispatch_latency_p99_ms"].get<double>(),
                 t["coordinator_peak_rss_mb"].get<double>(), t["coordinator_cpu_s"].get<double>());
@@ -375,8 +379,10 @@ void PrintReport(const json& report) {
 }
 
 int RunBench(const BenchOptions& opt) {
-  if (opt.workers < 1 || opt.tasks < 64 || opt.delay_ms < 0 || opt.scaling_workers < 1) {
-    return Fail("bench service", "--workers >= 1, --tasks >= 64, --delay-ms >= 0", kExitUsage);
+  if (opt.workers < 1 || opt.capacity < 1 || opt.capacity > 1024 || opt.tasks < 64 || opt.delay_ms < 0 ||
+      opt.scaling_workers < 1) {
+    return Fail("bench service", "--workers >= 1, --capacity in [1, 1024], --tasks >= 64, --delay-ms >= 0",
+                kExitUsage);
   }
   spdlog::set_level(spdlog::level::warn);
   json report;
@@ -415,6 +421,9 @@ void AddServiceBench(CLI::App& bench, int& exit_code) {
       ->capture_default_str();
   cmd->add_option("--workers", opt->workers, "worker threads (own DEALER each) for throughput")
       ->capture_default_str();
+  cmd->add_option("--capacity", opt->capacity,
+                  "tasks each throughput worker holds at once (1 = no prefetch, as LIMO workers run)")
+      ->capture_default_str();
   cmd->add_option("--tasks", opt->tasks, "evaluations of the throughput job (about)")->capture_default_str();
   cmd->add_option("--delay-ms", opt->delay_ms, "analytic evaluation delay for throughput [ms]")
       ->capture_default_str();
@@ -425,8 +434,9 @@ void AddServiceBench(CLI::App& bench, int& exit_code) {
                 "CURVE keys on both sockets, as across machines (keys made for the run)");
   cmd->add_flag("--json", opt->json, "print the report as JSON");
   cmd->footer("Throughput: a job of 8 sequences x 4 generations through a `galimo coordinator` child "
-              "process; tasks/s = evaluations / (submit -> done). Dispatch latency = task sent -> "
-              "result received at the coordinator. Peak RSS = the coordinator's VmHWM.");
+              "process; tasks/s = evaluations / (submit -> done). Dispatch latency = task leased (sent) -> "
+              "result handled at the coordinator, including the time a task waits in its worker's "
+              "prefetch window. Peak RSS = the coordinator's VmHWM.");
   cmd->callback([opt, &exit_code] { exit_code = RunBench(*opt); });
 }
 

@@ -213,6 +213,9 @@ void AddWorkerCommand(CLI::App& app, int& exit_code) {
                   "for testing and benchmarking the service)")
       ->capture_default_str();
   cmd->add_option("--id", opt->service.worker_id, "worker name (default hostname:pid)");
+  cmd->add_option("--capacity", opt->service.capacity,
+                  "tasks held at once: one evaluates, the others wait (prefetch for very short tasks)")
+      ->capture_default_str();
   cmd->add_option("--heartbeat-ms", opt->service.heartbeat_ms,
                   "heartbeat interval until the coordinator sets it [ms]")
       ->capture_default_str();

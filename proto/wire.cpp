@@ -31,8 +31,8 @@ Status ValidateHello(const WorkerHello& hello) {
   if (hello.session().size() > kMaxIdLength) return Bad("hello", "session", "is too long");
   if (!IsShortText(hello.pipeline_hash())) return Missing("hello", "pipeline_hash");
   if (!IsShortText(hello.evaluator())) return Missing("hello", "evaluator");
-  if (hello.capacity() < 1 || hello.capacity() > 1024) {
-    return Bad("hello", "capacity", "must be in [1, 1024]");
+  if (hello.capacity() < 1 || hello.capacity() > kMaxBatch) {
+    return Bad("hello", "capacity", "must be in [1, " + std::to_string(kMaxBatch) + "]");
   }
   if (hello.in_hand_size() > hello.capacity()) {
     return Bad("hello", "in_hand", "holds more tasks than its capacity");
@@ -92,6 +92,17 @@ Status ValidateResult(const Result& result) {
   if (result.status() == RESULT_STATUS_OK) {
     if (!result.has_errors()) return Missing("result", "errors");
     return ValidateErrors(result.errors());
+  }
+  return Status::Ok();
+}
+
+// A batch: 1 to kMaxBatch items, each valid.
+template <class Items, class ValidateItem>
+Status ValidateBatch(std::string_view body, const Items& items, ValidateItem&& validate) {
+  if (items.empty()) return Missing(body, "items");
+  if (items.size() > kMaxBatch) return Bad(body, "items", "are more than " + std::to_string(kMaxBatch));
+  for (const auto& item : items) {
+    if (Status valid = validate(item); !valid.ok()) return valid;
   }
   return Status::Ok();
 }
@@ -162,7 +173,8 @@ Status ValidateFromWorker(const Envelope& envelope) {
       if (envelope.ready().free_slots() < 0) return Bad("ready", "free_slots", "must be >= 0");
       return Status::Ok();
     case Envelope::kHeartbeat: return ValidateHeartbeat(envelope.heartbeat());
-    case Envelope::kResult: return ValidateResult(envelope.result());
+    case Envelope::kResults:
+      return ValidateBatch("results", envelope.results().results(), ValidateResult);
     case Envelope::kGoodbye: return Status::Ok();
     default:
       return Status::Error("a worker may not send '" + std::string(BodyName(envelope)) + "'");
@@ -176,7 +188,7 @@ Status ValidateFromCoordinator(const Envelope& envelope) {
         return Bad("welcome", "heartbeat_ms", "must be in [1, 600000]");
       }
       return Status::Ok();
-    case Envelope::kTask: return ValidateTask(envelope.task());
+    case Envelope::kTasks: return ValidateBatch("tasks", envelope.tasks().tasks(), ValidateTask);
     case Envelope::kAbandon:
       if (envelope.abandon().task_id() == 0) return Missing("abandon", "task_id");
       return Status::Ok();
@@ -307,8 +319,8 @@ std::string_view BodyName(const Envelope& envelope) {
     case Envelope::kReject: return "reject";
     case Envelope::kReady: return "ready";
     case Envelope::kHeartbeat: return "heartbeat";
-    case Envelope::kTask: return "task";
-    case Envelope::kResult: return "result";
+    case Envelope::kTasks: return "tasks";
+    case Envelope::kResults: return "results";
     case Envelope::kGoodbye: return "goodbye";
     case Envelope::kShutdown: return "shutdown";
     case Envelope::kReconnect: return "reconnect";

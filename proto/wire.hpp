@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "common/geometry.hpp"
 #include "common/params/limo_params.hpp"
@@ -19,9 +20,12 @@
 
 namespace galimo::wire {
 
-inline constexpr std::uint32_t kProtocolVersion = 2;
+// 3: tasks and results travel in batches (Tasks, Results) in place of one per message.
+inline constexpr std::uint32_t kProtocolVersion = 3;
 // Hard maximum of one message [bytes]; also set as ZMQ_MAXMSGSIZE on every socket.
 inline constexpr std::size_t kMaxMessageBytes = 1 << 20;
+// Most tasks or results in one batch (the largest capacity a worker may announce).
+inline constexpr int kMaxBatch = 1024;
 
 // The metrics and fitness definitions the protocol knows.
 inline constexpr std::string_view kMetricKittiTErr = "kitti_t_err";
@@ -35,9 +39,10 @@ std::string Encode(const Envelope& envelope);  // sets protocol_version when it 
 
 Status CheckVersion(const Envelope& envelope);
 
-// What a worker may send to the coordinator (hello, ready, heartbeat, result, goodbye).
+// What a worker may send to the coordinator (hello, ready, heartbeat, results, goodbye).
 Status ValidateFromWorker(const Envelope& envelope);
-// What the coordinator may send to a worker (welcome, reject, heartbeat, task, shutdown, reconnect).
+// What the coordinator may send to a worker (welcome, reject, heartbeat, tasks, abandon,
+// shutdown, reconnect).
 Status ValidateFromCoordinator(const Envelope& envelope);
 // A control client's request (exactly one request kind set).
 Status ValidateControlRequest(const Envelope& envelope);
@@ -60,6 +65,27 @@ StatusOr<Trajectory> UnpackPoses(std::string_view bytes);
 std::string PosesToText(const Trajectory& poses);
 StatusOr<Trajectory> PosesFromText(std::string_view text);
 
-std::string_view BodyName(const Envelope& envelope);  // "hello", "task", ... for log lines
+std::string_view BodyName(const Envelope& envelope);  // "hello", "tasks", ... for log lines
+
+// Cuts `items` into envelopes of at most kMaxBatch items and about kMaxMessageBytes / 2 bytes
+// each (an item larger than that travels alone), in order. `add` appends one item to an envelope.
+template <class Item, class Add>
+std::vector<Envelope> Batches(const std::vector<Item>& items, Add&& add) {
+  std::vector<Envelope> batches;
+  std::size_t bytes = 0;
+  int count = 0;
+  for (const Item& item : items) {
+    const std::size_t size = item.ByteSizeLong();
+    if (batches.empty() || count == kMaxBatch || (count > 0 && bytes + size > kMaxMessageBytes / 2)) {
+      batches.emplace_back();
+      bytes = 0;
+      count = 0;
+    }
+    add(batches.back(), item);
+    bytes += size;
+    ++count;
+  }
+  return batches;
+}
 
 }  // namespace galimo::wire

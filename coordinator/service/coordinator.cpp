@@ -398,7 +398,9 @@ void Coordinator::Impl::HandleWorkerFrames(std::vector<zmq::message_t>& frames) 
   if (it != workers_.end()) it->second.last_seen = Clock::now();
   switch (envelope->body_case()) {
     case wire::Envelope::kHello: return HandleHello(rid, UserIdOf(frames[1]), envelope->hello());
-    case wire::Envelope::kResult: return HandleResult(rid, envelope->result());
+    case wire::Envelope::kResults:
+      for (const wire::Result& result : envelope->results().results()) HandleResult(rid, result);
+      return;
     case wire::Envelope::kGoodbye:  // leaving on purpose: what it held is requeued, not failed
       if (it != workers_.end()) {
         it->second.stopping = true;

@@ -126,14 +126,20 @@ class Coordinator::Impl {
   void ReleaseLease(Unit& unit);
   void RemoveWorker(const std::string& rid, const std::string& reason);
   void ExpireWorkersAndLeases();
+  void ExpireLeasesOf(WorkerInfo& worker, Clock::time_point now);
   void Dispatch();
   Job* NextJobFor(WorkerInfo& worker, Unit** unit);
   Unit* NextDispatchable(Job& job, const WorkerInfo& worker);
   bool LeasedByAnotherJob(const std::string& key, const Job& job);
   bool Eligible(WorkerInfo& worker, const Job& job);
   bool Quarantined(const WorkerInfo& worker, Clock::time_point now) const;
-  void SendTask(WorkerInfo& worker, Job& job, Unit& unit);
+  struct Leased {
+    Job* job;
+    Unit* unit;
+  };
   void Lease(WorkerInfo& worker, Job& job, Unit& unit);
+  wire::Task TaskOf(const Job& job, const Unit& unit) const;
+  void SendTasks(WorkerInfo& worker, const std::vector<Leased>& leased);
 
   // --- jobs (coordinator_jobs.cpp)
   Status LoadJobs();
@@ -203,6 +209,7 @@ class Coordinator::Impl {
   std::int64_t rr_cursor_ = 0;
   Clock::time_point next_heartbeat_{};
   Clock::time_point started_at_{};
+  Clock::time_point next_lease_expiry_ = Clock::time_point::max();  // earliest lease deadline
   Clock::time_point dispatch_after_{};  // after a restart: reconnecting workers reclaim first
   RateLimitedLog log_;
   ServiceStats stats_;

@@ -354,34 +354,46 @@ void Coordinator::Impl::RemoveWorker(const std::string& rid, const std::string& 
   workers_.erase(it);
 }
 
+// Silent workers every pass; leases only once the earliest of them is due (a pass may handle a
+// few results only, and scanning every lease then would cost more than the results).
 void Coordinator::Impl::ExpireWorkersAndLeases() {
   const auto now = Clock::now();
   const auto silence = std::chrono::milliseconds(options_.heartbeat_ms * options_.liveness);
+  const bool leases_due = now >= next_lease_expiry_;
+  if (leases_due) next_lease_expiry_ = Clock::time_point::max();
   std::vector<std::string> dead;
   for (auto& [rid, worker] : workers_) {
     if (now - worker.last_seen > silence) {
       dead.push_back(rid);
-      continue;
-    }
-    const std::set<std::uint64_t> held = worker.tasks;
-    for (std::uint64_t task_id : held) {
-      auto ref = tasks_.find(task_id);
-      if (ref == tasks_.end() || !jobs_.count(ref->second.job_id)) continue;
-      Job& job = *jobs_.at(ref->second.job_id);
-      Unit* unit = job.FindUnit(ref->second.unit_key);
-      if (unit && !unit->final && unit->worker == rid && now > unit->deadline) {
-        // A live worker that sits on a task past its limit and reports nothing: its failure.
-        const std::string reason = "lease expired (task_timeout_s " +
-                                   std::to_string(job.spec().evaluation.task_timeout_s) +
-                                   " and no timeout report)";
-        NoteMachineFailure(worker, reason);
-        unit->errored_on.insert(worker.identity);
-        LoseTask(job, *unit, reason);
-      }
+    } else if (leases_due) {
+      ExpireLeasesOf(worker, now);
     }
   }
   for (const std::string& rid : dead) {
     RemoveWorker(rid, "silent for more than " + std::to_string(silence.count()) + " ms");
+  }
+}
+
+// A live worker that sits on a task past its lease and reports nothing: its failure. The leases
+// it keeps set when the next scan is due.
+void Coordinator::Impl::ExpireLeasesOf(WorkerInfo& worker, Clock::time_point now) {
+  const std::set<std::uint64_t> held = worker.tasks;
+  for (std::uint64_t task_id : held) {
+    auto ref = tasks_.find(task_id);
+    if (ref == tasks_.end() || !jobs_.count(ref->second.job_id)) continue;
+    Job& job = *jobs_.at(ref->second.job_id);
+    Unit* unit = job.FindUnit(ref->second.unit_key);
+    if (!unit || unit->final || unit->worker != worker.routing_id) continue;
+    if (now <= unit->deadline) {
+      next_lease_expiry_ = std::min(next_lease_expiry_, unit->deadline);
+      continue;
+    }
+    const std::string reason = "lease expired (task_timeout_s " +
+                               std::to_string(job.spec().evaluation.task_timeout_s) +
+                               " and no timeout report)";
+    NoteMachineFailure(worker, reason);
+    unit->errored_on.insert(worker.identity);
+    LoseTask(job, *unit, reason);
   }
 }
 
@@ -469,21 +481,28 @@ bool Coordinator::Impl::LeasedByAnotherJob(const std::string& key, const Job& jo
 }
 
 // Only to workers that said Ready and have a free slot, are not stopping and not quarantined; and
-// not in the first liveness window after a restart, while busy workers reclaim their tasks.
+// not in the first liveness window after a restart, while busy workers reclaim their tasks. A
+// worker's tasks of one pass travel in one message (docs/design.md, "The coordinator loop").
 void Coordinator::Impl::Dispatch() {
   const auto now = Clock::now();
   if (now < dispatch_after_) return;
   for (auto& [rid, worker] : workers_) {
     if (!worker.ready || worker.stopping || Quarantined(worker, now)) continue;
+    std::vector<Leased> leased;
     while (worker.free_slots > 0 && static_cast<int>(worker.tasks.size()) < worker.hello.capacity()) {
       Unit* unit = nullptr;
       Job* job = NextJobFor(worker, &unit);
       if (!job) break;
-      SendTask(worker, *job, *unit);
+      Lease(worker, *job, *unit);
+      --worker.free_slots;
+      leased.push_back({job, unit});
     }
+    if (!leased.empty()) SendTasks(worker, leased);
   }
 }
 
+// A worker runs its tasks one after the other, so a task may wait for those it holds already:
+// its lease lasts their time limits too, plus the grace.
 void Coordinator::Impl::Lease(WorkerInfo& worker, Job& job, Unit& unit) {
   if (unit.task_id == 0) {
     unit.task_id = (static_cast<std::uint64_t>(epoch_) << 40) | next_task_++;
@@ -493,20 +512,18 @@ void Coordinator::Impl::Lease(WorkerInfo& worker, Job& job, Unit& unit) {
   unit.worker = worker.routing_id;
   unit.holders.insert(worker.routing_id);
   unit.dispatched_at = Clock::now();
+  const double waits_s = job.spec().evaluation.task_timeout_s * double(worker.tasks.size() + 1);
   unit.deadline = unit.dispatched_at +
-                  std::chrono::duration_cast<Clock::duration>(
-                      std::chrono::duration<double>(job.spec().evaluation.task_timeout_s)) +
+                  std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(waits_s)) +
                   LeaseGrace(options_);
+  next_lease_expiry_ = std::min(next_lease_expiry_, unit.deadline);
   job.Take(unit);
   worker.tasks.insert(unit.task_id);
   leased_keys_[KeyOf(job, unit).ToString()] = {job.row().id, unit.key};
 }
 
-void Coordinator::Impl::SendTask(WorkerInfo& worker, Job& job, Unit& unit) {
-  Lease(worker, job, unit);
-  --worker.free_slots;
-  wire::Envelope envelope;
-  wire::Task& task = *envelope.mutable_task();
+wire::Task Coordinator::Impl::TaskOf(const Job& job, const Unit& unit) const {
+  wire::Task task;
   task.set_job_id(job.id());
   task.set_task_id(unit.task_id);
   task.set_attempt(unit.attempt);
@@ -520,14 +537,33 @@ void Coordinator::Impl::SendTask(WorkerInfo& worker, Job& job, Unit& unit) {
   task.set_fingerprint(job.pins()->fingerprints.at(unit.sequence));
   task.set_timeout_s(job.spec().evaluation.task_timeout_s);
   task.set_with_poses(unit.with_poses);
-  ++stats_.tasks_dispatched;
-  if (!SendToWorker(worker.routing_id, envelope)) {
-    // Not delivered (the peer's connection is gone): not an attempt of the task.
-    worker.tasks.erase(unit.task_id);
+  return task;
+}
+
+// The leased units as Tasks batches; the units of a batch that was not delivered (the peer's
+// connection is gone) go back to the queue, and that was no attempt of theirs.
+void Coordinator::Impl::SendTasks(WorkerInfo& worker, const std::vector<Leased>& leased) {
+  std::vector<wire::Task> tasks;
+  tasks.reserve(leased.size());
+  for (const Leased& l : leased) tasks.push_back(TaskOf(*l.job, *l.unit));
+  const std::vector<wire::Envelope> batches = wire::Batches(
+      tasks, [](wire::Envelope& e, const wire::Task& task) { *e.mutable_tasks()->add_tasks() = task; });
+  std::size_t next = 0;
+  for (const wire::Envelope& batch : batches) {
+    const std::size_t end = next + batch.tasks().tasks_size();
+    stats_.tasks_dispatched += static_cast<std::int64_t>(end - next);
+    if (SendToWorker(worker.routing_id, batch)) {
+      next = end;
+      continue;
+    }
     worker.ready = false;
-    unit.worker.clear();
-    --unit.attempt;
-    job.Requeue(unit);
+    for (; next < end; ++next) {
+      Unit& unit = *leased[next].unit;
+      worker.tasks.erase(unit.task_id);
+      unit.worker.clear();
+      --unit.attempt;
+      leased[next].job->Requeue(unit);
+    }
   }
 }
 

@@ -80,6 +80,29 @@ TEST(Cluster, KilledWorkerTaskIsDispatchedAgain) {
   EXPECT_NE(log.find("goes back to the queue"), std::string::npos);
 }
 
+// Workers that hold several tasks at once (a prefetch window: tasks and results travel in
+// batches) give the same history whatever their capacity, and a killed one's tasks in hand are
+// all done again elsewhere.
+TEST(Cluster, WorkersWithPrefetchWindowsGiveTheSameHistory) {
+  const ReferenceRun reference = InProcessRun(TestJobYaml());
+  Cluster cluster("prefetch");
+  cluster.StartCoordinator();
+  const pid_t victim = cluster.StartWorker("victim", 100, kTestDataset, {"--capacity", "4"});
+  cluster.StartWorker("w3", 5, kTestDataset, {"--capacity", "3"});
+  cluster.StartWorker("w1", 10);
+  const std::string job = Submit(cluster.control(), TestJobYaml());
+  ASSERT_TRUE(WaitFor([&] { return cluster.WorkerBusy("victim"); }, 10000));
+  cluster.Signal(victim, SIGKILL);
+  EXPECT_EQ(cluster.WaitDone(job)["state"], "done");
+  const json results = Results(cluster.control(), job);
+  ExpectMatchesReference(results, reference);
+  EXPECT_EQ(results["evaluations"]["unique"].get<int>(), int(reference.distinct_evaluations));
+  EXPECT_EQ(results["evaluations"]["failed"].get<int>(), 0);
+  EXPECT_GT(cluster.Evaluations("w3"), 0);
+  EXPECT_GT(cluster.Evaluations("w1"), 0);
+  EXPECT_NE(ReadText(cluster.Log("coordinator")).find("worker victim removed"), std::string::npos);
+}
+
 TEST(Cluster, KilledCoordinatorResumesWithoutRedoingFinishedEvaluations) {
   const ReferenceRun reference = InProcessRun(TestJobYaml());
   Cluster cluster("killcoordinator");
@@ -143,11 +166,12 @@ Flooders Flood(zmq::context_t& context, const std::string& workers, const std::s
   peer.connect(workers);
   client.connect(control);
   wire::Envelope result;
-  result.mutable_result()->set_job_id("1");
-  result.mutable_result()->set_task_id(123456789);
-  result.mutable_result()->set_attempt(1);
-  result.mutable_result()->set_worker_id("ghost");
-  result.mutable_result()->set_status(wire::RESULT_STATUS_FAILED);
+  wire::Result& ghost = *result.mutable_results()->add_results();
+  ghost.set_job_id("1");
+  ghost.set_task_id(123456789);
+  ghost.set_attempt(1);
+  ghost.set_worker_id("ghost");
+  ghost.set_status(wire::RESULT_STATUS_FAILED);
   wire::Envelope hello;
   hello.mutable_hello()->set_worker_id("half");
   wire::Envelope old = result;

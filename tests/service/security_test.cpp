@@ -158,7 +158,7 @@ TEST(Security, ForgedResultsForTasksItDoesNotHoldAreNeverAccepted) {
       for (const json& task : w["tasks"]) {
         for (int attempt = 1; attempt <= 3; ++attempt) {
           wire::Envelope envelope;
-          wire::Result& result = *envelope.mutable_result();
+          wire::Result& result = *envelope.mutable_results()->add_results();
           result.set_job_id(job);
           result.set_task_id(task.get<std::uint64_t>());
           result.set_attempt(attempt);

@@ -29,11 +29,12 @@ Envelope ValidResult() {
   r.t_err_pct = 1.5;
   r.ape_rmse_m = 0.25;
   r.frames = 271;
-  ResultToWire(r, "04", e.mutable_result());
-  e.mutable_result()->set_job_id("1");
-  e.mutable_result()->set_task_id(7);
-  e.mutable_result()->set_attempt(1);
-  e.mutable_result()->set_worker_id("w1");
+  Result& result = *e.mutable_results()->add_results();
+  ResultToWire(r, "04", &result);
+  result.set_job_id("1");
+  result.set_task_id(7);
+  result.set_attempt(1);
+  result.set_worker_id("w1");
   return e;
 }
 
@@ -44,7 +45,7 @@ TEST(Wire, RoundTripOfValidMessages) {
     EXPECT_TRUE(CheckVersion(*decoded).ok());
     EXPECT_TRUE(ValidateFromWorker(*decoded).ok()) << ValidateFromWorker(*decoded).message();
   }
-  const EvaluationResult back = ResultFromWire(ValidResult().result());
+  const EvaluationResult back = ResultFromWire(ValidResult().results().results(0));
   EXPECT_EQ(back.status, EvaluationStatus::kOk);
   EXPECT_EQ(back.t_err_pct, 1.5);
   EXPECT_EQ(back.ape_rmse_m, 0.25);
@@ -60,22 +61,22 @@ TEST(Wire, MissingFieldsAreNamed) {
   e.mutable_hello()->mutable_datasets(0)->mutable_sequences(0)->set_frames(0);
   EXPECT_NE(ValidateFromWorker(e).message().find("frames"), std::string::npos);
   e = ValidResult();
-  e.mutable_result()->set_task_id(0);
+  e.mutable_results()->mutable_results(0)->set_task_id(0);
   EXPECT_NE(ValidateFromWorker(e).message().find("task_id"), std::string::npos);
   e = ValidResult();
-  e.mutable_result()->clear_errors();
+  e.mutable_results()->mutable_results(0)->clear_errors();
   EXPECT_NE(ValidateFromWorker(e).message().find("errors"), std::string::npos);
   e = ValidResult();
-  e.mutable_result()->set_status(RESULT_STATUS_UNSPECIFIED);
+  e.mutable_results()->mutable_results(0)->set_status(RESULT_STATUS_UNSPECIFIED);
   EXPECT_FALSE(ValidateFromWorker(e).ok());
   e = ValidResult();
-  e.mutable_result()->mutable_errors()->set_t_err_pct(-1.0);
+  e.mutable_results()->mutable_results(0)->mutable_errors()->set_t_err_pct(-1.0);
   EXPECT_FALSE(ValidateFromWorker(e).ok());
 }
 
 TEST(Wire, WrongDirectionVersionAndSizeAreRefused) {
   Envelope task;
-  task.mutable_task()->set_job_id("1");
+  task.mutable_tasks()->add_tasks()->set_job_id("1");
   EXPECT_FALSE(ValidateFromWorker(task).ok());       // a worker may not send tasks
   EXPECT_FALSE(ValidateFromCoordinator(task).ok());  // and this task lacks fields
   Envelope hello = ValidHello();
@@ -90,7 +91,7 @@ TEST(Wire, WrongDirectionVersionAndSizeAreRefused) {
 
 TEST(Wire, TaskParamsAreBoundsChecked) {
   Envelope e;
-  Task& t = *e.mutable_task();
+  Task& t = *e.mutable_tasks()->add_tasks();
   t.set_job_id("1");
   t.set_task_id(3);
   t.set_attempt(1);
@@ -104,6 +105,35 @@ TEST(Wire, TaskParamsAreBoundsChecked) {
   *t.mutable_params() = ToWire(LimoParams{});
   t.set_metric("rmse");
   EXPECT_FALSE(ValidateFromCoordinator(e).ok());
+}
+
+TEST(Wire, BatchesAreBoundedAndKeepTheirOrder) {
+  Envelope empty;
+  empty.mutable_results();
+  EXPECT_FALSE(ValidateFromWorker(empty).ok());  // a batch holds at least one result
+  const Result one = ValidResult().results().results(0);
+  std::vector<Result> results(kMaxBatch + 1, one);
+  for (std::size_t i = 0; i < results.size(); ++i) results[i].set_task_id(i + 1);
+  Envelope too_many;
+  for (const Result& r : results) *too_many.mutable_results()->add_results() = r;
+  EXPECT_NE(ValidateFromWorker(too_many).message().find("more than"), std::string::npos);
+  const auto add = [](Envelope& e, const Result& r) { *e.mutable_results()->add_results() = r; };
+  std::vector<Envelope> batches = Batches(results, add);
+  ASSERT_EQ(batches.size(), 2u);  // cut at kMaxBatch
+  EXPECT_EQ(batches[0].results().results_size(), kMaxBatch);
+  EXPECT_EQ(batches[1].results().results(0).task_id(), std::uint64_t(kMaxBatch + 1));
+  for (const Envelope& batch : batches) EXPECT_TRUE(ValidateFromWorker(batch).ok());
+  // Results with large trajectories: cut by size, each batch within the message limit.
+  std::vector<Result> heavy(5, one);
+  for (Result& r : heavy) r.set_poses(std::string(96 * 3000, 'p'));
+  batches = Batches(heavy, add);
+  EXPECT_GT(batches.size(), 1u);
+  int total = 0;
+  for (const Envelope& batch : batches) {
+    EXPECT_LE(Encode(batch).size(), kMaxMessageBytes);
+    total += batch.results().results_size();
+  }
+  EXPECT_EQ(total, 5);
 }
 
 // Random bytes and random mutations of valid messages never crash decoding or validation.

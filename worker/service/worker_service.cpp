@@ -3,7 +3,9 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <algorithm>
 #include <condition_variable>
+#include <deque>
 #include <iterator>
 #include <mutex>
 #include <optional>
@@ -42,6 +44,14 @@ std::string NewSession() {
 Clock::duration Seconds(double s) {
   return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
 }
+
+// A task this worker holds, from its arrival to its result's sending (or its abandon).
+struct HeldTask {
+  std::uint64_t local = 0;             // this process's number for it (an adoption changes its id)
+  wire::Task task;                     // as the coordinator knows it now
+  bool abandoned = false;              // no longer wanted: it still runs, its result is dropped
+  std::optional<wire::Result> result;  // finished, not yet sent
+};
 
 }  // namespace
 
@@ -83,26 +93,27 @@ class WorkerService::Impl {
   void EvalLoop();
   bool Connect();                                   // false: no endpoint to connect to yet
   bool Backoff(const std::atomic<bool>& stop);
-  void Send(const wire::Envelope& envelope);
+  void Send(wire::Envelope envelope);
   void SendHello();
   void SendReady();
   void Flush();  // delivers what was sent, then closes the socket (end of Run)
   Clock::time_point BeginStop();                   // the deadline of the stop grace period
   std::optional<Status> PollOnce(bool stopping);   // a fatal Status: the coordinator rejected us
-  void SendPendingResult();
-  bool SayGoodbye();                               // true if a running task was handed back
+  void SendPendingResults();
+  bool SayGoodbye();                               // true if a task in hand was handed back
   void SendHeartbeatIfDue(Clock::time_point now);
   std::optional<Status> HandleMessage(std::vector<zmq::message_t>& frames, bool stopping);
   void HandleWelcome(const wire::Welcome& welcome);
   void HandleAbandon(const wire::Abandon& abandon);
-  void StartTask(const wire::Task& task);
+  void StartTasks(const wire::Tasks& tasks, bool stopping);
   void Refuse(const wire::Task& task, wire::RejectReason reason, const std::string& why);
+  void HandBackWaiting(const std::string& why);
   void CollectDone();
-  void FreeSlot();
-  void Label(wire::Envelope& result) const;
+  HeldTask* Find(std::uint64_t local);
+  void Drop(std::uint64_t local);
   bool Hung(Clock::time_point now) const;
   void GiveUpHungTask();
-  wire::Envelope Evaluate(const wire::Task& task);
+  wire::Result Evaluate(const wire::Task& task);
 
   WorkerOptions options_;
   std::vector<WorkerDataset> datasets_;
@@ -119,11 +130,8 @@ class WorkerService::Impl {
 
   // Socket thread only.
   bool welcomed_ = false;
-  bool busy_ = false;       // a task is on the evaluation thread or its result is unsent
-  bool abandoned_ = false;  // the coordinator no longer wants the task in hand: no result
-  std::optional<wire::Task> current_task_;
-  std::optional<wire::Envelope> unsent_result_;
-  Clock::time_point task_deadline_ = Clock::time_point::max();
+  std::vector<HeldTask> held_;  // in arrival order, which is the evaluation order
+  std::uint64_t next_local_ = 1;
   Clock::time_point last_heard_{}, next_heartbeat_{};
   int heartbeat_ms_ = 1000;
   int backoff_ms_ = 1000;
@@ -132,20 +140,20 @@ class WorkerService::Impl {
   // Shared with the evaluation thread.
   std::mutex mutex_;
   std::condition_variable cv_;
-  std::optional<wire::Task> next_;
-  std::optional<wire::Envelope> done_;
+  std::deque<std::pair<std::uint64_t, wire::Task>> waiting_;  // held tasks not started yet
+  std::vector<std::pair<std::uint64_t, wire::Result>> done_;  // finished, not yet collected
   bool quit_ = false;
+  std::atomic<std::uint64_t> running_{0};                     // local number of the evaluation
   std::atomic<double> progress_{0.0};
-  std::atomic<bool> cancel_{false};                          // stop the evaluation in hand
+  std::atomic<bool> cancel_{false};                           // stop the evaluation in hand
   std::atomic<Clock::rep> deadline_{Clock::time_point::max().time_since_epoch().count()};
   std::thread eval_thread_;
 };
 
-void WorkerService::Impl::Send(const wire::Envelope& envelope) {
-  wire::Envelope copy = envelope;
-  copy.set_protocol_version(options_.protocol_version ? options_.protocol_version
-                                                      : wire::kProtocolVersion);
-  const std::string payload = copy.SerializeAsString();
+void WorkerService::Impl::Send(wire::Envelope envelope) {
+  envelope.set_protocol_version(options_.protocol_version ? options_.protocol_version
+                                                          : wire::kProtocolVersion);
+  const std::string payload = envelope.SerializeAsString();
   try {
     socket_->send(zmq::buffer(payload), zmq::send_flags::dontwait);
   } catch (const zmq::error_t& e) {
@@ -167,9 +175,11 @@ void WorkerService::Impl::SendHello() {
   hello.set_software_version(SoftwareVersion());
   hello.set_pipeline_hash(evaluator_->pipeline_hash());
   hello.set_evaluator(evaluator_->name());
-  hello.set_capacity(1);
+  hello.set_capacity(options_.capacity);
   hello.set_session(session_);
-  if (busy_ && current_task_ && !abandoned_) *hello.add_in_hand() = *current_task_;
+  for (const HeldTask& held : held_) {
+    if (!held.abandoned) *hello.add_in_hand() = held.task;
+  }
   for (const WorkerDataset& dataset : datasets_) {
     wire::DatasetInfo& info = *hello.add_datasets();
     info.set_name(dataset.name);
@@ -181,13 +191,13 @@ void WorkerService::Impl::SendHello() {
     }
   }
   welcomed_ = false;
-  Send(envelope);
+  Send(std::move(envelope));
 }
 
 void WorkerService::Impl::SendReady() {
   wire::Envelope ready;
-  ready.mutable_ready()->set_free_slots(busy_ ? 0 : 1);
-  Send(ready);
+  ready.mutable_ready()->set_free_slots(std::max(0, options_.capacity - static_cast<int>(held_.size())));
+  Send(std::move(ready));
 }
 
 // (Re)opens the socket; with an endpoint file, reads it first (the coordinator's endpoint and key
@@ -225,7 +235,7 @@ bool WorkerService::Impl::Connect() {
   return true;
 }
 
-// Waits out the back-off (collecting a finished evaluation meanwhile); false if stopped.
+// Waits out the back-off (collecting finished evaluations meanwhile); false if stopped.
 bool WorkerService::Impl::Backoff(const std::atomic<bool>& stop) {
   while (true) {
     spdlog::warn("no answer from the coordinator at {}{} for {} ms: reconnecting in {} ms",
@@ -250,45 +260,46 @@ bool WorkerService::Impl::Backoff(const std::atomic<bool>& stop) {
   }
 }
 
+HeldTask* WorkerService::Impl::Find(std::uint64_t local) {
+  auto it = std::find_if(held_.begin(), held_.end(), [&](const HeldTask& h) { return h.local == local; });
+  return it == held_.end() ? nullptr : &*it;
+}
+
+void WorkerService::Impl::Drop(std::uint64_t local) {
+  held_.erase(std::remove_if(held_.begin(), held_.end(), [&](const HeldTask& h) { return h.local == local; }),
+              held_.end());
+}
+
+// The evaluation thread's finished tasks: kept for sending, or dropped when abandoned (the slot is
+// free again).
 void WorkerService::Impl::CollectDone() {
   zmq::message_t ignored;
   while (signal_in_.recv(ignored, zmq::recv_flags::dontwait)) {
   }
-  std::optional<wire::Envelope> done;
+  std::vector<std::pair<std::uint64_t, wire::Result>> done;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     done.swap(done_);
   }
-  if (!done) return;
-  if (abandoned_) {  // nobody wants it: the slot is free again
-    spdlog::info("abandoned task {} stopped", done->result().task_id());
-    FreeSlot();
-    if (welcomed_) SendReady();
-    return;
+  bool freed = false;
+  for (auto& [local, result] : done) {
+    HeldTask* held = Find(local);
+    if (!held) continue;
+    if (held->abandoned) {
+      spdlog::info("abandoned task {} stopped", held->task.task_id());
+      Drop(local);
+      freed = true;
+      continue;
+    }
+    held->result = std::move(result);
   }
-  unsent_result_ = std::move(done);
-  Label(*unsent_result_);  // the task may have been adopted under another id while it ran
-}
-
-// A result names the task in hand as the coordinator knows it now.
-void WorkerService::Impl::Label(wire::Envelope& result) const {
-  if (!current_task_) return;
-  result.mutable_result()->set_task_id(current_task_->task_id());
-  result.mutable_result()->set_attempt(current_task_->attempt());
-}
-
-void WorkerService::Impl::FreeSlot() {
-  busy_ = false;
-  abandoned_ = false;
-  current_task_.reset();
-  unsent_result_.reset();
-  task_deadline_ = Clock::time_point::max();
+  if (freed && welcomed_) SendReady();
 }
 
 void WorkerService::Impl::Refuse(const wire::Task& task, wire::RejectReason reason,
                                  const std::string& why) {
   wire::Envelope envelope;
-  wire::Result& result = *envelope.mutable_result();
+  wire::Result& result = *envelope.mutable_results()->add_results();
   result.set_job_id(task.job_id());
   result.set_task_id(task.task_id());
   result.set_attempt(task.attempt());
@@ -296,51 +307,87 @@ void WorkerService::Impl::Refuse(const wire::Task& task, wire::RejectReason reas
   result.set_reject_reason(reason);
   result.set_worker_id(options_.worker_id);
   result.set_message(why);
-  Send(envelope);
+  Send(std::move(envelope));
 }
 
-void WorkerService::Impl::StartTask(const wire::Task& task) {
-  busy_ = true;
-  abandoned_ = false;
-  current_task_ = task;
-  progress_ = 0.0;
-  cancel_ = false;
-  task_deadline_ = task.timeout_s() > 0 ? Clock::now() + Seconds(task.timeout_s())
-                                        : Clock::time_point::max();
-  deadline_ = task_deadline_.time_since_epoch().count();
+// Held beyond the capacity (the coordinator's count differs from ours) or arriving while we stop:
+// handed back at once. The others wait their turn on the evaluation thread.
+void WorkerService::Impl::StartTasks(const wire::Tasks& tasks, bool stopping) {
+  bool added = false;
+  for (const wire::Task& task : tasks.tasks()) {
+    if (static_cast<int>(held_.size()) >= options_.capacity) {
+      Refuse(task, wire::REJECT_REASON_BUSY, "busy with " + std::to_string(held_.size()) + " task(s)");
+    } else if (stopping) {
+      Refuse(task, wire::REJECT_REASON_STOPPING, "worker stopping");
+    } else {
+      held_.push_back({next_local_++, task, false, std::nullopt});
+      std::lock_guard<std::mutex> lock(mutex_);
+      waiting_.emplace_back(held_.back().local, task);
+      added = true;
+    }
+  }
+  if (added) cv_.notify_all();
+}
+
+// The tasks not started yet go back to the coordinator (requeued at once, no attempt).
+void WorkerService::Impl::HandBackWaiting(const std::string& why) {
+  std::deque<std::pair<std::uint64_t, wire::Task>> waiting;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    next_ = task;
+    waiting.swap(waiting_);
   }
-  cv_.notify_all();
+  for (const auto& [local, task] : waiting) {
+    if (HeldTask* held = Find(local); held && !held->abandoned) {
+      Refuse(held->task, wire::REJECT_REASON_STOPPING, why);
+    }
+    Drop(local);
+  }
 }
 
-// The coordinator keeps the task in hand under the id and attempt it gives; the result (sent or
-// still running) is relabelled so it counts.
+// The coordinator keeps the tasks in hand under the ids and attempts it gives; their results
+// (sent later, or still running) then count.
 void WorkerService::Impl::HandleWelcome(const wire::Welcome& welcome) {
   welcomed_ = true;
   heartbeat_ms_ = welcome.heartbeat_ms();
   backoff_ms_ = options_.reconnect_initial_ms;
   spdlog::info("welcomed by coordinator {} (heartbeat {} ms)", welcome.coordinator_id(), heartbeat_ms_);
   for (const wire::Adoption& adoption : welcome.adopted()) {
-    if (!current_task_ || current_task_->task_id() != adoption.old_task_id()) continue;
-    current_task_->set_task_id(adoption.task_id());
-    current_task_->set_attempt(adoption.attempt());
-    if (unsent_result_) Label(*unsent_result_);
-    spdlog::info("the coordinator keeps task {} as task {}", adoption.old_task_id(), adoption.task_id());
+    for (HeldTask& held : held_) {
+      if (held.abandoned || held.task.task_id() != adoption.old_task_id()) continue;
+      held.task.set_task_id(adoption.task_id());
+      held.task.set_attempt(adoption.attempt());
+      spdlog::info("the coordinator keeps task {} as task {}", adoption.old_task_id(), adoption.task_id());
+      break;
+    }
   }
   SendReady();
 }
 
+// A finished or waiting task is dropped at once; a running one is asked to stop, and its result
+// dropped when it comes.
 void WorkerService::Impl::HandleAbandon(const wire::Abandon& abandon) {
-  if (!busy_ || !current_task_ || current_task_->task_id() != abandon.task_id()) return;
+  auto it = std::find_if(held_.begin(), held_.end(), [&](const HeldTask& h) {
+    return !h.abandoned && h.task.task_id() == abandon.task_id();
+  });
+  if (it == held_.end()) return;
   spdlog::info("abandoning task {}: {}", abandon.task_id(), abandon.reason());
-  abandoned_ = true;
-  cancel_ = true;
-  if (unsent_result_) {  // finished already: drop the result, the slot is free
-    FreeSlot();
-    if (welcomed_) SendReady();
+  const std::uint64_t local = it->local;
+  bool running = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const std::size_t before = waiting_.size();
+    waiting_.erase(std::remove_if(waiting_.begin(), waiting_.end(),
+                                  [&](const auto& w) { return w.first == local; }),
+                   waiting_.end());
+    running = waiting_.size() == before && !it->result && running_ == local;
+    if (running) cancel_ = true;
   }
+  if (running) {
+    it->abandoned = true;
+    return;
+  }
+  Drop(local);
+  if (welcomed_) SendReady();
 }
 
 std::optional<Status> WorkerService::Impl::HandleMessage(std::vector<zmq::message_t>& frames,
@@ -367,18 +414,7 @@ std::optional<Status> WorkerService::Impl::HandleMessage(std::vector<zmq::messag
   last_heard_ = Clock::now();
   switch (envelope->body_case()) {
     case wire::Envelope::kWelcome: HandleWelcome(envelope->welcome()); break;
-    case wire::Envelope::kTask: {
-      const wire::Task& task = envelope->task();
-      if (busy_) {
-        Refuse(task, wire::REJECT_REASON_BUSY,
-               "busy with task " + std::to_string(current_task_ ? current_task_->task_id() : 0));
-      } else if (stopping) {
-        Refuse(task, wire::REJECT_REASON_STOPPING, "worker stopping");
-      } else {
-        StartTask(task);
-      }
-      break;
-    }
+    case wire::Envelope::kTasks: StartTasks(envelope->tasks(), stopping); break;
     case wire::Envelope::kAbandon: HandleAbandon(envelope->abandon()); break;
     case wire::Envelope::kReconnect: SendHello(); break;
     case wire::Envelope::kShutdown:
@@ -390,8 +426,10 @@ std::optional<Status> WorkerService::Impl::HandleMessage(std::vector<zmq::messag
   return std::nullopt;
 }
 
+// Tasks not started yet are handed back at once; the one running may finish within the grace.
 Clock::time_point WorkerService::Impl::BeginStop() {
-  spdlog::info("stopping: {}", busy_ ? "finishing the task in hand" : "idle");
+  spdlog::info("stopping: {}", held_.empty() ? "idle" : "finishing the task in hand");
+  HandBackWaiting("worker stopping: task handed back");
   return Clock::now() + Seconds(options_.stop_grace_s);
 }
 
@@ -413,59 +451,82 @@ std::optional<Status> WorkerService::Impl::PollOnce(bool stopping) {
   return std::nullopt;
 }
 
-void WorkerService::Impl::SendPendingResult() {
-  if (!welcomed_ || !unsent_result_) return;
-  Send(*unsent_result_);
-  FreeSlot();
-  ++evaluations_;
+// Every finished result in as few messages as fit, each naming its task as the coordinator knows
+// it now (it may have been adopted under another id while it ran).
+void WorkerService::Impl::SendPendingResults() {
+  if (!welcomed_) return;
+  std::vector<wire::Result> results;
+  for (HeldTask& held : held_) {
+    if (!held.result) continue;
+    held.result->set_task_id(held.task.task_id());
+    held.result->set_attempt(held.task.attempt());
+    results.push_back(std::move(*held.result));
+  }
+  if (results.empty()) return;
+  held_.erase(std::remove_if(held_.begin(), held_.end(), [](const HeldTask& h) { return h.result.has_value(); }),
+              held_.end());
+  for (wire::Envelope& batch : wire::Batches(results, [](wire::Envelope& e, const wire::Result& r) {
+         *e.mutable_results()->add_results() = r;
+       })) {
+    Send(std::move(batch));
+  }
+  evaluations_ += static_cast<std::int64_t>(results.size());
 }
 
 bool WorkerService::Impl::SayGoodbye() {
-  const bool handed_back = busy_ && current_task_ && !abandoned_;
-  if (handed_back) {
-    Refuse(*current_task_, wire::REJECT_REASON_STOPPING, "worker stopping: task handed back");
+  bool handed_back = false;
+  for (const HeldTask& held : held_) {
+    if (held.abandoned) continue;
+    Refuse(held.task, wire::REJECT_REASON_STOPPING, "worker stopping: task handed back");
+    handed_back = true;
   }
   wire::Envelope goodbye;
   goodbye.mutable_goodbye()->set_reason("worker stopping");
-  Send(goodbye);
+  Send(std::move(goodbye));
   Flush();
-  return handed_back || busy_;
+  return handed_back || !held_.empty();
 }
 
 void WorkerService::Impl::SendHeartbeatIfDue(Clock::time_point now) {
   if (now < next_heartbeat_) return;
+  const HeldTask* running = Find(running_.load());
   wire::Envelope heartbeat;
-  heartbeat.mutable_heartbeat()->set_task_id(current_task_ ? current_task_->task_id() : 0);
-  heartbeat.mutable_heartbeat()->set_progress(busy_ ? progress_.load() : 0.0);
-  Send(heartbeat);
+  heartbeat.mutable_heartbeat()->set_task_id(running ? running->task.task_id() : 0);
+  heartbeat.mutable_heartbeat()->set_progress(running ? progress_.load() : 0.0);
+  Send(std::move(heartbeat));
   next_heartbeat_ = now + std::chrono::milliseconds(heartbeat_ms_);
 }
 
 // Past its time limit the evaluation was asked to stop; `hung_grace_s` later it still runs.
 bool WorkerService::Impl::Hung(Clock::time_point now) const {
-  return busy_ && !unsent_result_ && task_deadline_ != Clock::time_point::max() &&
-         now > task_deadline_ + Seconds(options_.hung_grace_s);
+  const Clock::time_point deadline{Clock::duration(deadline_.load())};
+  return running_.load() != 0 && deadline != Clock::time_point::max() &&
+         now > deadline + Seconds(options_.hung_grace_s);
 }
 
 void WorkerService::Impl::GiveUpHungTask() {
-  spdlog::error("task {} still runs {} s past its time limit: giving it up, the worker exits",
-                current_task_->task_id(), options_.hung_grace_s);
-  wire::Envelope envelope;
-  wire::Result& result = *envelope.mutable_result();
-  result.set_job_id(current_task_->job_id());
-  result.set_task_id(current_task_->task_id());
-  result.set_attempt(current_task_->attempt());
-  result.set_status(wire::RESULT_STATUS_TIMEOUT);
-  result.set_worker_id(options_.worker_id);
-  result.set_message("the evaluation did not stop at its time limit; the worker gave it up");
-  Send(envelope);
+  HandBackWaiting("worker giving up: an evaluation hung");
+  const HeldTask* running = Find(running_.load());  // after the hand-back, which erases
+  if (running && !running->abandoned) {
+    spdlog::error("task {} still runs {} s past its time limit: giving it up, the worker exits",
+                  running->task.task_id(), options_.hung_grace_s);
+    wire::Envelope envelope;
+    wire::Result& result = *envelope.mutable_results()->add_results();
+    result.set_job_id(running->task.job_id());
+    result.set_task_id(running->task.task_id());
+    result.set_attempt(running->task.attempt());
+    result.set_status(wire::RESULT_STATUS_TIMEOUT);
+    result.set_worker_id(options_.worker_id);
+    result.set_message("the evaluation did not stop at its time limit; the worker gave it up");
+    Send(std::move(envelope));
+  }
   wire::Envelope goodbye;
   goodbye.mutable_goodbye()->set_reason("an evaluation hung");
-  Send(goodbye);
+  Send(std::move(goodbye));
   Flush();
 }
 
-// The socket thread: read, send the finished result, stop, reconnect or heartbeat.
+// The socket thread: read, send the finished results, stop, reconnect or heartbeat.
 WorkerOutcome WorkerService::Impl::Run(const std::atomic<bool>& stop) {
   WorkerOutcome outcome;
   if (!Connect() && !Backoff(stop)) return outcome;
@@ -476,9 +537,9 @@ WorkerOutcome WorkerService::Impl::Run(const std::atomic<bool>& stop) {
       outcome.status = *fatal;
       break;
     }
-    SendPendingResult();
+    SendPendingResults();
     const auto now = Clock::now();
-    if (stop_deadline && (!busy_ || now >= *stop_deadline)) {
+    if (stop_deadline && (held_.empty() || now >= *stop_deadline)) {
       outcome.evaluation_running = SayGoodbye();
       break;
     }
@@ -489,7 +550,7 @@ WorkerOutcome WorkerService::Impl::Run(const std::atomic<bool>& stop) {
     }
     if (now - last_heard_ > std::chrono::milliseconds(heartbeat_ms_ * options_.liveness)) {
       if (!Backoff(stop)) {
-        outcome.evaluation_running = busy_;
+        outcome.evaluation_running = !held_.empty();
         break;
       }
       continue;
@@ -500,7 +561,7 @@ WorkerOutcome WorkerService::Impl::Run(const std::atomic<bool>& stop) {
   return outcome;
 }
 
-wire::Envelope WorkerService::Impl::Evaluate(const wire::Task& task) {
+wire::Result WorkerService::Impl::Evaluate(const wire::Task& task) {
   const auto start = Clock::now();
   EvaluationResult result;
   wire::RejectReason reject = wire::REJECT_REASON_UNSPECIFIED;
@@ -509,6 +570,7 @@ wire::Envelope WorkerService::Impl::Evaluate(const wire::Task& task) {
     if (d.name == task.dataset()) dataset = &d;
   }
   const WorkerSequence* sequence = dataset ? dataset->Find(task.sequence()) : nullptr;
+  const LimoParams params = *wire::FromWire(task.params());  // validated on arrival
   if (!sequence) {
     result.status = EvaluationStatus::kRejected;
     reject = wire::REJECT_REASON_NOT_ELIGIBLE;
@@ -518,8 +580,7 @@ wire::Envelope WorkerService::Impl::Evaluate(const wire::Task& task) {
     reject = wire::REJECT_REASON_NOT_ELIGIBLE;
     result.message = "fingerprint of " + task.sequence() + " here is " + sequence->fingerprint;
   } else {
-    EvaluationRequest request{task.dataset(), dataset->root, task.sequence(),
-                              *wire::FromWire(task.params()), task.with_poses()};
+    EvaluationRequest request{task.dataset(), dataset->root, task.sequence(), params, task.with_poses()};
     const auto keep_going = [this](double fraction) {
       progress_ = fraction;
       return !cancel_ && Clock::now().time_since_epoch().count() < deadline_.load();
@@ -533,8 +594,7 @@ wire::Envelope WorkerService::Impl::Evaluate(const wire::Task& task) {
     }
     if (result.frames == 0) result.frames = sequence->frames;
   }
-  wire::Envelope envelope;
-  wire::Result& out = *envelope.mutable_result();
+  wire::Result out;
   wire::ResultToWire(result, task.sequence(), &out);
   out.set_reject_reason(reject);
   out.set_job_id(task.job_id());
@@ -542,31 +602,43 @@ wire::Envelope WorkerService::Impl::Evaluate(const wire::Task& task) {
   out.set_attempt(task.attempt());
   out.set_worker_id(options_.worker_id);
   out.mutable_timings()->set_total_s(std::chrono::duration<double>(Clock::now() - start).count());
-  spdlog::info("evaluated task {} attempt {} of job {}: {} on {} -> {}", task.task_id(),
-               task.attempt(), task.job_id(), FormatValues(*wire::FromWire(task.params())),
-               task.sequence(),
-               result.status == EvaluationStatus::kOk
-                   ? std::string("ok")
-                   : std::string(NameOf(kEvaluationStatusNames, result.status)) + ": " + result.message);
-  return envelope;
+  if (spdlog::should_log(spdlog::level::info)) {  // the line's arguments cost more than a task
+    spdlog::info("evaluated task {} attempt {} of job {}: {} on {} -> {}", task.task_id(),
+                 task.attempt(), task.job_id(), FormatValues(params), task.sequence(),
+                 result.status == EvaluationStatus::kOk
+                     ? std::string("ok")
+                     : std::string(NameOf(kEvaluationStatusNames, result.status)) + ": " + result.message);
+  }
+  return out;
 }
 
+// Takes the held tasks in order; its time limit runs from its start, not its arrival. The socket
+// thread hears of finished ones through one signal per batch collected.
 void WorkerService::Impl::EvalLoop() {
   while (true) {
-    wire::Task task;
+    std::pair<std::uint64_t, wire::Task> next;
     {
       std::unique_lock<std::mutex> lock(mutex_);
-      cv_.wait(lock, [this] { return quit_ || next_.has_value(); });
+      cv_.wait(lock, [this] { return quit_ || !waiting_.empty(); });
       if (quit_) return;
-      task = std::move(*next_);
-      next_.reset();
+      next = std::move(waiting_.front());
+      waiting_.pop_front();
+      const double timeout_s = next.second.timeout_s();
+      deadline_ = (timeout_s > 0 ? Clock::now() + Seconds(timeout_s) : Clock::time_point::max())
+                      .time_since_epoch().count();
+      progress_ = 0.0;
+      cancel_ = false;
+      running_ = next.first;  // after its deadline: Hung() reads both without the lock
     }
-    wire::Envelope result = Evaluate(task);
+    wire::Result result = Evaluate(next.second);
+    bool first = false;
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      done_ = std::move(result);
+      first = done_.empty();
+      done_.emplace_back(next.first, std::move(result));
+      running_ = 0;
     }
-    signal_out_.send(zmq::str_buffer("done"), zmq::send_flags::dontwait);
+    if (first) signal_out_.send(zmq::str_buffer("done"), zmq::send_flags::dontwait);
   }
 }
 

@@ -1,6 +1,7 @@
 #pragma once
 // The worker service: one DEALER socket to the coordinator, driven by the socket thread (hello,
-// heartbeats, tasks, results, reconnects), and one evaluation thread that runs one task at a time,
+// heartbeats, tasks, results, reconnects), and one evaluation thread that runs one task at a time
+// (of the `capacity` it may hold; results go back in batches),
 // so heartbeats keep flowing during minutes-long evaluations (docs/design.md, "Protocol and the
 // life of a task": the Majordomo worker API's single thread would look dead). Workers hold no GA
 // state.
@@ -46,6 +47,10 @@ struct WorkerOptions {
   std::filesystem::path coordinator_file;
   std::optional<wire::CurveClientKeys> keys;  // CURVE: own key pair and the coordinator's key
   std::string worker_id;               // display name; empty = hostname:pid
+  // Tasks held at once, [1, 1024]: one evaluates, the others wait their turn. More than 1 is a
+  // prefetch window that hides the round trip to the coordinator, for tasks far shorter than it
+  // (the analytic evaluator); for LIMO tasks of seconds it only lengthens a generation's tail.
+  int capacity = 1;
   int heartbeat_ms = 1000;             // until the coordinator's Welcome sets it [ms], [10, 60000]
   int liveness = 3;                    // silent intervals before reconnecting, [1, 100]
   int reconnect_initial_ms = 1000;     // first back-off [ms], [1, 600000]
@@ -62,6 +67,7 @@ struct WorkerOptions {
         Field{"coordinator_file", &O::coordinator_file},
         Field{"keys", &O::keys},
         Field{"worker_id", &O::worker_id},
+        Field{"capacity", &O::capacity, options::Closed(1, 1024)},
         Field{"heartbeat_ms", &O::heartbeat_ms, options::Closed(10, 60000)},
         Field{"liveness", &O::liveness, options::Closed(1, 100)},
         Field{"reconnect_initial_ms", &O::reconnect_initial_ms, options::Closed(1, 600000)},
