@@ -256,8 +256,9 @@ Status Coordinator::Impl::Run(const std::atomic<bool>& stop) {
       outcome = Status::Error(std::string("poll: ") + e.what());
       break;
     }
+    const auto readable = [&](std::size_t i) { return i < items.size() && (items[i].revents & ZMQ_POLLIN); };
     try {
-      outcome = Pass();
+      outcome = Pass({readable(0), readable(1), readable(2) || readable(3), readable(4)});
     } catch (const std::exception& e) {
       // Nothing a peer sends should get here; if a bug does, the pass's transaction is rolled
       // back, and memory may be ahead of the disk: stop rather than continue diverged.
@@ -280,9 +281,10 @@ Status Coordinator::Impl::Run(const std::atomic<bool>& stop) {
 // One pass: read, commit, count, dispatch. Results and submits are written inside one
 // transaction; nothing counts (a generation advancing, a reply) before that commit returned. A
 // failed commit ends the loop: memory may hold what the disk does not, and a restart reloads
-// exactly what was committed.
-Status Coordinator::Impl::Pass() {
-  if (zap_) {
+// exactly what was committed. Only the sockets the poll found readable are read: a read that
+// finds nothing costs ZeroMQ a system call, and most passes have one socket to read.
+Status Coordinator::Impl::Pass(const Readable& readable) {
+  if (zap_ && readable.zap) {
     for (const ZapAuthenticator::Decision& d : zap_->Answer(options_.max_messages_per_pass)) {
       if (!d.admitted) {
         LogLimited("zap", "handshake refused: " +
@@ -291,10 +293,10 @@ Status Coordinator::Impl::Pass() {
       }
     }
   }
-  DrainSecurityEvents();
+  if (readable.monitors) DrainSecurityEvents();
   if (Status begun = store_->Begin(); !begun.ok()) return begun;
-  DrainWorkers();
-  DrainControl();
+  if (readable.workers) DrainWorkers();
+  if (readable.control) DrainControl();
   ExpireWorkersAndLeases();
   PinJobs();
   if (Status committed = store_->Commit(); !committed.ok()) return committed;

@@ -94,7 +94,10 @@ class Coordinator::Impl {
   Status WatchHandshakes();
 
   // --- event loop (coordinator.cpp)
-  Status Pass();
+  struct Readable {  // which sockets the poll found readable
+    bool workers, control, monitors, zap;
+  };
+  Status Pass(const Readable& readable);
   template <class Handle>
   void Drain(zmq::socket_t& socket, const char* what, int budget, Handle&& handle);
   void DrainWorkers();

@@ -273,9 +273,10 @@ void WorkerService::Impl::Drop(std::uint64_t local) {
 // The evaluation thread's finished tasks: kept for sending, or dropped when abandoned (the slot is
 // free again).
 void WorkerService::Impl::CollectDone() {
+  // One signal per call: a second one (rare) makes the next poll return at once, which costs no
+  // more than reading on to "would block" here every time.
   zmq::message_t ignored;
-  while (signal_in_.recv(ignored, zmq::recv_flags::dontwait)) {
-  }
+  (void)signal_in_.recv(ignored, zmq::recv_flags::dontwait);
   std::vector<std::pair<std::uint64_t, wire::Result>> done;
   {
     std::lock_guard<std::mutex> lock(mutex_);
