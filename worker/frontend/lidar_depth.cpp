@@ -70,6 +70,15 @@ int CountInliers(const std::vector<Eigen::Vector3d>& points, const Plane& plane,
   return count;
 }
 
+// std::lround (half away from zero) without the library call; exact for |x| < 2^52.
+long RoundHalfAway(double x) {
+  long rounded = static_cast<long>(x);  // towards zero
+  const double fraction = x - static_cast<double>(rounded);
+  if (fraction >= 0.5) ++rounded;
+  if (fraction <= -0.5) --rounded;
+  return rounded;
+}
+
 // Iterations for probability `p` of drawing one all-inlier triple at inlier ratio w.
 int RequiredIterations(double w, double p, int cap) {
   const double all_inlier = w * w * w;
@@ -161,9 +170,10 @@ void LidarDepthEstimator::Project(const LidarScan& scan) {
     const Eigen::Vector3d p_cam = T_cam0_velo_ * p_velo;
     if (!(p_cam.z() > 0.0)) continue;
     const Eigen::Vector2d uv = intrinsics_.Project(p_cam);
-    const long col = std::lround(uv.x());
-    const long row = std::lround(uv.y());
-    if (col < 0 || row < 0 || col >= width_ || row >= height_) continue;
+    // Exactly the points whose std::lround pixel lies in the image.
+    if (!(uv.x() > -0.5 && uv.x() < width_ - 0.5 && uv.y() > -0.5 && uv.y() < height_ - 0.5)) continue;
+    const long col = RoundHalfAway(uv.x());
+    const long row = RoundHalfAway(uv.y());
     const std::int32_t pixel = static_cast<std::int32_t>(row * width_ + col);
     if (pixel_point_[pixel] >= 0) continue;
     pixel_point_[pixel] = static_cast<std::int32_t>(points_cam_.size());
