@@ -66,6 +66,13 @@ std::string VirtualDataset(int sequences) {
   return spec;
 }
 
+std::string BenchJobYaml(int population, int generations, int sequences) {
+  std::string yaml = "name: bench\ndataset: bench\nsequences: [";
+  for (int s = 0; s < sequences; ++s) yaml += (s ? ", " : "") + std::string("s") + std::to_string(s);
+  return yaml + "]\nga:\n  population: " + std::to_string(population) + "\n  generations: " +
+         std::to_string(generations) + "\n  seed: 3\n  elitism: 1\n";
+}
+
 BenchCluster::BenchCluster(const BenchClusterOptions& options) {
   dir_ = std::filesystem::temp_directory_path() / ("galimo-bench-" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir_);
@@ -92,6 +99,7 @@ void BenchCluster::StartWorkerThreads(const BenchClusterOptions& options) {
       WorkerOptions worker;
       worker.coordinator_endpoint = worker_endpoint_;
       worker.worker_id = "bench-" + std::to_string(i);
+      worker.capacity = options.analytic_capacity;
       if (worker_key_) worker.keys = wire::CurveClientKeys{*worker_key_, public_key_};
       WorkerService service(worker, {*LoadWorkerDataset(options.analytic_dataset)},
                             std::make_unique<AnalyticEvaluator>(

@@ -27,6 +27,7 @@ namespace galimo::cli {
 struct BenchClusterOptions {
   bool curve = false;  // CURVE keys on both sockets, as across machines (keys made for the run)
   int analytic_threads = 0;          // analytic worker threads
+  int analytic_capacity = 1;         // tasks each holds at once (its prefetch window)
   int analytic_delay_ms = 0;         // their evaluation delay [ms]
   std::string analytic_dataset;      // their NAME=virtual:SEQ=FRAMES,... dataset
   int worker_processes = 0;          // `galimo worker` children
@@ -35,6 +36,8 @@ struct BenchClusterOptions {
 
 // "bench=virtual:s0=100,s1=110,...": `sequences` virtual sequences for analytic workers.
 std::string VirtualDataset(int sequences);
+// A GA job on that dataset: sequences s0.., the population and generations given, seed 3, elitism 1.
+std::string BenchJobYaml(int population, int generations, int sequences);
 
 class BenchCluster {
  public:

@@ -177,13 +177,6 @@ struct CoordinatorOptions {
   bool json = false;
 };
 
-std::string JobYaml(int population, int generations, int sequences) {
-  std::string yaml = "name: bench\ndataset: bench\nsequences: [";
-  for (int s = 0; s < sequences; ++s) yaml += (s ? ", " : "") + std::string("s") + std::to_string(s);
-  return yaml + "]\nga:\n  population: " + std::to_string(population) + "\n  generations: " +
-         std::to_string(generations) + "\n  seed: 3\n  elitism: 1\n";
-}
-
 // Per generation from 1 on: its seconds (between the coordinator's own generation-finished
 // stamps) and the tasks it evaluated (cache hits, e.g. the elite, are not tasks).
 struct GenerationCost {
@@ -220,7 +213,7 @@ StatusOr<json> MeasureCoordinator(const CoordinatorOptions& opt, int population,
     return Status::Error("the coordinator or its " + std::to_string(workers) + " workers did not start");
   }
   const double cpu_before_s = cluster.CpuSeconds();
-  StatusOr<BenchJobRun> run = RunBenchJob(cluster, JobYaml(population, opt.generations, opt.sequences), 20);
+  StatusOr<BenchJobRun> run = RunBenchJob(cluster, BenchJobYaml(population, opt.generations, opt.sequences), 20);
   if (!run.ok()) return run.status();
   const double cpu_s = cluster.CpuSeconds() - cpu_before_s;
   wire::ControlRequest request;

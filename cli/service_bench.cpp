@@ -3,36 +3,23 @@
 //
 // The coordinator runs as a child process (`galimo coordinator`, so its peak RSS is its own);
 // the workers are threads of this process, each a WorkerService with its own DEALER socket and
-// an analytic evaluator (zero or fixed delay).
-
-#include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
+// an analytic evaluator (zero or fixed delay): cli/bench_cluster.hpp.
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
-#include <iostream>
+#include <functional>
 #include <map>
-#include <sstream>
-#include <thread>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
-#include <zmq.hpp>
 
+#include "cli/bench_cluster.hpp"
 #include "cli/cli.hpp"
-#include "cli/control_client.hpp"
 #include "cli/commands.hpp"
 #include "coordinator/service/state_store.hpp"
-#include "proto/curve_keys.hpp"
-#include "proto/endpoint_file.hpp"
-#include "worker/service/analytic_evaluator.hpp"
-#include "worker/service/worker_service.hpp"
 
 namespace galimo::cli {
 namespace {
@@ -53,208 +40,27 @@ struct BenchOptions {
   bool json = false;
 };
 
-std::string VirtualDataset(int sequences) {
-  std::string spec = "bench=virtual:";
-  for (int s = 0; s < sequences; ++s) {
-    spec += (s ? "," : "") + std::string("s") + std::to_string(s) + "=" + std::to_string(100 + 10 * s);
-  }
-  return spec;
-}
-
-std::string JobYaml(int population, int generations, int sequences) {
-  std::string yaml = "name: bench\ndataset: bench\nsequences: [";
-  for (int s = 0; s < sequences; ++s) yaml += (s ? ", " : "") + std::string("s") + std::to_string(s);
-  return yaml + "]\nga:\n  population: " + std::to_string(population) + "\n  generations: " +
-         std::to_string(generations) + "\n  seed: 3\n  elitism: 1\n";
-}
-
-// A coordinator child process plus worker threads, for one measurement.
-class BenchCluster {
- public:
-  BenchCluster(int workers, int capacity, int delay_ms, int sequences, bool curve) {
-    dir_ = std::filesystem::temp_directory_path() / ("galimo-bench-" + std::to_string(::getpid()));
-    std::filesystem::remove_all(dir_);
-    std::filesystem::create_directories(dir_);
-    if (curve) MakeKeys();
-    StartCoordinator();
-    const std::string dataset = VirtualDataset(sequences);
-    for (int i = 0; i < workers; ++i) {
-      threads_.emplace_back([this, i, capacity, delay_ms, dataset] {
-        WorkerOptions options;
-        options.coordinator_endpoint = worker_endpoint_;
-        options.worker_id = "bench-" + std::to_string(i);
-        options.capacity = capacity;
-        if (worker_key_) options.keys = wire::CurveClientKeys{*worker_key_, public_key_};
-        WorkerService service(options, {*LoadWorkerDataset(dataset)},
-                              std::make_unique<AnalyticEvaluator>(AnalyticEvaluatorOptions{delay_ms}),
-                              &context_);
-        service.Run(stop_);
-      });
-    }
-  }
-
-  ~BenchCluster() {
-    stop_ = true;
-    for (std::thread& t : threads_) t.join();
-    if (pid_ > 0) {
-      ::kill(pid_, SIGTERM);
-      ::waitpid(pid_, nullptr, 0);
-    }
-    std::filesystem::remove_all(dir_);
-  }
-
-  bool WaitWorkers(int n) {
-    for (int i = 0; i < 200; ++i) {
-      wire::ControlRequest request;
-      request.mutable_workers();
-      StatusOr<wire::ControlReply> reply = CallCoordinator(Control(), request, 1000);
-      if (reply.ok() && int(json::parse(reply->json())["workers"].size()) == n) return true;
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    }
-    return false;
-  }
-
-  StatusOr<json> Call(const wire::ControlRequest& request) {
-    StatusOr<wire::ControlReply> reply = CallCoordinator(Control(), request, 10000);
-    if (!reply.ok()) return reply.status();
-    if (!reply->ok()) return Status::Error(reply->errors(0));
-    return reply->json().empty() ? json{{"job", reply->job_id()}} : json::parse(reply->json());
-  }
-
-  // Peak resident set of the coordinator process [MB] (VmHWM).
-  double PeakRssMb() const {
-    std::ifstream status("/proc/" + std::to_string(pid_) + "/status");
-    std::string line;
-    while (std::getline(status, line)) {
-      if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
-    }
-    return -1.0;
-  }
-
-  // CPU time the coordinator process used so far [s] (utime + stime).
-  double CpuSeconds() const {
-    std::ifstream stat("/proc/" + std::to_string(pid_) + "/stat");
-    std::string text((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
-    std::istringstream fields(text.substr(text.rfind(')') + 2));
-    std::string field;
-    double ticks = 0.0;
-    for (int i = 3; i <= 15 && fields >> field; ++i) {
-      if (i == 14 || i == 15) ticks += std::stod(field);
-    }
-    return ticks / double(::sysconf(_SC_CLK_TCK));
-  }
-
- private:
-  ResolvedControl Control() const {
-    ResolvedControl target{control_, std::nullopt};
-    if (admin_key_) target.keys = wire::CurveClientKeys{*admin_key_, public_key_};
-    return target;
-  }
-
-  // A coordinator key, one worker key all worker threads share, and an admin key.
-  void MakeKeys() {
-    for (const char* sub : {"workers", "admins"}) std::filesystem::create_directories(dir_ / "keys" / sub);
-    for (const auto& [name, admitted] : {std::pair{"coordinator", ""}, std::pair{"bench-worker", "workers"},
-                                         std::pair{"bench-admin", "admins"}}) {
-      const StatusOr<wire::CurveKey> key = wire::GenerateCurveKey(name);
-      if (!key.ok() || !wire::WriteCurveKey(dir_ / "keys", *key).ok()) continue;
-      if (*admitted) {
-        std::filesystem::rename(dir_ / "keys" / (std::string(name) + ".pub"),
-                                dir_ / "keys" / admitted / (std::string(name) + ".pub"));
-      }
-    }
-    coordinator_key_ = (dir_ / "keys" / "coordinator.key").string();
-    const StatusOr<wire::CurveKey> worker = wire::ReadSecretKey(dir_ / "keys" / "bench-worker.key");
-    const StatusOr<wire::CurveKey> admin = wire::ReadSecretKey(dir_ / "keys" / "bench-admin.key");
-    if (worker.ok()) worker_key_ = *worker;
-    if (admin.ok()) admin_key_ = *admin;
-  }
-
-  void StartCoordinator() {
-    const std::string state = (dir_ / "state").string();
-    const std::string log = (dir_ / "coordinator.log").string();
-    const std::string endpoint_file = (dir_ / "endpoints").string();
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      std::FILE* out = std::fopen(log.c_str(), "w");
-      ::dup2(fileno(out), 1);
-      ::dup2(fileno(out), 2);
-      ::setenv("SPDLOG_LEVEL", "warn", 1);
-      const std::string workers_dir = (dir_ / "keys" / "workers").string();
-      const std::string admins_dir = (dir_ / "keys" / "admins").string();
-      if (coordinator_key_.empty()) {
-        ::execl("/proc/self/exe", "galimo", "coordinator", "--listen", "tcp://127.0.0.1:*",
-                "--control", "tcp://127.0.0.1:*", "--endpoint-file", endpoint_file.c_str(),
-                "--state-dir", state.c_str(), nullptr);
-      } else {
-        ::execl("/proc/self/exe", "galimo", "coordinator", "--listen", "tcp://127.0.0.1:*",
-                "--control", "tcp://127.0.0.1:*", "--endpoint-file", endpoint_file.c_str(),
-                "--state-dir", state.c_str(), "--secret-key", coordinator_key_.c_str(),
-                "--worker-keys", workers_dir.c_str(), "--admin-keys", admins_dir.c_str(), nullptr);
-      }
-      std::_Exit(127);
-    }
-    // The ports the OS chose, from the coordinator's endpoint file.
-    for (int i = 0; i < 400 && worker_endpoint_.empty(); ++i) {
-      const StatusOr<wire::CoordinatorEndpoints> published = wire::ReadEndpointFile(endpoint_file);
-      if (published.ok() && published->pid == pid_) {
-        worker_endpoint_ = published->worker;
-        control_ = published->control;
-        public_key_ = published->public_key;
-      } else {
-        std::this_thread::sleep_for(std::chrono::milliseconds(25));
-      }
-    }
-  }
-
-  std::filesystem::path dir_;
-  std::string worker_endpoint_, control_, public_key_, coordinator_key_;
-  std::optional<wire::CurveKey> worker_key_, admin_key_;
-  pid_t pid_ = -1;
-  zmq::context_t context_{2};
-  std::atomic<bool> stop_{false};
-  std::vector<std::thread> threads_;
-};
-
-// Submits, then polls status; returns the generation-completion times (index = generations done).
-StatusOr<std::vector<double>> RunJob(BenchCluster& cluster, const std::string& yaml, int poll_ms,
-                                     std::string* job, double* elapsed_s) {
-  wire::ControlRequest submit;
-  submit.mutable_submit()->set_yaml(yaml);
-  const auto start = BenchClock::now();
-  StatusOr<json> submitted = cluster.Call(submit);
-  if (!submitted.ok()) return submitted.status();
-  *job = (*submitted)["job"].get<std::string>();
-  std::vector<double> generation_done_s = {0.0};
-  while (true) {
-    wire::ControlRequest status;
-    status.mutable_status()->set_job_id(*job);
-    StatusOr<json> s = cluster.Call(status);
-    if (!s.ok()) return s.status();
-    const double now_s = std::chrono::duration<double>(BenchClock::now() - start).count();
-    while (int(generation_done_s.size()) <= (*s)["generation"].get<int>()) generation_done_s.push_back(now_s);
-    if ((*s)["state"] == "done") {
-      *elapsed_s = now_s;
-      return generation_done_s;
-    }
-    if ((*s)["state"] != "running" && (*s)["state"] != "queued") {
-      return Status::Error("bench job ended " + (*s)["state"].get<std::string>());
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(poll_ms));
-  }
+BenchClusterOptions WorkerThreads(int workers, int capacity, int delay_ms, int sequences, bool curve) {
+  BenchClusterOptions options;
+  options.curve = curve;
+  options.analytic_threads = workers;
+  options.analytic_capacity = capacity;
+  options.analytic_delay_ms = delay_ms;
+  options.analytic_dataset = VirtualDataset(sequences);
+  return options;
 }
 
 StatusOr<json> Throughput(const BenchOptions& opt) {
   constexpr int kSequences = 8, kGenerations = 4;
   const int population = std::max(2, opt.tasks / (kSequences * kGenerations));
-  BenchCluster cluster(opt.workers, opt.capacity, opt.delay_ms, kSequences, opt.curve);
-  if (!cluster.WaitWorkers(opt.workers)) return Status::Error("workers did not all join");
-  std::string job;
-  double elapsed_s = 0.0;
+  BenchCluster cluster(WorkerThreads(opt.workers, opt.capacity, opt.delay_ms, kSequences, opt.curve));
+  if (!cluster.started() || !cluster.WaitWorkers(opt.workers)) return Status::Error("workers did not all join");
   const double cpu_before_s = cluster.CpuSeconds();
-  StatusOr<std::vector<double>> run = RunJob(cluster, JobYaml(population, kGenerations, kSequences), 20, &job, &elapsed_s);
+  StatusOr<BenchJobRun> run = RunBenchJob(cluster, BenchJobYaml(population, kGenerations, kSequences), 20);
   const double coordinator_cpu_s = cluster.CpuSeconds() - cpu_before_s;
   if (!run.ok()) return run.status();
+  const std::string& job = run->job;
+  const double elapsed_s = run->elapsed_s;
   wire::ControlRequest results, status;
   results.mutable_results()->set_job_id(job);
   status.mutable_status();
@@ -281,13 +87,14 @@ StatusOr<json> Throughput(const BenchOptions& opt) {
 StatusOr<json> Scaling(const BenchOptions& opt) {
   // population = 4 rounds of the workers + 1 elite: every later generation is 4 x workers tasks.
   const int population = 4 * opt.scaling_workers + 1;
-  BenchCluster cluster(opt.scaling_workers, 1, opt.scaling_delay_ms, 1, opt.curve);
-  if (!cluster.WaitWorkers(opt.scaling_workers)) return Status::Error("workers did not all join");
-  std::string job;
-  double elapsed_s = 0.0;
-  StatusOr<std::vector<double>> times =
-      RunJob(cluster, JobYaml(population, opt.scaling_generations, 1), 5, &job, &elapsed_s);
-  if (!times.ok()) return times.status();
+  BenchCluster cluster(WorkerThreads(opt.scaling_workers, 1, opt.scaling_delay_ms, 1, opt.curve));
+  if (!cluster.started() || !cluster.WaitWorkers(opt.scaling_workers)) {
+    return Status::Error("workers did not all join");
+  }
+  StatusOr<BenchJobRun> run = RunBenchJob(cluster, BenchJobYaml(population, opt.scaling_generations, 1), 5);
+  if (!run.ok()) return run.status();
+  const std::string& job = run->job;
+  const std::vector<double>& times = run->generation_done_s;
   wire::ControlRequest results;
   results.mutable_results()->set_job_id(job);
   results.mutable_results()->set_with_evaluations(true);
@@ -300,7 +107,7 @@ StatusOr<json> Scaling(const BenchOptions& opt) {
   for (int g = 1; g < opt.scaling_generations; ++g) {  // generation 0 includes the start-up
     const int tasks = tasks_per_generation[g];
     const double ideal_s = std::ceil(double(tasks) / opt.scaling_workers) * opt.scaling_delay_ms / 1000.0;
-    const double took_s = (*times)[g + 1] - (*times)[g];
+    const double took_s = times[g + 1] - times[g];
     const double ratio = ideal_s > 0 ? took_s / ideal_s : 0.0;
     worst = std::max(worst, ratio);
     generations.push_back({{"generation", g}, {"tasks", tasks}, {"seconds", took_s},
