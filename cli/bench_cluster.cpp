@@ -50,6 +50,10 @@ pid_t SpawnSelf(const std::vector<std::string>& args, const std::string& log) {
   return pid;
 }
 
+// SIGINT / SIGTERM while a cluster runs: the job poll ends, and the destructor stops the children.
+std::atomic<int> g_interrupted{0};
+extern "C" void Interrupt(int signal_number) { g_interrupted.store(signal_number); }
+
 void Stop(pid_t pid) {
   if (pid <= 0) return;
   ::kill(pid, SIGTERM);
@@ -77,6 +81,9 @@ BenchCluster::BenchCluster(const BenchClusterOptions& options) {
   dir_ = std::filesystem::temp_directory_path() / ("galimo-bench-" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir_);
   std::filesystem::create_directories(dir_);
+  struct sigaction action {};
+  action.sa_handler = Interrupt;
+  for (int k = 0; k < 2; ++k) sigaction(k == 0 ? SIGINT : SIGTERM, &action, &previous_[k]);
   if (options.curve) MakeKeys();
   StartCoordinator();
   if (!started()) return;
@@ -91,6 +98,7 @@ BenchCluster::~BenchCluster() {
   for (pid_t pid : worker_pids_) ::waitpid(pid, nullptr, 0);
   Stop(pid_);
   std::filesystem::remove_all(dir_);
+  for (int k = 0; k < 2; ++k) sigaction(k == 0 ? SIGINT : SIGTERM, &previous_[k], nullptr);
 }
 
 void BenchCluster::StartWorkerThreads(const BenchClusterOptions& options) {
@@ -223,6 +231,7 @@ StatusOr<BenchJobRun> RunBenchJob(BenchCluster& cluster, const std::string& yaml
     status.mutable_status()->set_job_id(run.job);
     StatusOr<json> s = cluster.Call(status);
     if (!s.ok()) return s.status();
+    if (g_interrupted.load()) return Status::Error("interrupted by signal " + std::to_string(g_interrupted.load()));
     if (on_status) on_status(*s);
     const double now_s = std::chrono::duration<double>(BenchClock::now() - start).count();
     while (int(run.generation_done_s.size()) <= (*s)["generation"].get<int>()) {

@@ -3,8 +3,10 @@
 // peak RSS and CPU time are its own), plus workers that are either threads of this process (each a
 // WorkerService with its own DEALER socket and an analytic evaluator) or `galimo worker` child
 // processes (the LIMO evaluator, as on a real machine). Everything it starts is stopped, and its
-// temporary directory removed, when it is destroyed.
+// temporary directory removed, when it is destroyed; SIGINT or SIGTERM meanwhile ends RunBenchJob
+// with an error, so the destructor runs (the handlers are restored after).
 
+#include <signal.h>
 #include <sys/types.h>
 
 #include <atomic>
@@ -71,6 +73,7 @@ class BenchCluster {
   zmq::context_t context_{2};
   std::atomic<bool> stop_{false};
   std::vector<std::thread> threads_;
+  struct sigaction previous_[2] {};  // SIGINT, SIGTERM handlers before this cluster
 };
 
 // A job run to its end through the control socket: submits `yaml`, polls the status every

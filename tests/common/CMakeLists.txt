@@ -5,3 +5,6 @@ galimo_add_test(odometry_metrics_test SOURCES odometry_metrics_test.cpp DEPS gal
 # Runs the real `galimo` executable (GALIMO_BINARY), so it must be built first.
 galimo_add_test(metric_command_test SOURCES metric_command_test.cpp DEPS galimo_kitti nlohmann_json::nlohmann_json)
 add_dependencies(metric_command_test galimo)
+# `galimo bench scaling` with small sizes (what it reports, not how fast).
+galimo_add_test(bench_scaling_test SOURCES bench_scaling_test.cpp DEPS nlohmann_json::nlohmann_json)
+add_dependencies(bench_scaling_test galimo)
