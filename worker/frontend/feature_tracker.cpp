@@ -4,7 +4,6 @@
 #include <cmath>
 #include <utility>
 
-#include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
@@ -82,120 +81,72 @@ std::vector<std::pair<int, int>> DelaunayEdges(const std::vector<cv::Point2f>& p
   return edges;
 }
 
-// A float image as the bilinear sampling reads it: rows of `step` elements.
-struct FloatImage {
-  const float* data;
-  int step;                  // [elements]
-  cv::v_float32x4 max_u, max_v;  // clamping limits of a sample, just inside the last column/row
-};
-
-FloatImage ViewOf(const cv::Mat& image) {
-  return {image.ptr<float>(), static_cast<int>(image.step1()), cv::v_setall_f32(image.cols - 1.001f),
-          cv::v_setall_f32(image.rows - 1.001f)};
+// True when every sample of the warped window has its 2x2 bilinear neighbourhood in the image.
+bool WindowInside(const cv::Mat& image, const AffineWarp& w, int half_px) {
+  const float reach_u = (std::abs(w(0, 0)) + std::abs(w(0, 1))) * half_px;
+  const float reach_v = (std::abs(w(1, 0)) + std::abs(w(1, 1))) * half_px;
+  return w(0, 2) - reach_u >= 0.0f && w(1, 2) - reach_v >= 0.0f &&
+         w(0, 2) + reach_u < static_cast<float>(image.cols - 1) &&
+         w(1, 2) + reach_v < static_cast<float>(image.rows - 1);
 }
 
-// Bilinear intensities at four positions, each clamped to the image first.
-cv::v_float32x4 Bilinear4(const FloatImage& image, cv::v_float32x4 u, cv::v_float32x4 v) {
-  u = cv::v_min(cv::v_max(u, cv::v_setzero_f32()), image.max_u);
-  v = cv::v_min(cv::v_max(v, cv::v_setzero_f32()), image.max_v);
-  const cv::v_int32x4 u0 = cv::v_trunc(u);
-  const cv::v_int32x4 v0 = cv::v_trunc(v);
-  const cv::v_float32x4 a = u - cv::v_cvt_f32(u0);
-  const cv::v_float32x4 b = v - cv::v_cvt_f32(v0);
-  alignas(16) int offset[4];  // of the top-left neighbour [elements]
-  cv::v_store_aligned(offset, v0 * cv::v_setall_s32(image.step) + u0);
-  // (left, right) pairs of two lanes, regrouped into left and right values of the four lanes.
-  const float* top = image.data;
-  const float* bottom = image.data + image.step;
-  cv::v_float32x4 left, right, bottom_left, bottom_right, first, second;
-  cv::v_zip(cv::v_lut_pairs(top, offset), cv::v_lut_pairs(top, offset + 2), first, second);
-  cv::v_zip(first, second, left, right);
-  cv::v_zip(cv::v_lut_pairs(bottom, offset), cv::v_lut_pairs(bottom, offset + 2), first, second);
-  cv::v_zip(first, second, bottom_left, bottom_right);
-  const cv::v_float32x4 upper = left + a * (right - left);
-  const cv::v_float32x4 lower = bottom_left + a * (bottom_right - bottom_left);
+// Bilinear intensity of a float image at (u, v); kClamp: clamped to the image, otherwise (u, v)
+// must have its 2x2 neighbourhood inside.
+template <bool kClamp>
+float Bilinear(const cv::Mat& image, float u, float v) {
+  if constexpr (kClamp) {
+    u = std::clamp(u, 0.0f, static_cast<float>(image.cols) - 1.001f);
+    v = std::clamp(v, 0.0f, static_cast<float>(image.rows) - 1.001f);
+  }
+  const int u0 = static_cast<int>(u);
+  const int v0 = static_cast<int>(v);
+  const float a = u - static_cast<float>(u0);
+  const float b = v - static_cast<float>(v0);
+  const float* top = image.ptr<float>(v0) + u0;
+  const float* bottom = reinterpret_cast<const float*>(reinterpret_cast<const std::uint8_t*>(top) + image.step[0]);
+  const float upper = top[0] + a * (top[1] - top[0]);
+  const float lower = bottom[0] + a * (bottom[1] - bottom[0]);
   return upper + b * (lower - upper);
 }
 
-// The Gauss-Newton step dp = H*^-1 SD*^T e for the error image e(x) = image(W(x)) - template(x)
-// (Baker & Matthews eq. 35, appearance projected out), four template columns at a time.
-cv::Vec<float, 6> GaussNewtonStep(const FloatImage& image, const PatchTemplate& patch, const AffineWarp& w) {
+// For e(x) = image(W(x)) - template(x): SD^T e (Baker & Matthews eq. 34) minus its part along the
+// appearance basis {1 / sqrt(n), a2}, i.e. the steepest-descent images projected out.
+template <bool kClamp>
+cv::Vec<float, 6> SteepestDescentResidual(const cv::Mat& image, const PatchTemplate& patch, const AffineWarp& w) {
   const int h = patch.half_px;
   const int side = 2 * h + 1;
-  const std::size_t plane = static_cast<std::size_t>(side) * patch.stride;
-  // Padding lanes sample the row's last column again (inside the window); their weights are 0.
-  const cv::v_float32x4 lanes(0.0f, 1.0f, 2.0f, 3.0f);
-  const cv::v_float32x4 last_column = cv::v_setall_f32(static_cast<float>(side - 1));
-  cv::v_float32x4 sums[6];
-  for (cv::v_float32x4& sum : sums) sum = cv::v_setzero_f32();
-  for (int row = 0, k = 0; row < side; ++row) {
-    const float dv = static_cast<float>(row - h);
-    const cv::v_float32x4 u_row = cv::v_setall_f32(w(0, 2) + w(0, 1) * dv - w(0, 0) * h);
-    const cv::v_float32x4 v_row = cv::v_setall_f32(w(1, 2) + w(1, 1) * dv - w(1, 0) * h);
-    for (int i = 0; i < patch.stride; i += 4, k += 4) {
-      const cv::v_float32x4 column = cv::v_min(cv::v_setall_f32(static_cast<float>(i)) + lanes, last_column);
-      const cv::v_float32x4 e =
-          Bilinear4(image, u_row + cv::v_setall_f32(w(0, 0)) * column, v_row + cv::v_setall_f32(w(1, 0)) * column) -
-          cv::v_load(patch.values.data() + k);
-      for (int j = 0; j < 6; ++j) sums[j] = sums[j] + cv::v_load(patch.descent.data() + j * plane + k) * e;
+  cv::Vec<float, 6> b = cv::Vec<float, 6>::all(0.0f);
+  float sum_e = 0.0f, sum_template_e = 0.0f;
+  float error[41];  // one row of e; side <= 41 (TrackerOptions::IsValid)
+  for (int dv = -h, row_start = 0; dv <= h; ++dv, row_start += side) {
+    // Sampling (scattered reads) apart from the sums, which then vectorise.
+    const float u = w(0, 2) + w(0, 1) * dv - w(0, 0) * h;
+    const float v = w(1, 2) + w(1, 1) * dv - w(1, 0) * h;
+    for (int i = 0; i < side; ++i) {
+      error[i] = Bilinear<kClamp>(image, u + w(0, 0) * i, v + w(1, 0) * i) - patch.values[row_start + i];
     }
-  }
-  cv::Vec<float, 6> residual;  // SD*^T e
-  for (int j = 0; j < 6; ++j) residual[j] = cv::v_reduce_sum(sums[j]);
-  return patch.inverse_hessian * residual;
-}
-
-// The steepest-descent row of a template pixel at offset (x, y) from the centre with gradient
-// (gu, gv) (Baker & Matthews eq. 31, affine: x gu, x gv, y gu, y gv, gu, gv).
-void SteepestDescentRow(double x, double y, double gu, double gv, double sd[6]) {
-  sd[0] = x * gu;
-  sd[1] = x * gv;
-  sd[2] = y * gu;
-  sd[3] = y * gv;
-  sd[4] = gu;
-  sd[5] = gv;
-}
-
-// Fills patch->descent and patch->inverse_hessian from the template patch->values (gradients
-// `gradient`, (gu, gv) per pixel, row-major without padding): projects the orthonormal appearance
-// basis A = {1 / sqrt(n), appearance} out of the steepest-descent images, SD* = SD - A (A^T SD),
-// with H* = SD*^T SD* = SD^T SD - (SD^T A)(SD^T A)^T. False when H* is singular.
-bool MakeDescent(const std::vector<double>& gradient, const std::vector<double>& appearance,
-                 PatchTemplate* patch) {
-  const int h = patch->half_px;
-  const int side = 2 * h + 1;
-  const double constant = 1.0 / side;  // 1 / sqrt(n)
-  cv::Matx<double, 6, 6> hessian = cv::Matx<double, 6, 6>::zeros();
-  double along_constant[6] = {}, along_template[6] = {};  // SD^T A, by column of A
-  double sd[6];
-  for (int k = 0; k < side * side; ++k) {
-    SteepestDescentRow(k % side - h, k / side - h, gradient[2 * k], gradient[2 * k + 1], sd);
-    for (int j = 0; j < 6; ++j) {
-      for (int i = 0; i <= j; ++i) hessian(j, i) += sd[j] * sd[i];
-      along_constant[j] += sd[j] * constant;
-      along_template[j] += sd[j] * appearance[k];
+    float row_eu = 0.0f, row_ev = 0.0f, row_du_eu = 0.0f, row_du_ev = 0.0f;
+    for (int i = 0; i < side; ++i) {
+      const float e = error[i];
+      const float eu = patch.grad_u[row_start + i] * e, ev = patch.grad_v[row_start + i] * e;
+      const float du = static_cast<float>(i - h);
+      row_du_eu += du * eu;
+      row_du_ev += du * ev;
+      row_eu += eu;
+      row_ev += ev;
+      sum_e += e;
+      sum_template_e += patch.values[row_start + i] * e;
     }
+    b[0] += row_du_eu;
+    b[1] += row_du_ev;
+    b[2] += dv * row_eu;
+    b[3] += dv * row_ev;
+    b[4] += row_eu;
+    b[5] += row_ev;
   }
-  for (int j = 0; j < 6; ++j) {
-    for (int i = 0; i <= j; ++i) {
-      hessian(j, i) -= along_constant[j] * along_constant[i] + along_template[j] * along_template[i];
-      hessian(i, j) = hessian(j, i);
-    }
-  }
-  cv::Matx<double, 6, 6> inverse;
-  if (!cv::invert(hessian, inverse, cv::DECOMP_CHOLESKY)) return false;
-  patch->inverse_hessian = inverse;
-  const std::size_t plane = static_cast<std::size_t>(side) * patch->stride;
-  patch->descent.assign(6 * plane, 0.0f);
-  for (int k = 0; k < side * side; ++k) {
-    SteepestDescentRow(k % side - h, k / side - h, gradient[2 * k], gradient[2 * k + 1], sd);
-    const std::size_t at = k / side * patch->stride + k % side;
-    for (int j = 0; j < 6; ++j) {
-      patch->descent[j * plane + at] =
-          static_cast<float>(sd[j] - along_constant[j] * constant - along_template[j] * appearance[k]);
-    }
-  }
-  return true;
+  const float constant = 1.0f / static_cast<float>(side);  // 1 / sqrt(n)
+  const cv::Vec2f appearance(sum_e * constant, (sum_template_e - patch.mean * sum_e) * patch.inverse_norm);
+  return b - patch.sd_dot_appearance * appearance;
 }
 
 // warp o increment^-1 for the affine increment dp of Baker & Matthews eq. (26):
@@ -224,40 +175,65 @@ bool MakePatchTemplate(const cv::Mat& image, cv::Point center, int half_px, Patc
     return false;
   }
   const int side = 2 * half_px + 1;
+  const int n = side * side;
   patch->half_px = half_px;
-  patch->stride = (side + 3) / 4 * 4;
-  patch->values.assign(static_cast<std::size_t>(side) * patch->stride, 0.0f);
-  std::vector<double> gradient(2 * side * side), appearance(side * side);
+  patch->values.resize(n);
+  patch->grad_u.resize(n);
+  patch->grad_v.resize(n);
   double sum = 0.0;
   for (int dv = -half_px, k = 0; dv <= half_px; ++dv) {
     const std::uint8_t* row = image.ptr<std::uint8_t>(center.y + dv) + center.x;
     const std::uint8_t* up = image.ptr<std::uint8_t>(center.y + dv - 1) + center.x;
     const std::uint8_t* down = image.ptr<std::uint8_t>(center.y + dv + 1) + center.x;
-    float* values = patch->values.data() + (dv + half_px) * patch->stride + half_px;
     for (int du = -half_px; du <= half_px; ++du, ++k) {
-      values[du] = row[du];
-      appearance[k] = row[du];
-      gradient[2 * k] = 0.5 * (static_cast<double>(row[du + 1]) - row[du - 1]);
-      gradient[2 * k + 1] = 0.5 * (static_cast<double>(down[du]) - up[du]);
+      patch->values[k] = row[du];
+      patch->grad_u[k] = 0.5f * (static_cast<float>(row[du + 1]) - row[du - 1]);
+      patch->grad_v[k] = 0.5f * (static_cast<float>(down[du]) - up[du]);
       sum += row[du];
     }
   }
-  // The second appearance basis vector: the template with its mean removed, normalised.
-  const double mean = sum / (side * side);
+  patch->mean = static_cast<float>(sum / n);
   double squares = 0.0;
-  for (double& a : appearance) squares += (a - mean) * (a - mean);
+  for (const float value : patch->values) squares += (value - patch->mean) * (value - patch->mean);
   if (squares < 1e-6) return false;
-  const double inverse_norm = 1.0 / std::sqrt(squares);
-  for (double& a : appearance) a = (a - mean) * inverse_norm;
-  return MakeDescent(gradient, appearance, patch);
+  patch->inverse_norm = static_cast<float>(1.0 / std::sqrt(squares));
+  // Hessian of the steepest-descent images with the appearance basis projected out:
+  // H* = SD^T SD - (SD^T A)(SD^T A)^T for the orthonormal basis A = [1 / sqrt(n), a2].
+  cv::Matx<double, 6, 6> hessian = cv::Matx<double, 6, 6>::zeros();
+  cv::Matx<double, 6, 2> sd_dot_appearance = cv::Matx<double, 6, 2>::zeros();
+  const double constant = 1.0 / side;  // 1 / sqrt(n)
+  for (int dv = -half_px, k = 0; dv <= half_px; ++dv) {
+    for (int du = -half_px; du <= half_px; ++du, ++k) {
+      const double gu = patch->grad_u[k], gv = patch->grad_v[k];
+      const double sd[6] = {du * gu, du * gv, dv * gu, dv * gv, gu, gv};
+      const double zero_mean = (patch->values[k] - patch->mean) * patch->inverse_norm;
+      for (int j = 0; j < 6; ++j) {
+        for (int i = 0; i <= j; ++i) hessian(j, i) += sd[j] * sd[i];
+        sd_dot_appearance(j, 0) += sd[j] * constant;
+        sd_dot_appearance(j, 1) += sd[j] * zero_mean;
+      }
+    }
+  }
+  hessian -= sd_dot_appearance * sd_dot_appearance.t();
+  for (int j = 0; j < 6; ++j) {
+    for (int i = j + 1; i < 6; ++i) hessian(j, i) = hessian(i, j);
+  }
+  cv::Matx<double, 6, 6> inverse;
+  if (!cv::invert(hessian, inverse, cv::DECOMP_CHOLESKY)) return false;
+  patch->inverse_hessian = inverse;
+  patch->sd_dot_appearance = sd_dot_appearance;
+  return true;
 }
 
 bool RefineAffineWarp(const cv::Mat& image, const PatchTemplate& patch, int max_iterations,
                       double epsilon_px, AffineWarp* warp) {
-  const FloatImage view = ViewOf(image);
   for (int iteration = 0; iteration < max_iterations; ++iteration) {
     const AffineWarp& w = *warp;
-    const AffineWarp next = ComposeWithInverse(w, GaussNewtonStep(view, patch, w));
+    const cv::Vec<float, 6> residual = WindowInside(image, w, patch.half_px)
+                                           ? SteepestDescentResidual<false>(image, patch, w)
+                                           : SteepestDescentResidual<true>(image, patch, w);
+    const cv::Vec<float, 6> dp = patch.inverse_hessian * residual;
+    const AffineWarp next = ComposeWithInverse(w, dp);
     if (!IsPlausibleWarp(next)) return false;
     const float step = std::hypot(next(0, 2) - w(0, 2), next(1, 2) - w(1, 2));
     *warp = next;
@@ -341,8 +317,7 @@ std::vector<bool> FeatureTracker::MatchFeatures(const std::vector<cv::Mat>& pyra
 }
 
 // Forward LK, backward LK: indices of the matches whose backward track returns within
-// fb_max_error_px (the circular check) and that stay border_px inside the image. Only the forward
-// matches that can pass are tracked back (LK tracks every point on its own).
+// fb_max_error_px (the circular check) and that stay border_px inside the image.
 std::vector<int> FeatureTracker::CircularMatches(const std::vector<cv::Mat>& pyramid,
                                                  const std::vector<cv::Point2f>& prev,
                                                  std::vector<cv::Point2f>* matched) const {
@@ -350,30 +325,24 @@ std::vector<int> FeatureTracker::CircularMatches(const std::vector<cv::Mat>& pyr
   const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
                                   options_.lk_max_iterations, options_.lk_epsilon_px);
   const int max_level = options_.lk_pyramid_levels - 1;
-  // No error output: OpenCV then skips the final patch comparison it would only report.
-  std::vector<uchar> status;
-  cv::calcOpticalFlowPyrLK(previous_pyramid_, pyramid, prev, *matched, status, cv::noArray(), window,
+  std::vector<uchar> status_forward, status_backward;
+  std::vector<float> error;
+  std::vector<cv::Point2f> back;
+  cv::calcOpticalFlowPyrLK(previous_pyramid_, pyramid, prev, *matched, status_forward, error, window,
+                           max_level, criteria, 0, options_.lk_min_eigen);
+  cv::calcOpticalFlowPyrLK(pyramid, previous_pyramid_, *matched, back, status_backward, error, window,
                            max_level, criteria, 0, options_.lk_min_eigen);
   const cv::Size size = pyramid[0].size();
   const float lo = static_cast<float>(options_.border_px);
   const float hi_u = static_cast<float>(size.width - 1 - options_.border_px);
   const float hi_v = static_cast<float>(size.height - 1 - options_.border_px);
-  std::vector<int> forward;
-  std::vector<cv::Point2f> forward_points, back;
+  std::vector<int> candidates;
   for (std::size_t i = 0; i < prev.size(); ++i) {
     const cv::Point2f& p = (*matched)[i];
-    if (status[i] && p.x >= lo && p.y >= lo && p.x <= hi_u && p.y <= hi_v) {
-      forward.push_back(static_cast<int>(i));
-      forward_points.push_back(p);
-    }
-  }
-  if (forward.empty()) return forward;
-  cv::calcOpticalFlowPyrLK(pyramid, previous_pyramid_, forward_points, back, status, cv::noArray(), window,
-                           max_level, criteria, 0, options_.lk_min_eigen);
-  std::vector<int> candidates;
-  for (std::size_t k = 0; k < forward.size(); ++k) {
-    if (status[k] && cv::norm(back[k] - prev[forward[k]]) <= options_.fb_max_error_px) {
-      candidates.push_back(forward[k]);
+    const bool inside = p.x >= lo && p.y >= lo && p.x <= hi_u && p.y <= hi_v;
+    if (status_forward[i] && status_backward[i] && inside &&
+        cv::norm(back[i] - prev[i]) <= options_.fb_max_error_px) {
+      candidates.push_back(static_cast<int>(i));
     }
   }
   return candidates;
@@ -433,7 +402,7 @@ TrackerStep FeatureTracker::Advance(const std::vector<bool>& keep,
     }
     feature.point = matched[i];
     step.current.push_back({feature.track_id, feature.point.x, feature.point.y});
-    next.push_back(std::move(feature));
+    next.push_back(feature);
   }
   features_ = std::move(next);
   return step;

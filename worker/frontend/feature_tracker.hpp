@@ -115,19 +115,18 @@ std::vector<bool> FilterByFlowConsistency(const std::vector<cv::Point2f>& prev,
                                           const std::vector<cv::Point2f>& cur, int width,
                                           int height, double tolerance_l1_px, int min_supports);
 
-// A feature's first appearance: intensities in a square window around an integer pixel, with
-// what the inverse compositional affine refinement precomputes from them once (Baker & Matthews
-// sec. 3.2: the template's gradients, steepest-descent images and Hessian do not change).
-// Rows are padded to `stride` floats (SIMD lanes); padding holds zeros.
+// A feature's first appearance: intensities and gradients in a square window around an integer
+// pixel, with what the inverse compositional affine refinement precomputes from them.
 struct PatchTemplate {
-  int half_px = 0;               // window half side [px]
-  int stride = 0;                // floats per row: 2 half_px + 1 rounded up to a multiple of 4
-  std::vector<float> values;     // (2 half_px + 1) x stride intensities, row-major
-  // SD*: the affine steepest-descent images (eq. 31: x gu, x gv, y gu, y gv, gu, gv; central
-  // differences) with the appearance basis {1, values - mean} projected out (part 3,
-  // project-out). Six images, each laid out like `values`.
-  std::vector<float> descent;
-  cv::Matx<float, 6, 6> inverse_hessian;  // (SD*^T SD*)^-1
+  int half_px = 0;                   // window half side [px]
+  std::vector<float> values;         // (2 half_px + 1)^2 intensities, row-major
+  std::vector<float> grad_u, grad_v; // central differences [grey levels / px]
+  float mean = 0.0f;                 // mean of values
+  float inverse_norm = 0.0f;         // 1 / |values - mean|
+  // Steepest-descent images (Baker & Matthews eq. 31, affine: x gu, x gv, y gu, y gv, gu, gv)
+  // against the appearance basis {1 / sqrt(n), (values - mean) inverse_norm}.
+  cv::Matx<float, 6, 2> sd_dot_appearance;
+  cv::Matx<float, 6, 6> inverse_hessian;  // of the projected-out steepest-descent images
 };
 
 // Maps template offsets (du, dv) to image positions: warp * (du, dv, 1). The track position is
@@ -138,9 +137,8 @@ using AffineWarp = cv::Matx<float, 2, 3>;
 // False when the window has no texture (singular Hessian).
 bool MakePatchTemplate(const cv::Mat& image, cv::Point center, int half_px, PatchTemplate* patch);
 
-// Inverse compositional refinement of `warp` so that `image` (32-bit float grey; sampled
-// bilinearly, clamped at its border) under the warp matches the template up to gain and offset of
-// the intensities. Stops after max_iterations or when
+// Inverse compositional refinement of `warp` so that `image` (32-bit float grey) under the warp
+// matches the template up to gain and offset of the intensities. Stops after max_iterations or when
 // the position moves by less than epsilon_px. False when the warp degenerates (or leaves the finite
 // numbers).
 bool RefineAffineWarp(const cv::Mat& image, const PatchTemplate& patch, int max_iterations,

@@ -6,7 +6,7 @@ namespace galimo {
 namespace {
 
 // Bump when the frontend algorithm changes its output, so old caches become stale.
-constexpr const char* kFrontendAlgorithm = "galimo-frontend-3";
+constexpr const char* kFrontendAlgorithm = "galimo-frontend-2";
 
 }  // namespace
 
