@@ -2,7 +2,9 @@
 
 #include <png.h>
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -52,10 +54,12 @@ Status WriteGreyPng(const std::filesystem::path& file, const GreyImage& image, c
   bytes.reserve(row_bytes * image.height / 2);
   if (!Encode(image, encoding, rows, &bytes)) return Status::Error(file.string() + ": cannot encode PNG");
   std::FILE* f = std::fopen(file.c_str(), "wb");
-  if (!f) return Status::Error(file.string() + ": cannot write PNG: cannot open");
+  if (!f) return Status::Error(file.string() + ": cannot write PNG: " + std::strerror(errno));
   const bool written = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
-  const bool closed = std::fclose(f) == 0;
-  return written && closed ? Status::Ok() : Status::Error(file.string() + ": cannot write PNG: write failed");
+  const int write_errno = errno;
+  const bool closed = std::fclose(f) == 0;  // a full disk may show only here
+  if (written && closed) return Status::Ok();
+  return Status::Error(file.string() + ": cannot write PNG: " + std::strerror(written ? errno : write_errno));
 }
 
 }  // namespace galimo::synth
