@@ -9,6 +9,7 @@
 #include <Eigen/Geometry>
 
 #include "common/random.hpp"
+#include "tests/backend/jacobian_check.hpp"
 #include "worker/backend/prior_costs.hpp"
 
 namespace galimo::backend {
@@ -29,32 +30,9 @@ Motion RandomMotion(Rng& rng, double max_angle_rad) {
   return {{aa.x(), aa.y(), aa.z()}, {rng.Uniform(-0.3, 0.3), rng.Uniform(-0.1, 0.1), rng.Uniform(-2, 0)}};
 }
 
-// Compares every Jacobian entry of `cost` (rows residuals) with a central difference.
-void ExpectJacobiansMatchCentralDifferences(const ceres::CostFunction& cost, Motion m, int rows) {
-  double* parameters[2] = {m.aa.data(), m.t.data()};
-  double residuals[2];
-  std::array<double, 6> d_aa{}, d_t{};
-  double* jacobians[2] = {d_aa.data(), d_t.data()};
-  ASSERT_TRUE(cost.Evaluate(parameters, residuals, jacobians));
-  for (int block = 0; block < 2; ++block) {
-    for (int column = 0; column < 3; ++column) {
-      double& x = parameters[block][column];
-      const double original = x;
-      const double step = 1e-6;
-      double plus[2], minus[2];
-      x = original + step;
-      ASSERT_TRUE(cost.Evaluate(parameters, plus, nullptr));
-      x = original - step;
-      ASSERT_TRUE(cost.Evaluate(parameters, minus, nullptr));
-      x = original;
-      for (int row = 0; row < rows; ++row) {
-        const double numeric = (plus[row] - minus[row]) / (2.0 * step);
-        const double analytic = jacobians[block][row * 3 + column];
-        EXPECT_NEAR(analytic, numeric, 1e-5 * std::max(1.0, std::abs(numeric)))
-            << "block " << block << " row " << row << " column " << column;
-      }
-    }
-  }
+// Every Jacobian entry of a prior cost (parameters aa, t) against central differences.
+void ExpectJacobiansMatchCentralDifferences(const ceres::CostFunction& cost, Motion m) {
+  testing::ExpectJacobiansMatchCentralDifferences(cost, {m.aa.data(), m.t.data()});
 }
 
 Eigen::Vector3d RandomPoint(Rng& rng) {
@@ -95,14 +73,14 @@ TEST(PriorCosts, ReprojectionJacobiansMatchCentralDifferences) {
     const Motion m = RandomMotion(rng, i % 2 ? 0.1 : 1e-3);
     const PriorReprojectionCost cost(RandomPoint(rng), {rng.Uniform(0, 1241), rng.Uniform(0, 376)},
                                      kCamera);
-    ExpectJacobiansMatchCentralDifferences(cost, m, 2);
+    ExpectJacobiansMatchCentralDifferences(cost, m);
   }
 }
 
 TEST(PriorCosts, ReprojectionClampsTheCameraZ) {
   const Motion m{{0, 0, 0}, {0, 0, -5}};  // the point ends 1 m behind the camera
   const PriorReprojectionCost cost({1.0, 0.5, 4.0}, {600, 180}, kCamera);
-  ExpectJacobiansMatchCentralDifferences(cost, m, 2);
+  ExpectJacobiansMatchCentralDifferences(cost, m);
   const double* parameters[2] = {m.aa.data(), m.t.data()};
   double residuals[2];
   ASSERT_TRUE(cost.Evaluate(parameters, residuals, nullptr));
@@ -115,7 +93,7 @@ TEST(PriorCosts, EpipolarJacobiansMatchCentralDifferences) {
     const Motion m = RandomMotion(rng, i % 2 ? 0.1 : 1e-3);
     const Eigen::Vector3d x_prev = kCamera.Ray(rng.Uniform(0, 1241), rng.Uniform(0, 376));
     const Eigen::Vector3d x_cur = kCamera.Ray(rng.Uniform(0, 1241), rng.Uniform(0, 376));
-    ExpectJacobiansMatchCentralDifferences(PriorEpipolarCost(x_prev, x_cur, kCamera.fx), m, 1);
+    ExpectJacobiansMatchCentralDifferences(PriorEpipolarCost(x_prev, x_cur, kCamera.fx), m);
   }
 }
 

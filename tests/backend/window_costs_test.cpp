@@ -10,6 +10,7 @@
 #include <Eigen/Geometry>
 
 #include "common/random.hpp"
+#include "tests/backend/jacobian_check.hpp"
 #include "worker/backend/window_costs.hpp"
 
 namespace galimo::backend {
@@ -34,34 +35,9 @@ Case RandomCase(Rng& rng, double quaternion_norm) {
   return {{q.w(), q.x(), q.y(), q.z(), t.x(), t.y(), t.z()}, {p_world.x(), p_world.y(), p_world.z()}};
 }
 
-// Compares every Jacobian entry of `cost` with a central difference (step 1e-6 relative).
+// Every Jacobian entry of a window cost on (pose, point) against central differences.
 void ExpectJacobiansMatchCentralDifferences(const ceres::CostFunction& cost, Case c) {
-  double* parameters[2] = {c.pose.data(), c.point.data()};
-  const int sizes[2] = {7, 3};
-  double residuals[2];
-  std::array<double, 14> d_pose{};
-  std::array<double, 6> d_point{};
-  double* jacobians[2] = {d_pose.data(), d_point.data()};
-  ASSERT_TRUE(cost.Evaluate(parameters, residuals, jacobians));
-  for (int block = 0; block < 2; ++block) {
-    for (int column = 0; column < sizes[block]; ++column) {
-      double& x = parameters[block][column];
-      const double original = x;
-      const double step = 1e-6 * std::max(1.0, std::abs(original));
-      double plus[2], minus[2];
-      x = original + step;
-      ASSERT_TRUE(cost.Evaluate(parameters, plus, nullptr));
-      x = original - step;
-      ASSERT_TRUE(cost.Evaluate(parameters, minus, nullptr));
-      x = original;
-      for (int row = 0; row < 2; ++row) {
-        const double numeric = (plus[row] - minus[row]) / (2.0 * step);
-        const double analytic = jacobians[block][row * sizes[block] + column];
-        EXPECT_NEAR(analytic, numeric, 1e-5 * std::max(1.0, std::abs(numeric)))
-            << "block " << block << " row " << row << " column " << column;
-      }
-    }
-  }
+  testing::ExpectJacobiansMatchCentralDifferences(cost, {c.pose.data(), c.point.data()});
 }
 
 TEST(WindowCosts, ReprojectionJacobiansMatchCentralDifferences) {
@@ -90,33 +66,10 @@ TEST(WindowCosts, GroundPlaneJacobiansMatchCentralDifferences) {
     std::array<double, 3> normal{rng.Uniform(-0.1, 0.1), -1.0, rng.Uniform(-0.1, 0.1)};
     std::array<double, 1> distance{rng.Uniform(1.0, 2.0)};
     double* parameters[4] = {c.pose.data(), normal.data(), distance.data(), c.point.data()};
-    const int sizes[4] = {7, 3, 1, 3};
     double residuals[2];
-    std::array<double, 14> d_pose{};
-    std::array<double, 6> d_normal{}, d_point{};
-    std::array<double, 2> d_distance{};
-    double* jacobians[4] = {d_pose.data(), d_normal.data(), d_distance.data(), d_point.data()};
-    ASSERT_TRUE(cost.Evaluate(parameters, residuals, jacobians));
+    ASSERT_TRUE(cost.Evaluate(parameters, residuals, nullptr));
     EXPECT_EQ(residuals[1], 0.0);
-    for (int block = 0; block < 4; ++block) {
-      for (int column = 0; column < sizes[block]; ++column) {
-        double& x = parameters[block][column];
-        const double original = x;
-        const double step = 1e-6 * std::max(1.0, std::abs(original));
-        double plus[2], minus[2];
-        x = original + step;
-        ASSERT_TRUE(cost.Evaluate(parameters, plus, nullptr));
-        x = original - step;
-        ASSERT_TRUE(cost.Evaluate(parameters, minus, nullptr));
-        x = original;
-        for (int row = 0; row < 2; ++row) {
-          const double numeric = (plus[row] - minus[row]) / (2.0 * step);
-          EXPECT_NEAR(jacobians[block][row * sizes[block] + column], numeric,
-                      1e-5 * std::max(1.0, std::abs(numeric)))
-              << "block " << block << " row " << row << " column " << column;
-        }
-      }
-    }
+    testing::ExpectJacobiansMatchCentralDifferences(cost, {parameters, parameters + 4});
   }
 }
 
