@@ -13,6 +13,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <functional>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,22 @@ struct CommandResult {
   std::string out;     // its standard output
   std::string err;     // its standard error
 };
+
+// A program's path: PATH first, then the usual places (a test's PATH may lack /usr/sbin); "" when
+// it is nowhere.
+inline std::string FindProgram(const std::string& name) {
+  std::vector<std::string> dirs;
+  if (const char* path = std::getenv("PATH")) {
+    std::stringstream s(path);
+    for (std::string dir; std::getline(s, dir, ':');) dirs.push_back(dir);
+  }
+  for (const char* dir : {"/usr/sbin", "/sbin", "/usr/bin", "/bin"}) dirs.emplace_back(dir);
+  for (const std::string& dir : dirs) {
+    const std::string candidate = dir + "/" + name;
+    if (!dir.empty() && ::access(candidate.c_str(), X_OK) == 0) return candidate;
+  }
+  return "";
+}
 
 // In a forked child before exec: die with the test process (even a kill -9 of it), stdin empty.
 inline void DieWithParent(pid_t parent) {

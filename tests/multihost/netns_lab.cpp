@@ -23,21 +23,6 @@ using Clock = std::chrono::steady_clock;
 constexpr const char* kPrefix = "glm-";
 constexpr const char* kNetnsDir = "/run/netns";  // where `ip netns add` mounts the namespaces
 
-// The `ip` binary: PATH first, then the usual places (a test's PATH may lack /usr/sbin).
-std::string FindIp() {
-  std::vector<std::string> dirs;
-  if (const char* path = std::getenv("PATH")) {
-    std::stringstream s(path);
-    for (std::string dir; std::getline(s, dir, ':');) dirs.push_back(dir);
-  }
-  for (const char* dir : {"/usr/sbin", "/sbin", "/usr/bin", "/bin"}) dirs.emplace_back(dir);
-  for (const std::string& dir : dirs) {
-    const std::string candidate = dir + "/ip";
-    if (!dir.empty() && ::access(candidate.c_str(), X_OK) == 0) return candidate;
-  }
-  return "";
-}
-
 // The pid a lab namespace name carries ("glm-<pid>-..."), or -1 if the name is not one.
 pid_t OwnerPid(const std::string& name) {
   if (name.rfind(kPrefix, 0) != 0) return -1;
@@ -113,7 +98,7 @@ bool NetnsLab::Available(std::string* why) {
     *why = "network namespaces need root (this test runs as uid " + std::to_string(::geteuid()) + ")";
     return false;
   }
-  const std::string ip = FindIp();
+  const std::string ip = FindProgram("ip");
   if (ip.empty()) {
     *why = "no `ip` binary (iproute2) in PATH, /usr/sbin, /sbin, /usr/bin or /bin";
     return false;
@@ -133,7 +118,7 @@ std::unique_ptr<NetnsLab> NetnsLab::Create(int workers, std::string* why) {
     *why = "workers must be in [1, 9], got " + std::to_string(workers);
     return nullptr;
   }
-  const std::string ip = FindIp();
+  const std::string ip = FindProgram("ip");
   if (ip.empty()) {
     *why = "no `ip` binary";
     return nullptr;

@@ -97,20 +97,6 @@ long MemoryMiB() {
   return 1024;
 }
 
-std::string FindProgram(const std::string& name) {
-  std::vector<std::string> dirs;
-  if (const char* path = std::getenv("PATH")) {
-    std::stringstream s(path);
-    for (std::string dir; std::getline(s, dir, ':');) dirs.push_back(dir);
-  }
-  for (const char* dir : {"/usr/sbin", "/sbin", "/usr/bin", "/bin"}) dirs.emplace_back(dir);
-  for (const std::string& dir : dirs) {
-    const std::string candidate = dir + "/" + name;
-    if (!dir.empty() && ::access(candidate.c_str(), X_OK) == 0) return candidate;
-  }
-  return "";
-}
-
 std::string MissingPrograms() {
   std::string missing;
   for (const std::string& p : kPrograms) {
