@@ -466,7 +466,15 @@ void Coordinator::Impl::HandleControlFrames(std::vector<zmq::message_t>& frames)
   Status valid = request.ok() ? wire::CheckVersion(*request) : request.status();
   if (valid.ok()) valid = wire::ValidateControlRequest(*request);
   if (valid.ok()) {
+    const Clock::time_point began = Clock::now();
     *reply.mutable_control_reply() = HandleControl(request->control_request(), UserIdOf(frames[2]));
+    const auto took_ms = std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - began).count();
+    if (took_ms >= options_.heartbeat_ms) {  // the workers heard nothing from us meanwhile
+      const auto* field = wire::ControlRequest::descriptor()->FindFieldByNumber(
+          request->control_request().request_case());
+      LogLimited("slow_control", "control request " + (field ? field->name() : std::string("?")) +
+                                     " took " + std::to_string(took_ms) + " ms of the event loop");
+    }
   } else {
     Drop("control_invalid", valid.message());
     reply.mutable_control_reply()->set_ok(false);

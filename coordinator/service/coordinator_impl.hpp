@@ -166,7 +166,7 @@ class Coordinator::Impl {
   nlohmann::json StatusJson(const Job& job) const;
   std::string WaitingReason(const Job& job) const;
   nlohmann::json ServiceJson() const;
-  nlohmann::json ResultsJson(const Job& job, bool with_evaluations, bool with_report = false);
+  StatusOr<std::string> ResultsText(const Job& job, bool with_evaluations, bool with_report);
   nlohmann::json WorkersJson() const;
   nlohmann::json TaskDetailsJson(const WorkerInfo& worker) const;
   nlohmann::json ErrorsJson(const Job& job, const LimoParams& params,

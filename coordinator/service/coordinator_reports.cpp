@@ -92,11 +92,10 @@ wire::ControlReply Coordinator::Impl::HandleControl(const wire::ControlRequest& 
       break;
     case wire::ControlRequest::kResults:
       if (Job* job = find(request.results().job_id())) {
-        const json doc = ResultsJson(*job, request.results().with_evaluations(),
-                                     request.results().with_report());
-        if (doc.contains("error")) reply.add_errors("job " + request.results().job_id() + ": " +
-                                                    doc["error"].get<std::string>());
-        else reply.set_json(doc.dump(-1, ' ', false, json::error_handler_t::replace));
+        StatusOr<std::string> text = ResultsText(*job, request.results().with_evaluations(),
+                                                 request.results().with_report());
+        if (!text.ok()) reply.add_errors("job " + request.results().job_id() + ": " + text.message());
+        else reply.set_json(std::move(*text));
       }
       break;
     default: reply.add_errors("unknown request"); break;
@@ -210,7 +209,10 @@ json Coordinator::Impl::ErrorsJson(const Job& job, const LimoParams& params,
   return out;
 }
 
-json Coordinator::Impl::ResultsJson(const Job& job, bool with_evaluations, bool with_report) {
+// The evaluations are written as text row by row while the task results are read, never as one
+// JSON tree: a job of 5,000 x 2 x 4 has 40,000 of them, and the tree took seconds of the event
+// loop and three times the memory of the text.
+StatusOr<std::string> Coordinator::Impl::ResultsText(const Job& job, bool with_evaluations, bool with_report) {
   const JobRow& row = job.row();
   json doc;
   doc["job"] = job.id();
@@ -218,22 +220,26 @@ json Coordinator::Impl::ResultsJson(const Job& job, bool with_evaluations, bool 
   doc["state"] = row.state;
   doc["generations_done"] = job.ga().history().size();
   std::int64_t unique = 0, failed = 0;
-  json evaluations = json::array();
-  StatusOr<std::vector<TaskResultRow>> results = store_->LoadTaskResults(row.id);
-  if (!results.ok()) return {{"error", results.message()}};
-  for (const TaskResultRow& r : *results) {
+  std::string evaluations = "[";
+  std::vector<TaskResultRow> results;  // kept only for the report
+  const Status read = store_->ForEachTaskResult(row.id, [&](TaskResultRow&& r) {
     if (r.source == "evaluated") ++unique;
     if (r.evaluation.result.status != EvaluationStatus::kOk) ++failed;
-    if (!with_evaluations) continue;
-    json e = EvaluationJson(r.evaluation);
-    e["generation"] = r.generation;
-    e["params"] = r.params;
-    e["sequence"] = r.sequence;
-    e["task"] = r.task_id;
-    e["attempt"] = r.attempt;
-    e["source"] = r.source;
-    evaluations.push_back(e);
-  }
+    if (with_evaluations) {
+      json e = EvaluationJson(r.evaluation);
+      e["generation"] = r.generation;
+      e["params"] = r.params;
+      e["sequence"] = r.sequence;
+      e["task"] = r.task_id;
+      e["attempt"] = r.attempt;
+      e["source"] = r.source;
+      if (evaluations.size() > 1) evaluations += ',';
+      evaluations += e.dump(-1, ' ', false, json::error_handler_t::replace);
+    }
+    if (with_report) results.push_back(std::move(r));
+  });
+  if (!read.ok()) return read;
+  evaluations += ']';
   doc["evaluations"] = {{"unique", unique},
                         {"cache_hits", row.cache_hits + job.step_cache_hits()},
                         {"failed", failed},
@@ -264,7 +270,7 @@ json Coordinator::Impl::ResultsJson(const Job& job, bool with_evaluations, bool 
   // Apart from the history (which equals any run's with the same seed): the worst fitness and
   // when each generation was committed.
   StatusOr<std::vector<GenerationRow>> generations = store_->LoadGenerations(row.id);
-  if (!generations.ok()) return {{"error", generations.message()}};
+  if (!generations.ok()) return generations.status();
   doc["generation_details"] = json::array();
   for (const GenerationRow& g : *generations) {
     const json fitness = json::parse(g.fitness_json, nullptr, false);
@@ -279,13 +285,19 @@ json Coordinator::Impl::ResultsJson(const Job& job, bool with_evaluations, bool 
   doc["fitness"] = std::string(ToString(job.spec().fitness));
   doc["sequences"] = job.spec().sequences;
   doc["holdout_sequences"] = job.spec().holdout;
-  if (with_evaluations) doc["all_evaluations"] = evaluations;
   if (with_report) {
-    StatusOr<json> report = ReportJson(job, *results);
-    if (!report.ok()) return {{"error", report.message()}};
+    StatusOr<json> report = ReportJson(job, results);
+    if (!report.ok()) return report.status();
     doc["report"] = std::move(*report);
   }
-  return doc;
+  std::string text = doc.dump(-1, ' ', false, json::error_handler_t::replace);
+  if (with_evaluations) {  // one more member of the (non-empty) object
+    text.pop_back();
+    text += ",\"all_evaluations\":";
+    text += evaluations;
+    text += '}';
+  }
+  return text;
 }
 
 // What each task in a worker's hand is: its job, sequence and step (generation, or -1 for the

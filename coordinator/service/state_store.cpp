@@ -452,6 +452,14 @@ Status StateStore::PutTaskResult(const TaskResultRow& row) {
 
 StatusOr<std::vector<TaskResultRow>> StateStore::LoadTaskResults(std::int64_t job_id) {
   std::vector<TaskResultRow> rows;
+  if (Status read = ForEachTaskResult(job_id, [&rows](TaskResultRow&& r) { rows.push_back(std::move(r)); });
+      !read.ok()) {
+    return read;
+  }
+  return rows;
+}
+
+Status StateStore::ForEachTaskResult(std::int64_t job_id, const std::function<void(TaskResultRow&&)>& visit) {
   const std::string sql =
       std::string("SELECT generation, params, sequence, task_id, attempt, source, ") +
       kEvaluationColumns + " FROM task_results WHERE job_id = ?1 ORDER BY rowid";
@@ -471,12 +479,11 @@ StatusOr<std::vector<TaskResultRow>> StateStore::LoadTaskResults(std::int64_t jo
     r.attempt = sqlite3_column_int(s, 4);
     r.source = ColumnText(s, 5);
     r.evaluation = ColumnEvaluation(s, 6);
-    rows.push_back(std::move(r));
+    visit(std::move(r));
   }
   const Status finished = Finished(rc, "table task_results");
   sqlite3_finalize(s);
-  if (!finished.ok()) return finished;
-  return rows;
+  return finished;
 }
 
 }  // namespace galimo

@@ -12,6 +12,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
@@ -130,6 +131,9 @@ class StateStore {
   StatusOr<std::set<std::string>> LoadTrajectoryKeys();
   StatusOr<std::optional<StoredTrajectory>> LoadTrajectory(const EvaluationKey& key);
   StatusOr<std::vector<TaskResultRow>> LoadTaskResults(std::int64_t job_id);
+  // The same rows one at a time, in order, without holding them all (a job's results can be
+  // hundreds of thousands of rows).
+  Status ForEachTaskResult(std::int64_t job_id, const std::function<void(TaskResultRow&&)>& visit);
 
  private:
   StateStore(sqlite3* db, std::filesystem::path file) : db_(db), file_(std::move(file)) {}
