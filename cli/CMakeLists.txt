@@ -9,8 +9,8 @@ galimo_add_library(galimo_cli
           backend_bench.cpp coordinator_command.cpp control_commands.cpp keygen_command.cpp
           worker_command.cpp report_source.cpp report_command.cpp dashboard_command.cpp
           dashboard_page.cpp
-          service_bench.cpp bench_cluster.cpp scaling_bench.cpp
-  DEPS galimo_common galimo_params galimo_metrics galimo_evaluation galimo_kitti galimo_proto
+          service_bench.cpp bench_cluster.cpp scaling_bench.cpp realism_bench.cpp
+  DEPS galimo_common galimo_params galimo_metrics galimo_evaluation galimo_kitti galimo_realism galimo_proto
        galimo_wire galimo_synth galimo_synth_io galimo_coordinator galimo_frontend galimo_backend
        galimo_limo galimo_worker_service galimo_report PkgConfig::HTTPLIB CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog
        cppzmq PkgConfig::ZMQ)

@@ -35,5 +35,6 @@ void AddFrontendBench(CLI::App& bench, int& exit_code);
 void AddBackendBench(CLI::App& bench, int& exit_code);
 void AddServiceBench(CLI::App& bench, int& exit_code);
 void AddScalingBench(CLI::App& bench, int& exit_code);  // length, coordinator, cluster
+void AddRealismBench(CLI::App& bench, int& exit_code);
 
 }  // namespace galimo::cli

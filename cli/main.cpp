@@ -36,7 +36,7 @@ int main(int argc, char** argv) {
   galimo::cli::AddParamsCommand(app, exit_code);
 
   CLI::App* bench = app.add_subcommand(
-      "bench", "Benchmarks that measure the speed and memory figures galimo promises");
+      "bench", "Benchmarks that measure the speed, memory and realism figures galimo promises");
   bench->require_subcommand(1);
 
   galimo::cli::AddMetricBench(*bench, exit_code);
@@ -45,6 +45,7 @@ int main(int argc, char** argv) {
   galimo::cli::AddBackendBench(*bench, exit_code);
   galimo::cli::AddServiceBench(*bench, exit_code);
   galimo::cli::AddScalingBench(*bench, exit_code);
+  galimo::cli::AddRealismBench(*bench, exit_code);
 
   try {
     app.parse(argc, argv);

@@ -179,6 +179,7 @@ const std::map<std::string, Layer>& Layers() {
       {"common/metrics", {{"common"}, true}},
       {"common/evaluation", {{"common", "common/params"}, true}},
       {"common/kitti", {{"common"}, false}},
+      {"common/realism", {{"common"}, true}},
       {"proto", {{"common", "common/params", "common/evaluation"}, false}},
       {"synth", {{"common"}, true}},
       {"synth/io", {{"common", "common/kitti", "synth"}, false}},
@@ -198,8 +199,8 @@ const std::map<std::string, Layer>& Layers() {
         false}},
       {"cli/report", {{"common", "common/params", "common/metrics"}, false}},
       {"cli",
-       {{"common", "common/params", "common/metrics", "common/evaluation", "common/kitti", "proto",
-         "synth", "synth/io", "coordinator/ga", "coordinator/service", "worker/frontend",
+       {{"common", "common/params", "common/metrics", "common/evaluation", "common/kitti",
+         "common/realism", "proto", "synth", "synth/io", "coordinator/ga", "coordinator/service", "worker/frontend",
          "worker/backend", "worker/limo", "worker/service", "cli/report"},
         false}},
   };
