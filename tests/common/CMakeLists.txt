@@ -8,7 +8,7 @@ add_dependencies(metric_command_test galimo)
 # `galimo bench scaling` with small sizes (what it reports, not how fast).
 galimo_add_test(bench_scaling_test SOURCES bench_scaling_test.cpp DEPS nlohmann_json::nlohmann_json)
 add_dependencies(bench_scaling_test galimo)
-galimo_add_test(realism_stats_test SOURCES realism_stats_test.cpp DEPS galimo_realism galimo_common opencv_core)
+galimo_add_test(realism_stats_test SOURCES realism_stats_test.cpp DEPS galimo_realism galimo_common opencv_core opencv_imgcodecs)
 # `galimo bench realism` on the real fixture, against itself and a small generated sequence.
 galimo_add_test(bench_realism_test SOURCES bench_realism_test.cpp DEPS nlohmann_json::nlohmann_json)
 add_dependencies(bench_realism_test galimo)

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "common/realism/realism_stats.hpp"
 
@@ -84,6 +85,25 @@ TEST(RealismStats, NoiseSigmaIgnoresEdgesAndSaturatedRegions) {
     band += 60;  // strong vertical edges
   }
   EXPECT_NEAR(NoiseSigma(image, RealismOptions{}), 4.0, 0.4);
+}
+
+// On a real KITTI image (read in place) the estimate measures noise, not texture: noise added to
+// it adds in quadrature.
+TEST(RealismStats, NoiseSigmaOfARealImageGrowsInQuadratureWithAddedNoise) {
+  const std::string file = std::string(GALIMO_FIXTURES_DIR) + "/kitti/seq00_first5/sequences/00/image_0/000000.png";
+  const cv::Mat image = cv::imread(file, cv::IMREAD_UNCHANGED);
+  ASSERT_FALSE(image.empty()) << file;
+  const double base = NoiseSigma(image, RealismOptions{});
+  EXPECT_GT(base, 1.0);
+  EXPECT_LT(base, 4.0);
+  cv::Mat noise(image.size(), CV_32F);
+  cv::RNG rng(13);
+  rng.fill(noise, cv::RNG::NORMAL, 0.0, 3.0);
+  cv::Mat noisy;
+  image.convertTo(noisy, CV_32F);
+  cv::Mat(noisy + noise).convertTo(noisy, CV_8U);
+  const double expected = std::sqrt(base * base + 9.0 + 1.0 / 12);
+  EXPECT_NEAR(NoiseSigma(noisy, RealismOptions{}), expected, 0.1 * expected);
 }
 
 TEST(RealismStats, NoiseSigmaOfASaturatedImageIsNaN) {
