@@ -94,7 +94,9 @@ std::vector<Figure> FrontendFigures(const FrontendStats& real, const FrontendSta
 }
 
 nlohmann::json DatasetJson(const std::string& root, const std::string& sequence, const DatasetFigures& d) {
-  return {{"dataset", std::filesystem::path(root).lexically_normal().string()}, {"sequence", sequence}, {"frames_in_dataset", d.frames_in_dataset},
+  return {{"dataset", std::filesystem::path(root).lexically_normal().string()},
+          {"sequence", sequence},
+          {"frames_in_dataset", d.frames_in_dataset},
           {"frames_used", d.frames_used}};
 }
 
@@ -133,9 +135,9 @@ void PrintTable(const nlohmann::json& out, const std::vector<Figure>& figures) {
 std::vector<std::string> Notes(const DatasetFigures& real, int frontend_frames) {
   std::vector<std::string> notes;
   if (real.frames_used < kWantedRealFrames) {
-    notes.push_back("the real figures rest on " + std::to_string(real.frames_used) + " frames (the real dataset holds " +
-                    std::to_string(real.frames_in_dataset) + "); " + std::to_string(kWantedRealFrames) +
-                    " or more are wanted, figures over fewer are noisy");
+    notes.push_back("the real figures rest on " + std::to_string(real.frames_used) +
+                    " frames (the real dataset holds " + std::to_string(real.frames_in_dataset) + "); " +
+                    std::to_string(kWantedRealFrames) + " or more are wanted, figures over fewer are noisy");
   }
   notes.push_back("frontend figures over the first " + std::to_string(frontend_frames) +
                   " frames of each dataset (the shorter one's length), so track lengths compare");

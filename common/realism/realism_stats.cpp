@@ -75,7 +75,8 @@ std::vector<cv::Point2d> RadialPowerProfile(const cv::Mat& spectrum, const Reali
   }
   std::vector<cv::Point2d> profile;
   for (int b = 0; b < options.spectrum_bins; ++b) {
-    if (count[b] > 0 && power[b] > 0) profile.push_back({log_f[b] / count[b], std::log10(power[b] / count[b])});
+    if (count[b] == 0 || power[b] <= 0) continue;
+    profile.push_back({log_f[b] / count[b], std::log10(power[b] / count[b])});
   }
   return profile;
 }
@@ -112,8 +113,8 @@ cv::Mat FlatMask(const cv::Mat& image, const RealismOptions& options) {
     }
   }
   if (strengths.empty()) return mask;
-  const std::size_t k = std::min(strengths.size() - 1,
-                                 static_cast<std::size_t>((1.0 - options.noise_edge_share) * strengths.size()));
+  const auto kept = static_cast<std::size_t>((1.0 - options.noise_edge_share) * strengths.size());
+  const std::size_t k = std::min(strengths.size() - 1, kept);
   std::nth_element(strengths.begin(), strengths.begin() + k, strengths.end());
   return mask & (edge <= strengths[k]);
 }

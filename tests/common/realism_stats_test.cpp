@@ -90,7 +90,8 @@ TEST(RealismStats, NoiseSigmaIgnoresEdgesAndSaturatedRegions) {
 // On a real KITTI image (read in place) the estimate measures noise, not texture: noise added to
 // it adds in quadrature.
 TEST(RealismStats, NoiseSigmaOfARealImageGrowsInQuadratureWithAddedNoise) {
-  const std::string file = std::string(GALIMO_FIXTURES_DIR) + "/kitti/seq00_first5/sequences/00/image_0/000000.png";
+  const std::string file =
+      std::string(GALIMO_FIXTURES_DIR) + "/kitti/seq00_first5/sequences/00/image_0/000000.png";
   const cv::Mat image = cv::imread(file, cv::IMREAD_UNCHANGED);
   ASSERT_FALSE(image.empty()) << file;
   const double base = NoiseSigma(image, RealismOptions{});
