@@ -1,8 +1,13 @@
 #include "coordinator/service/state_store.hpp"
 
+#include <chrono>
+#include <condition_variable>
+#include <mutex>
 #include <system_error>
+#include <thread>
 
 #include <sqlite3.h>
+#include <spdlog/spdlog.h>
 
 namespace galimo {
 namespace {
@@ -112,6 +117,86 @@ std::string EvaluationKey::ToString() const {
   return params + "|" + fingerprint + "|" + sequence + "|" + metric + "|" + pipeline_hash;
 }
 
+// Checkpoints of the write-ahead log, on a thread of their own. SQLite's automatic checkpoint
+// runs inside the COMMIT that crosses 1000 WAL pages, copying those pages into the database file
+// (and, with synchronous=NORMAL, syncing both) on the coordinator's event loop: a stall of
+// milliseconds at every few hundred results, the dispatch latency's p99. Here the commit only
+// notes the WAL's size (sqlite3_wal_hook, which replaces the automatic checkpoint) and a second
+// connection runs PASSIVE checkpoints, which never wait for or block the writer (SQLite,
+// "Write-Ahead Logging", section "Checkpointing"). What survives a crash or a power loss is as
+// before: the WAL holds every commit until a checkpoint has copied it.
+class WalCheckpointer {
+ public:
+  static constexpr int kPages = 1000;  // SQLite's default auto-checkpoint threshold
+
+  static std::unique_ptr<WalCheckpointer> Start(const std::filesystem::path& file, sqlite3* writer) {
+    sqlite3* db = nullptr;
+    // A connection knows the file is in WAL mode (and checkpoints it) only once it has read it.
+    if (sqlite3_open_v2(file.c_str(), &db, SQLITE_OPEN_READWRITE, nullptr) != SQLITE_OK ||
+        sqlite3_exec(db, "PRAGMA journal_mode = WAL", nullptr, nullptr, nullptr) != SQLITE_OK) {
+      spdlog::warn("{}: no checkpoint connection ({}): the WAL is checkpointed on commit",
+                   file.string(), db ? sqlite3_errmsg(db) : "out of memory");
+      sqlite3_close(db);
+      return nullptr;
+    }
+    std::unique_ptr<WalCheckpointer> checkpointer(new WalCheckpointer(db, file));
+    sqlite3_wal_hook(writer, &WalCheckpointer::OnCommit, checkpointer.get());
+    checkpointer->thread_ = std::thread([c = checkpointer.get()] { c->Loop(); });
+    return checkpointer;
+  }
+
+  ~WalCheckpointer() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_one();
+    thread_.join();
+    sqlite3_close(db_);
+  }
+
+ private:
+  WalCheckpointer(sqlite3* db, std::filesystem::path file) : db_(db), file_(std::move(file)) {}
+
+  static int OnCommit(void* self, sqlite3*, const char*, int wal_pages) {
+    if (wal_pages >= kPages) {
+      auto* c = static_cast<WalCheckpointer*>(self);
+      {
+        std::lock_guard<std::mutex> lock(c->mutex_);
+        c->due_ = true;
+      }
+      c->wake_.notify_one();
+    }
+    return SQLITE_OK;
+  }
+
+  void Loop() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    while (true) {
+      wake_.wait(lock, [this] { return stop_ || due_; });
+      if (stop_) return;
+      due_ = false;
+      lock.unlock();
+      const int rc = sqlite3_wal_checkpoint_v2(db_, nullptr, SQLITE_CHECKPOINT_PASSIVE, nullptr, nullptr);
+      if (rc != SQLITE_OK && rc != SQLITE_BUSY) {
+        // E.g. a full disk: the WAL keeps every commit meanwhile; the next one that fails stops
+        // the coordinator (Coordinator::Impl::Pass). Said once per kind of failure in a row.
+        if (rc != last_error_) spdlog::warn("{}: WAL checkpoint failed: {}", file_.string(), sqlite3_errmsg(db_));
+      }
+      last_error_ = rc;
+      lock.lock();
+    }
+  }
+
+  sqlite3* db_;
+  std::filesystem::path file_;
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  bool due_ = false, stop_ = false;
+  int last_error_ = SQLITE_OK;
+  std::thread thread_;
+};
+
 StatusOr<std::unique_ptr<StateStore>> StateStore::Open(const std::filesystem::path& dir,
                                                        bool full_sync) {
   std::error_code ec;
@@ -136,6 +221,7 @@ StatusOr<std::unique_ptr<StateStore>> StateStore::Open(const std::filesystem::pa
       !sync.ok()) {
     return sync;
   }
+  store->checkpointer_ = WalCheckpointer::Start(file, db);
   return store;
 }
 
@@ -217,7 +303,10 @@ Status StateStore::Finished(int rc, const char* what) const {
   return Error(std::string("reading ") + what);
 }
 
+StateStore::StateStore(sqlite3* db, std::filesystem::path file) : db_(db), file_(std::move(file)) {}
+
 StateStore::~StateStore() {
+  checkpointer_.reset();  // its thread and connection end before the writer's
   for (auto& [sql, statement] : statements_) sqlite3_finalize(statement);
   sqlite3_close(db_);
 }

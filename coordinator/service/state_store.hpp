@@ -136,7 +136,7 @@ class StateStore {
   Status ForEachTaskResult(std::int64_t job_id, const std::function<void(TaskResultRow&&)>& visit);
 
  private:
-  StateStore(sqlite3* db, std::filesystem::path file) : db_(db), file_(std::move(file)) {}
+  StateStore(sqlite3* db, std::filesystem::path file);
   Status CheckIntegrity();
   Status AddColumnIfMissing(const char* table, const std::string& column);
   Status Exec(const char* sql);
@@ -150,6 +150,7 @@ class StateStore {
   sqlite3* db_;
   std::filesystem::path file_;
   std::map<const char*, sqlite3_stmt*> statements_;
+  std::unique_ptr<class WalCheckpointer> checkpointer_;  // its own connection and thread
 };
 
 }  // namespace galimo

@@ -1,5 +1,6 @@
 #include <filesystem>
 #include <fstream>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -108,6 +109,30 @@ TEST(StateStore, ACorruptDatabaseIsAnErrorNamingTheFile) {
   ASSERT_FALSE(store.ok());
   EXPECT_NE(store.message().find(file.string()), std::string::npos) << store.message();
   EXPECT_NE(store.message().find("corrupt"), std::string::npos) << store.message();
+  std::filesystem::remove_all(dir);
+}
+
+// The commits only note the WAL's size; the checkpoints that copy it into the database file run on
+// the store's own thread. Without them (the automatic checkpoint is off) every commit would stay in
+// the WAL and the database file would not grow.
+TEST(StateStore, TheWriteAheadLogIsCheckpointedOffTheCommittingThread) {
+  const auto dir = TempDir("checkpoint");
+  auto store = StateStore::Open(dir);
+  ASSERT_TRUE(store.ok()) << store.message();
+  const auto db_size = [&] { return std::filesystem::file_size(dir / "galimo.sqlite"); };
+  const auto empty_size = db_size();
+  StoredEvaluation e = Evaluation(1.0);
+  e.result.message = std::string(3000, 'x');  // about a page per row
+  for (int i = 0; i < 3000; ++i) {  // 3 x SQLite's 1000-page checkpoint threshold
+    ASSERT_TRUE((*store)->Begin().ok());
+    ASSERT_TRUE((*store)->PutTaskResult({1, 0, "p" + std::to_string(i), "04", std::uint64_t(i), 1, "evaluated", e}).ok());
+    ASSERT_TRUE((*store)->Commit().ok());
+  }
+  for (int wait = 0; wait < 100 && db_size() < empty_size + 2'000'000; ++wait) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_GE(db_size(), empty_size + 2'000'000) << "the WAL was not checkpointed into the database file";
+  store->reset();
   std::filesystem::remove_all(dir);
 }
 
