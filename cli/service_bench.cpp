@@ -78,6 +78,9 @@ StatusOr<json> Throughput(const BenchOptions& opt) {
               {"sequences", kSequences},
               {"elapsed_s", elapsed_s},
               {"tasks_per_s", evaluations / elapsed_s},
+              // The most tasks in flight: a task's latency includes its wait behind the others in
+              // its worker's window, so at a given rate the latency grows with this (Little's law).
+              {"max_in_flight", opt.workers * opt.capacity},
               {"dispatch_latency_p50_ms", service["latency_p50_ms"]},
               {"dispatch_latency_p99_ms", service["latency_p99_ms"]},
               {"coordinator_peak_rss_mb", cluster.PeakRssMb()},
@@ -159,11 +162,13 @@ void PrintReport(const json& report) {
   if (report.contains("throughput")) {
     const json& t = report["throughput"];
     std::printf("throughput: %d evaluations, %d workers of capacity %d, delay %d ms: %.0f tasks/s end to end "
-                "(%.2f s); dispatch latency p50 %.3f ms p99 %.3f ms; coordinator peak RSS %.1f MB, CPU %.2f s\n",
+                "(%.2f s); dispatch latency p50 %.3f ms p99 %.3f ms (up to %d tasks in flight); "
+                "coordinator peak RSS %.1f MB, CPU %.2f s\n",
                 t["evaluations"].get<int>(), t["workers"].get<int>(), t["capacity"].get<int>(),
                 t["delay_ms"].get<int>(),
                 t["tasks_per_s"].get<double>(), t["elapsed_s"].get<double>(),
                 t["dispatch_latency_p50_ms"].get<double>(), t["dispatch_latency_p99_ms"].get<double>(),
+                t["max_in_flight"].get<int>(),
                 t["coordinator_peak_rss_mb"].get<double>(), t["coordinator_cpu_s"].get<double>());
   }
   if (report.contains("scaling")) {
