@@ -14,7 +14,9 @@ galimo_add_library(galimo_cli
        galimo_wire galimo_synth galimo_synth_io galimo_coordinator galimo_frontend galimo_backend
        galimo_limo galimo_worker_service galimo_report PkgConfig::HTTPLIB CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog
        cppzmq PkgConfig::ZMQ)
-target_compile_definitions(galimo_cli PRIVATE
+# The real fixture beside the checkout, for the two benches that default to it: on their files
+# only, so the other objects of galimo_cli do not depend on where the checkout lies (ccache).
+set_source_files_properties(frontend_bench.cpp realism_bench.cpp PROPERTIES COMPILE_DEFINITIONS
   GALIMO_DEFAULT_BENCH_DATASET="${PROJECT_SOURCE_DIR}/../shared/fixtures/kitti/seq00_first5")
 
 add_executable(galimo main.cpp)
