@@ -11,12 +11,14 @@
 #include <iostream>
 #include <memory>
 #include <numeric>
+#include <optional>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include "cli/cli.hpp"
 #include "cli/commands.hpp"
+#include "common/kitti/kitti_dataset.hpp"
 #include "synth/io/synth_writer.hpp"
 
 namespace galimo::cli {
@@ -70,7 +72,32 @@ struct SynthCliOptions {
   bool lidar_skew = true;
   int threads = 2;
   bool json = false;
+  std::string route;  // KITTI poses file to clone ("" = a scenario world)
+  std::string times;  // its times.txt ("" = KITTI's frame period)
 };
+
+// The drive of --route (and --times), cut to --frames; an unreadable or inconsistent file is a
+// data error (exit 1) that names the file, --frames beyond the route a usage error (exit 2).
+StatusOr<synth::RouteInput> ReadRoute(const SynthCliOptions& cli, int* exit_code) {
+  *exit_code = kExitFailure;
+  synth::RouteInput route;
+  StatusOr<Trajectory> poses = ReadPoses(cli.route);
+  if (!poses.ok()) return Status::Error("--route: " + poses.message());
+  route.T_cam0_cami = std::move(*poses);
+  if (!cli.times.empty()) {
+    StatusOr<std::vector<double>> times = ReadTimes(cli.times);
+    if (!times.ok()) return Status::Error("--times: " + times.message());
+    route.times_s = std::move(*times);
+  }
+  std::string why;
+  if (!route.IsValid(&why)) return Status::Error(cli.route + (cli.times.empty() ? "" : ", " + cli.times) + ": " + why);
+  if (cli.frames > static_cast<int>(route.T_cam0_cami.size())) {
+    *exit_code = kExitUsage;
+    return Status::Error("--frames " + std::to_string(cli.frames) + ": the route " + cli.route + " has only " +
+                         std::to_string(route.T_cam0_cami.size()) + " poses");
+  }
+  return route;
+}
 
 // Validates the command line into generator options; returns an error message or "".
 std::string ToOptions(const SynthCliOptions& cli, synth::SynthOptions* out) {
@@ -117,12 +144,27 @@ std::function<void(int, int)> ProgressPrinter(bool enabled) {
   };
 }
 
+std::unique_ptr<synth::SequenceGenerator> MakeGenerator(const synth::SynthOptions& options,
+                                                        const synth::RouteInput* route) {
+  if (route) return std::make_unique<synth::SequenceGenerator>(options, *route);
+  return std::make_unique<synth::SequenceGenerator>(options);
+}
+
 int RunSynth(const SynthCliOptions& cli) {
   synth::SynthOptions options;
   const std::string error = ToOptions(cli, &options);
   if (!error.empty()) return Fail("synth", error, kExitUsage);
+  if (!cli.times.empty() && cli.route.empty()) return Fail("synth", "--times needs --route", kExitUsage);
+  std::optional<synth::RouteInput> route;
+  if (!cli.route.empty()) {
+    int code = kExitFailure;
+    StatusOr<synth::RouteInput> read = ReadRoute(cli, &code);
+    if (!read.ok()) return Fail("synth", read.message(), code);
+    route = std::move(*read);
+  }
   const StopOnSignals stop;
-  const synth::SequenceGenerator generator(options);
+  const std::unique_ptr<synth::SequenceGenerator> made = MakeGenerator(options, route ? &*route : nullptr);
+  const synth::SequenceGenerator& generator = *made;
   synth::WriteOptions write;
   write.root = cli.out;
   write.sequence = cli.sequence;
@@ -136,7 +178,11 @@ int RunSynth(const SynthCliOptions& cli) {
   }
   if (!summary.ok()) return Fail("synth", summary.message(), kExitFailure);
   nlohmann::json j = SummaryJson(*summary);
-  j["scenario"] = NameOf(synth::kScenarioNames, cli.scenario);
+  if (route) {
+    j["route"] = cli.route;
+  } else {
+    j["scenario"] = NameOf(synth::kScenarioNames, cli.scenario);
+  }
   j["sequence"] = cli.sequence;
   j["root"] = cli.out;
   j["seed"] = cli.seed;
@@ -156,6 +202,12 @@ const char* kSynthFooter =
     "times.txt and ROOT/poses/NN.txt in the KITTI odometry layout (1241x376 grey, KITTI 00 calib).\n"
     "labels_0: Cityscapes label ids; depth_0: camera z in metres x 256 (uint16), 0 = sky.\n"
     "Scenarios: urban (like KITTI 04, 271 frames), highway (01, 1101), suburban (00, 1000).\n"
+    "--route POSES clones a real drive: POSES is a KITTI poses file (T_cam0_cami, 12 numbers a\n"
+    "line, e.g. the ground truth poses/00.txt); the world is laid out around it (roads fitted to the\n"
+    "driven track, the ground following its height, streets passed twice populated once, each\n"
+    "stretch highway, urban or suburban by its speed and curvature) and poses/NN.txt is POSES itself,\n"
+    "exactly. --times TIMES gives the frame times (one a line, as many as poses; default KITTI's\n"
+    "10.37 Hz); --frames N keeps the first N poses; --scenario is not used.\n"
     "Same seed and options give byte-identical files. Files are written under hidden\n"
     "sequences/.NN.partial-<pid> and renamed at the end (an existing sequence NN is replaced), so an\n"
     "interrupted run leaves no sequences/NN behind. SIGINT or SIGTERM stops the run after the frames\n"
@@ -165,7 +217,7 @@ const char* kSynthFooter =
 void AddCommonOptions(CLI::App* cmd, SynthCliOptions* opt) {
   cmd->add_option("--scenario", opt->scenario, "urban | highway | suburban (default urban)")
       ->transform(EnumNames(synth::kScenarioNames));
-  cmd->add_option("--frames", opt->frames, "number of frames, >= 2 (default: the scenario's)");
+  cmd->add_option("--frames", opt->frames, "number of frames, >= 2 (default: the scenario's; with --route its first N poses, default all)");
   cmd->add_option("--seed", opt->seed, "world, drive and noise seed (default 1)");
   cmd->add_option("--threads", opt->threads, "frames rendered at once, 1..64 (default 2; output does not depend on it)")
       ->check(CLI::Range(1, 64));
@@ -247,6 +299,8 @@ void AddSynthCommand(CLI::App& app, int& exit_code) {
   CLI::App* cmd = app.add_subcommand("synth", "Generate a KITTI-format sequence (camera, Velodyne, labels, depth, ground truth)");
   cmd->add_option("--out", opt->out, "dataset root to write into")->required();
   cmd->add_option("--sequence", opt->sequence, "sequence name, e.g. 04 (default 00)");
+  cmd->add_option("--route", opt->route, "KITTI poses file of a drive to clone (T_cam0_cami)");
+  cmd->add_option("--times", opt->times, "times.txt of the --route poses (default: KITTI's frame period)");
   AddCommonOptions(cmd, opt.get());
   cmd->footer(kSynthFooter);
   cmd->callback([opt, &exit_code] { exit_code = RunSynth(*opt); });

@@ -168,7 +168,7 @@ double CameraRenderer::PixelRadiance(const RayHit& hit, const Ray& ray, const Sc
   // Footprint of the pixel on the surface: distance x pixel angle, widened by the obliquity
   // (geometric mean of the two footprint axes).
   const double footprint = hit.t / camera_.k.fx / std::sqrt(cos_incidence);
-  const double albedo = ShadeAlbedo(hit.point, world_->profile(), footprint, snapshot.time_s);
+  const double albedo = ShadeAlbedo(hit.point, world_->profile(hit.point.profile), footprint, snapshot.time_s);
   const double sun_cos = hit.normal.dot(world_->sun_dir());
   double sun = 0.0;
   if (sun_cos > 0.0) {

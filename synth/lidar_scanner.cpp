@@ -46,7 +46,7 @@ void LidarScanner::ScanRing(int ring, const std::vector<Eigen::Isometry3d>& pose
     const double cos_incidence = std::max(std::abs(hit.normal.dot(ray.dir)), 0.05);
     // Reflectance needs no fine texture detail: shade with a footprint of at least 5 cm.
     const double footprint = std::max(0.05, 0.002 * hit.t / std::sqrt(cos_incidence));
-    const ShadeSample shade = Shade(hit.point, world_->profile(), footprint, snap.time_s);
+    const ShadeSample shade = Shade(hit.point, world_->profile(hit.point.profile), footprint, snap.time_s);
     // Weak, far, grazing returns get lost more often.
     const double p_lost = options_.dropout + 0.15 * std::clamp((hit.t - 50.0) / 70.0, 0.0, 1.0) * (1.0 - shade.reflectance);
     if (lost < p_lost) continue;
@@ -59,7 +59,7 @@ void LidarScanner::ScanRing(int ring, const std::vector<Eigen::Isometry3d>& pose
   }
 }
 
-LidarSweep LidarScanner::Scan(const VehicleMotion& motion, double t_s, std::uint64_t noise_seed,
+LidarSweep LidarScanner::Scan(const EgoMotion& motion, double t_s, std::uint64_t noise_seed,
                               int threads) const {
   const int n = options_.azimuth_steps;
   std::vector<Eigen::Isometry3d> poses;

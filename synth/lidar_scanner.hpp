@@ -62,7 +62,7 @@ class LidarScanner {
 
   // The sweep centred on frame time t_s; noise_seed: the frame's noise stream. threads >= 1 scan
   // rings in parallel; the sweep does not depend on it.
-  LidarSweep Scan(const VehicleMotion& motion, double t_s, std::uint64_t noise_seed, int threads) const;
+  LidarSweep Scan(const EgoMotion& motion, double t_s, std::uint64_t noise_seed, int threads) const;
 
  private:
   void ScanRing(int ring, const std::vector<Eigen::Isometry3d>& poses,

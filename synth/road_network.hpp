@@ -17,6 +17,7 @@ struct RoadSegment {
   double curvature_per_m = 0.0;                     // 0 = straight, > 0 turns left
   double s0_m = 0.0;                                // arc length of the start along its road
   int road = 0;                                     // 0 = driven route
+  int profile = 0;                                  // the world's road cross-section of it
 };
 
 struct RoadPose {

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "common/random.hpp"
+#include "synth/pose_motion.hpp"
 
 namespace galimo::synth {
 namespace {
@@ -36,11 +37,35 @@ SynthCalibration KittiCalibration00() {
 
 int SynthOptions::num_frames() const { return frames > 0 ? frames : DefaultFrames(scenario); }
 
-SequenceGenerator::SequenceGenerator(const SynthOptions& options)
+bool RouteInput::IsValid(std::string* why) const {
+  if (T_cam0_cami.size() < 2) {
+    *why = "poses: a route needs at least 2 (got " + std::to_string(T_cam0_cami.size()) + ")";
+    return false;
+  }
+  if (!times_s.empty() && times_s.size() != T_cam0_cami.size()) {
+    *why = "times: " + std::to_string(times_s.size()) + " times for " + std::to_string(T_cam0_cami.size()) + " poses";
+    return false;
+  }
+  for (size_t i = 1; i < times_s.size(); ++i) {
+    if (!(times_s[i] >= times_s[i - 1])) {
+      *why = "times: frame " + std::to_string(i) + " is earlier than frame " + std::to_string(i - 1);
+      return false;
+    }
+  }
+  return true;
+}
+
+SequenceGenerator::SequenceGenerator(const SynthOptions& options) : SequenceGenerator(options, nullptr) {}
+
+SequenceGenerator::SequenceGenerator(const SynthOptions& options, const RouteInput& route)
+    : SequenceGenerator(options, &route) {}
+
+SequenceGenerator::SequenceGenerator(const SynthOptions& options, const RouteInput* route)
     : options_(options), calibration_(KittiCalibration00()) {
   T_velo_cam_ = Eigen::Isometry3d(calibration_.T_cam0_velo.matrix().inverse());
   options_.lidar.skew = options_.lidar_skew;
-  const int n = options_.num_frames();
+  const int poses = route ? static_cast<int>(route->T_cam0_cami.size()) : 0;
+  const int n = route ? (options_.frames > 0 ? options_.frames : poses) : options_.num_frames();
   Rng rng(Rng::DeriveSeed(options_.seed, 1));
   double exposure = 1.0;
   for (int i = 0; i < n; ++i) {
@@ -49,22 +74,52 @@ SequenceGenerator::SequenceGenerator(const SynthOptions& options)
     exposure = 1.0 + 0.6 * (exposure - 1.0) + 0.03 * rng.Normal();
     exposure_.push_back(exposure);
   }
+  if (route) {
+    DriveRoute(*route);
+  } else {
+    DriveScenario();
+  }
+  renderer_ = std::make_unique<CameraRenderer>(*world_, camera_, options_.camera);
+  scanner_ = std::make_unique<LidarScanner>(*world_, options_.lidar);
+}
+
+void SequenceGenerator::DriveScenario() {
   // Drive length at the scenario's top cruise speed, plus a margin.
   const double top_speed_mps = options_.scenario == Scenario::kHighway ? 25.5
                                : options_.scenario == Scenario::kUrban ? 14.5 : 11.5;
   const double route_needed = times_s_.back() * top_speed_mps + 50.0;
   world_ = World::Build(options_.scenario, options_.seed, route_needed);
-  motion_ = std::make_unique<VehicleMotion>(world_->roads(), world_->motion(),
-                                            Rng::DeriveSeed(options_.seed, 2), times_s_.back());
-  renderer_ = std::make_unique<CameraRenderer>(*world_, camera_, options_.camera);
-  scanner_ = std::make_unique<LidarScanner>(*world_, options_.lidar);
+  auto motion = std::make_unique<VehicleMotion>(world_->roads(), world_->motion(),
+                                                Rng::DeriveSeed(options_.seed, 2), times_s_.back());
   // T_cam0_cami = T_cam_velo T_velo0_veloi T_velo_cam, with the Velodyne poses exact isometries.
-  const Eigen::Isometry3d T_velo0_world = motion_->T_world_velo(times_s_[0]).inverse();
+  const Eigen::Isometry3d T_velo0_world = motion->T_world_velo(times_s_[0]).inverse();
   poses_.push_back(Eigen::Isometry3d::Identity());
-  for (int i = 1; i < n; ++i) {
-    const Eigen::Isometry3d T_velo0_veloi = T_velo0_world * motion_->T_world_velo(times_s_[i]);
+  for (size_t i = 1; i < times_s_.size(); ++i) {
+    const Eigen::Isometry3d T_velo0_veloi = T_velo0_world * motion->T_world_velo(times_s_[i]);
     poses_.push_back(Eigen::Isometry3d(calibration_.T_cam0_velo.matrix() * T_velo0_veloi.matrix() * T_velo_cam_.matrix()));
   }
+  motion_ = std::move(motion);
+}
+
+void SequenceGenerator::DriveRoute(const RouteInput& route) {
+  const size_t n = times_s_.size();
+  poses_.assign(route.T_cam0_cami.begin(), route.T_cam0_cami.begin() + n);  // the ground truth, as given
+  if (!route.times_s.empty()) times_s_.assign(route.times_s.begin(), route.times_s.begin() + n);
+  RouteLayoutOptions layout_options;
+  layout_options.velo_height_m = MotionOptions().velo_height_m;
+  // T_world_veloi = T_world_velo0 T_velo_cam T_cam0_cami T_cam_velo.
+  Eigen::Isometry3d T_world_velo0 = Eigen::Isometry3d::Identity();
+  T_world_velo0.translation().z() = layout_options.velo_height_m;
+  std::vector<Eigen::Isometry3d> T_world_velo;
+  for (const Eigen::Isometry3d& T_cam0_cami : poses_) {
+    T_world_velo.emplace_back(T_world_velo0.matrix() * T_velo_cam_.matrix() * T_cam0_cami.matrix() *
+                              calibration_.T_cam0_velo.matrix());
+  }
+  layout_ = std::make_unique<RouteLayout>(LayOutRoute(T_world_velo, times_s_, layout_options));
+  world_ = World::BuildAlongRoute(*layout_, options_.seed);
+  // The sensors ride on the world's ground (route_layout.hpp, frame_lift_m).
+  for (size_t i = 0; i < n; ++i) T_world_velo[i].translation().z() -= layout_->frame_lift_m[i];
+  motion_ = std::make_unique<PoseMotion>(std::move(T_world_velo), times_s_, layout_->frame_s_m);
 }
 
 Eigen::Isometry3d SequenceGenerator::T_world_cam(int frame) const {

@@ -5,6 +5,13 @@
 // Frames: timestamps about 10 Hz with KITTI-like jitter, frame 0 at t = 0. Poses are KITTI's
 // T_cam0_cami (camera 0 of frame i into camera 0 of frame 0). T_cam0_velo and P0..P3 are those of
 // KITTI sequences 00-02.
+//
+// A sequence either drives a scenario world (a simulated drive, VehicleMotion) or clones a given
+// drive (RouteInput): its poses are the ground truth written, exactly, and the world is laid out
+// around them (route_layout.hpp; docs/design.md, "Routes from real poses"). World frame of a
+// clone: the Velodyne of frame 0 at (0, 0, velo height) with the world's axes. The sensors ride on
+// the world's ground: where a revisit's given height disagrees with the first pass, they are
+// lowered by RouteLayout::frame_lift_m (the poses written stay the given ones).
 
 #include <array>
 #include <cstdint>
@@ -17,6 +24,7 @@
 #include "common/geometry.hpp"
 #include "synth/camera_renderer.hpp"
 #include "synth/lidar_scanner.hpp"
+#include "synth/route_layout.hpp"
 #include "synth/trajectory.hpp"
 #include "synth/world.hpp"
 
@@ -49,6 +57,14 @@ struct SynthOptions {
   int num_frames() const;  // frames or the default
 };
 
+// A drive to clone.
+struct RouteInput {
+  Trajectory T_cam0_cami;        // KITTI ground truth, at least 2 poses
+  std::vector<double> times_s;   // one per pose, non-decreasing; empty: KITTI's frame period
+
+  bool IsValid(std::string* why) const;
+};
+
 struct SynthCalibration {
   std::array<Eigen::Matrix<double, 3, 4>, 4> P;  // projection matrices of cameras 0..3
   Eigen::Isometry3d T_cam0_velo = Eigen::Isometry3d::Identity();  // KITTI "Tr"
@@ -66,6 +82,9 @@ class SequenceGenerator {
  public:
   // Precondition: options.IsValid().
   explicit SequenceGenerator(const SynthOptions& options);
+  // Clones the first options.frames poses of `route` (0: all); options.scenario is not used.
+  // Precondition: options.IsValid(), route.IsValid(), options.frames <= the route's poses.
+  SequenceGenerator(const SynthOptions& options, const RouteInput& route);
 
   int num_frames() const { return static_cast<int>(times_s_.size()); }
   const std::vector<double>& times_s() const { return times_s_; }
@@ -74,7 +93,8 @@ class SequenceGenerator {
   const SynthCalibration& calibration() const { return calibration_; }
   const PinholeCamera& camera() const { return camera_; }
   const World& world() const { return *world_; }
-  const VehicleMotion& motion() const { return *motion_; }
+  const EgoMotion& motion() const { return *motion_; }
+  const RouteLayout* route_layout() const { return layout_.get(); }  // null: a scenario world
   Eigen::Isometry3d T_world_cam(int frame) const;
 
   // Renders frame i with `threads` >= 1 threads inside the frame; the frame does not depend on it.
@@ -83,12 +103,17 @@ class SequenceGenerator {
   LidarSweep ScanLidar(int frame, int threads) const;
 
  private:
+  SequenceGenerator(const SynthOptions& options, const RouteInput* route);
+  void DriveScenario();
+  void DriveRoute(const RouteInput& route);
+
   SynthOptions options_;
   SynthCalibration calibration_;
   PinholeCamera camera_;
   Eigen::Isometry3d T_velo_cam_;  // exact inverse of Tr (whose rotation is not quite orthonormal)
   std::unique_ptr<World> world_;
-  std::unique_ptr<VehicleMotion> motion_;
+  std::unique_ptr<EgoMotion> motion_;
+  std::unique_ptr<RouteLayout> layout_;
   std::unique_ptr<CameraRenderer> renderer_;
   std::unique_ptr<LidarScanner> scanner_;
   std::vector<double> times_s_;

@@ -45,6 +45,7 @@ struct SurfacePoint {
   Eigen::Vector2d uv = Eigen::Vector2d::Zero();      // surface coordinates [m]; ground: (s, d)
   Eigen::Vector2d extent = Eigen::Vector2d::Zero();  // face size [m]
   Eigen::Vector3d local = Eigen::Vector3d::Zero();   // primitive-frame point; ground: world point
+  std::uint8_t profile = 0;                          // ground: the road profile of the point
 };
 
 struct ShadeSample {

@@ -54,15 +54,26 @@ struct MotionOptions {
   bool IsValid(std::string* why) const { return options::Validate(*this, why); }
 };
 
-class VehicleMotion {
+// The ego vehicle's motion as the sensors see it: a simulated drive (VehicleMotion) or given poses
+// (PoseMotion, pose_motion.hpp).
+class EgoMotion {
+ public:
+  virtual ~EgoMotion() = default;
+  // Pose of the Velodyne in the world at time t [s].
+  virtual Eigen::Isometry3d T_world_velo(double t_s) const = 0;
+  // Arc length of the ego's place along the route (road 0) at time t [m].
+  virtual double RouteS(double t_s) const = 0;
+};
+
+class VehicleMotion : public EgoMotion {
  public:
   // Simulates the drive for duration_s (+ one LIDAR sweep) with steps of 10 ms.
   VehicleMotion(const RoadNetwork& roads, const MotionOptions& options, std::uint64_t seed,
                 double duration_s);
 
-  // Pose of the Velodyne in the world at time t [s] (interpolated; t clamped to the simulation).
-  Eigen::Isometry3d T_world_velo(double t_s) const;
-  double RouteS(double t_s) const { return Sample(s_, t_s); }
+  // Interpolated; t clamped to the simulation.
+  Eigen::Isometry3d T_world_velo(double t_s) const override;
+  double RouteS(double t_s) const override { return Sample(s_, t_s); }
   double Speed(double t_s) const { return Sample(v_, t_s); }
   double max_route_s() const { return s_.back(); }
 

@@ -43,8 +43,12 @@ int DefaultFrames(Scenario scenario) {
 }
 
 World::World(RoadNetwork roads, RoadProfile profile, MotionOptions motion, std::uint64_t seed)
-    : roads_(std::move(roads)), profile_(std::move(profile)), motion_(std::move(motion)),
-      seed_(static_cast<std::uint32_t>(seed ^ (seed >> 32))) {
+    : World(std::move(roads), std::vector<RoadProfile>{std::move(profile)}, HeightField(), std::move(motion), seed) {}
+
+World::World(RoadNetwork roads, std::vector<RoadProfile> profiles, HeightField ground, MotionOptions motion,
+             std::uint64_t seed)
+    : roads_(std::move(roads)), profiles_(std::move(profiles)), ground_(std::move(ground)),
+      motion_(std::move(motion)), seed_(static_cast<std::uint32_t>(seed ^ (seed >> 32))) {
   asphalt_tone_ = static_cast<float>(0.24 + 0.08 * Hash01(seed_, 11, 3));
 }
 
@@ -75,7 +79,8 @@ Primitive World::PoseMoverPart(const Primitive& part, const Eigen::Vector2d& xy,
   Primitive p = part;
   const double c = std::cos(heading), s = std::sin(heading);
   p.center = Eigen::Vector3d(xy.x() + c * part.center.x() - s * part.center.y(),
-                             xy.y() + s * part.center.x() + c * part.center.y(), part.center.z());
+                             xy.y() + s * part.center.x() + c * part.center.y(),
+                             part.center.z() + ground_.Height(xy));
   p.SetYaw(heading + std::atan2(part.sin_yaw, part.cos_yaw));
   return p;
 }
@@ -176,7 +181,7 @@ bool World::StaticBlocks(std::uint32_t id, const Ray& ray, double t_max, const S
 
 RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap, RayHints* hints) const {
   RayHit best;
-  best.t = std::min(t_max, PlaneDistance(ray, 0.0));
+  best.t = std::min(t_max, ground_.RayDistance(ray, 0.0));
   bool found = TestDynamic(ray, snap, false, &best);
   const std::uint32_t nearest = TestStatic(ray, snap, hints->nearest, &best);
   if (nearest != RayHints::kNone) hints->nearest = nearest;
@@ -187,7 +192,7 @@ RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap, R
 RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap,
                       std::span<const RayCandidate> candidates) const {
   RayHit best;
-  best.t = std::min(t_max, PlaneDistance(ray, 0.0));
+  best.t = std::min(t_max, ground_.RayDistance(ray, 0.0));
   bool found = TestDynamic(ray, snap, false, &best);
   SurfaceHit hit;
   const Eigen::Vector3d inv_dir = ray.dir.cwiseInverse();

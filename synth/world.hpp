@@ -2,8 +2,10 @@
 // A synthetic street world (pure): a road network, static objects along it, vehicles that drive
 // on their own and a sun; plus the ray caster the camera and the LIDAR share.
 //
-// Ground: the road at z = 0; beyond the asphalt edge the curb stones, sidewalk and what lies
-// beyond are raised by the profile's curb height, and the curb face is the step between them.
+// Ground: the road at z = 0 (or z = H(x, y) in a world laid out around given poses,
+// height_field.hpp); beyond the asphalt edge the curb stones, sidewalk and what lies beyond are
+// raised by the curb height of profile 0, and the curb face is the step between them. Each road
+// segment names its cross-section (RoadSegment::profile): width, sidewalk and markings.
 // Acceleration: static primitives sit in a bounding volume hierarchy (bvh.hpp), traversed nearest
 // first; the road plane bounds every downward ray before the traversal starts. Shadow rays, all
 // parallel to the sun, look their primitives up in a grid across the sun (parallel_ray_grid.hpp). Moving vehicles
@@ -19,6 +21,7 @@
 
 #include "common/enum_names.hpp"
 #include "synth/bvh.hpp"
+#include "synth/height_field.hpp"
 #include "synth/parallel_ray_grid.hpp"
 #include "synth/road_network.hpp"
 #include "synth/scene.hpp"
@@ -32,6 +35,11 @@ enum class Scenario { kUrban, kHighway, kSuburban };
 inline constexpr EnumName<Scenario> kScenarioNames[] = {
     {Scenario::kUrban, "urban"}, {Scenario::kHighway, "highway"}, {Scenario::kSuburban, "suburban"}};
 int DefaultFrames(Scenario scenario);
+// The road cross-section and the drive of a scenario's streets.
+RoadProfile ScenarioProfile(Scenario scenario);
+MotionOptions ScenarioMotion(Scenario scenario);
+
+struct RouteLayout;  // route_layout.hpp
 
 // A vehicle driving along the route on its own.
 struct Mover {
@@ -85,9 +93,14 @@ class World {
  public:
   // Builds a world for `scenario` from `seed`, long enough for route_length_m of driving.
   static std::unique_ptr<World> Build(Scenario scenario, std::uint64_t seed, double route_length_m);
+  // Builds a world along a laid-out route (route_layout.hpp): each stretch that is not a revisit is
+  // populated as its scenario's streets, objects keep off each other and off the ego's track.
+  static std::unique_ptr<World> BuildAlongRoute(const RouteLayout& layout, std::uint64_t seed);
 
   const RoadNetwork& roads() const { return roads_; }
-  const RoadProfile& profile() const { return profile_; }
+  const RoadProfile& profile() const { return profiles_.front(); }
+  const RoadProfile& profile(int index) const { return profiles_[index]; }  // RoadSegment::profile
+  const HeightField& ground() const { return ground_; }
   const MotionOptions& motion() const { return motion_; }
   const Eigen::Vector3d& sun_dir() const { return sun_dir_; }  // unit, towards the sun
   size_t num_static() const { return statics_.size(); }
@@ -101,6 +114,7 @@ class World {
   // near_m (the caller culled the others, e.g. by their image rectangles); no BVH traversal.
   RayHit Raycast(const Ray& ray, double t_max, const SceneSnapshot& snapshot,
                  std::span<const RayCandidate> candidates) const;
+  const std::vector<Primitive>& statics() const { return statics_; }  // by id
   // Bounding box of each static primitive (sway included), by id.
   const std::vector<Aabb>& static_bounds() const { return static_bounds_; }
   // True if anything blocks the ray from `origin` towards the sun before t_max (shadow rays; the
@@ -111,6 +125,9 @@ class World {
 
   // Construction (used by the scenario builders).
   World(RoadNetwork roads, RoadProfile profile, MotionOptions motion, std::uint64_t seed);
+  // Several cross-sections (the curb height of the first holds for all) and a height field.
+  World(RoadNetwork roads, std::vector<RoadProfile> profiles, HeightField ground, MotionOptions motion,
+        std::uint64_t seed);
   void AddStatic(const Primitive& primitive) { statics_.push_back(primitive); }
   void AddMover(Mover mover) { movers_.push_back(std::move(mover)); }
   void Finalize();  // builds the BVH; call once after the last AddStatic
@@ -139,7 +156,12 @@ class World {
   static constexpr float kCurbTone = 0.55f;  // base albedo of the curb stones
 
   RoadNetwork roads_;
-  RoadProfile profile_;
+  const RoadProfile& ProfileOf(const RoadProjection& projection) const {
+    return profiles_[projection.segment >= 0 ? roads_.segments()[projection.segment].profile : 0];
+  }
+
+  std::vector<RoadProfile> profiles_;
+  HeightField ground_;
   MotionOptions motion_;
   std::uint32_t seed_ = 0;
   float asphalt_tone_ = 0.3f;

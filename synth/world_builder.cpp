@@ -6,6 +6,8 @@
 #include <cmath>
 
 #include "common/random.hpp"
+#include "synth/occupancy_grid.hpp"
+#include "synth/route_layout.hpp"
 #include "synth/world.hpp"
 
 namespace galimo::synth {
@@ -13,6 +15,8 @@ namespace {
 
 constexpr double kDeg = M_PI / 180.0;
 constexpr double kEgoStartS = 120.0;  // world behind the start, for the 360 deg LIDAR
+constexpr double kRouteObjectReachM = 250.0;  // farthest object from a route (highway buildings)
+constexpr double kEgoKeepOutM = 1.5;          // no object this close to the ego's track [m]
 
 Eigen::Vector2d LeftOf(double heading) { return {-std::sin(heading), std::cos(heading)}; }
 
@@ -176,14 +180,15 @@ class Builder {
 
   void Building(const Eigen::Vector2d& c, double heading, double width, double depth, double height,
                 bool brick, double tone) {
-    w_->AddStatic(Make(Shape::kBox, brick ? Material::kBrick : Material::kPlaster, kLabelBuilding,
-                       {c.x(), c.y(), 0.5 * height}, {0.5 * depth, 0.5 * width, 0.5 * height}, heading, tone));
+    Add(Make(Shape::kBox, brick ? Material::kBrick : Material::kPlaster, kLabelBuilding,
+             {c.x(), c.y(), 0.5 * height}, {0.5 * depth, 0.5 * width, 0.5 * height}, heading, tone));
+    Commit();
   }
 
   void Tree(const Eigen::Vector2d& c, double scale) {
     const double trunk_h = rng_->Uniform(1.8, 3.2) * scale, r = rng_->Uniform(0.12, 0.22) * scale;
-    w_->AddStatic(Make(Shape::kCylinder, Material::kBark, kLabelVegetation, {c.x(), c.y(), 0.5 * trunk_h},
-                       {r, r, 0.5 * trunk_h}, 0.0, rng_->Uniform(0.12, 0.25)));
+    Add(Make(Shape::kCylinder, Material::kBark, kLabelVegetation, {c.x(), c.y(), 0.5 * trunk_h},
+             {r, r, 0.5 * trunk_h}, 0.0, rng_->Uniform(0.12, 0.25)));
     const int lobes = 1 + static_cast<int>(rng_->UniformIndex(3));
     for (int i = 0; i < lobes; ++i) {
       const double rx = rng_->Uniform(1.4, 2.6) * scale, rz = rng_->Uniform(1.3, 2.4) * scale;
@@ -192,8 +197,9 @@ class Builder {
       Primitive crown = Make(Shape::kEllipsoid, Material::kFoliage, kLabelVegetation, center,
                              {rx, rx * rng_->Uniform(0.8, 1.1), rz}, rng_->Uniform(0.0, M_PI), rng_->Uniform(0.16, 0.3));
       crown.sways = true;
-      w_->AddStatic(crown);
+      Add(crown);
     }
+    Commit();
   }
 
   void Bush(const Eigen::Vector2d& c, double size) {
@@ -202,7 +208,8 @@ class Builder {
                           {r * rng_->Uniform(1.0, 1.8), r, r * rng_->Uniform(0.6, 0.9)},
                           rng_->Uniform(0.0, M_PI), rng_->Uniform(0.15, 0.28));
     bush.sways = true;
-    w_->AddStatic(bush);
+    Add(bush);
+    Commit();
   }
 
   std::vector<Primitive> CarParts() {
@@ -222,25 +229,29 @@ class Builder {
       part.center = {c.x() + co * part.center.x() - si * part.center.y(),
                      c.y() + si * part.center.x() + co * part.center.y(), part.center.z()};
       part.SetYaw(heading);
-      w_->AddStatic(part);
+      Add(part);
     }
+    Commit();
   }
 
   void StreetLight(const Eigen::Vector2d& c, double toward_road) {
     const double h = rng_->Uniform(6.0, 8.0);
-    w_->AddStatic(Make(Shape::kCylinder, Material::kMetal, kLabelPole, {c.x(), c.y(), 0.5 * h}, {0.09, 0.09, 0.5 * h}, 0.0, 0.45));
+    Add(Make(Shape::kCylinder, Material::kMetal, kLabelPole, {c.x(), c.y(), 0.5 * h}, {0.09, 0.09, 0.5 * h}, 0.0, 0.45));
     const Eigen::Vector2d arm = c + 0.8 * Eigen::Vector2d(std::cos(toward_road), std::sin(toward_road));
-    w_->AddStatic(Make(Shape::kBox, Material::kMetal, kLabelPole, {arm.x(), arm.y(), h - 0.1}, {0.8, 0.12, 0.08}, toward_road, 0.5));
+    Add(Make(Shape::kBox, Material::kMetal, kLabelPole, {arm.x(), arm.y(), h - 0.1}, {0.8, 0.12, 0.08}, toward_road, 0.5));
+    Commit();
   }
 
   void TrafficSign(const Eigen::Vector2d& c, double facing) {
-    w_->AddStatic(Make(Shape::kCylinder, Material::kMetal, kLabelPole, {c.x(), c.y(), 1.3}, {0.04, 0.04, 1.3}, 0.0, 0.5));
-    w_->AddStatic(Make(Shape::kBox, Material::kSign, kLabelTrafficSign, {c.x(), c.y(), 2.55}, {0.03, 0.32, 0.32}, facing, 0.8));
+    Add(Make(Shape::kCylinder, Material::kMetal, kLabelPole, {c.x(), c.y(), 1.3}, {0.04, 0.04, 1.3}, 0.0, 0.5));
+    Add(Make(Shape::kBox, Material::kSign, kLabelTrafficSign, {c.x(), c.y(), 2.55}, {0.03, 0.32, 0.32}, facing, 0.8));
+    Commit();
   }
 
   void Person(const Eigen::Vector2d& c) {
-    w_->AddStatic(Make(Shape::kCylinder, Material::kCloth, kLabelPerson, {c.x(), c.y(), 0.78}, {0.2, 0.2, 0.78}, 0.0, rng_->Uniform(0.08, 0.5)));
-    w_->AddStatic(Make(Shape::kEllipsoid, Material::kCloth, kLabelPerson, {c.x(), c.y(), 1.67}, {0.11, 0.11, 0.13}, 0.0, 0.35));
+    Add(Make(Shape::kCylinder, Material::kCloth, kLabelPerson, {c.x(), c.y(), 0.78}, {0.2, 0.2, 0.78}, 0.0, rng_->Uniform(0.08, 0.5)));
+    Add(Make(Shape::kEllipsoid, Material::kCloth, kLabelPerson, {c.x(), c.y(), 1.67}, {0.11, 0.11, 0.13}, 0.0, 0.35));
+    Commit();
   }
 
   // A straight run of boxes along a segment at lateral offset d (fences, walls, hedges, rails).
@@ -251,21 +262,60 @@ class Builder {
       const RoadPose pose = SegmentPointAt(seg, s + 0.5 * len);
       const Eigen::Vector2d c = pose.position + d * LeftOf(pose.heading_rad);
       if (NearOtherRoad(c, seg.road, profile_.road_half_width_m + 1.0)) continue;
-      w_->AddStatic(Make(Shape::kBox, m, label, {c.x(), c.y(), 0.5 * (z0 + z1)},
-                         {0.5 * len + 0.01, half_w, 0.5 * (z1 - z0)}, pose.heading_rad, tone));
+      Add(Make(Shape::kBox, m, label, {c.x(), c.y(), 0.5 * (z0 + z1)},
+               {0.5 * len + 0.01, half_w, 0.5 * (z1 - z0)}, pose.heading_rad, tone));
+      Commit();
     }
+  }
+
+  // An object's primitives: added at once, or (with a placement grid) held until Commit().
+  void Add(const Primitive& p) {
+    if (grid_ == nullptr) {
+      w_->AddStatic(p);
+    } else {
+      pending_.push_back(p);
+    }
+  }
+  // With a grid: adds the held object if its footprint is free, standing on the ground at the
+  // lowest height under it.
+  void Commit() {
+    if (grid_ == nullptr) return;
+    if (grid_->Free(pending_)) {
+      grid_->Occupy(pending_);
+      const double base = BaseHeight(pending_);
+      for (Primitive& p : pending_) {
+        p.center.z() += base;
+        w_->AddStatic(p);
+      }
+    }
+    pending_.clear();
+  }
+
+  double BaseHeight(const std::vector<Primitive>& parts) const {
+    const HeightField& ground = w_->ground();
+    double base = 1e18;
+    for (const Primitive& p : parts) {
+      const Eigen::Vector2d u = p.half.x() * Eigen::Vector2d(p.cos_yaw, p.sin_yaw);
+      const Eigen::Vector2d v = p.half.y() * Eigen::Vector2d(-p.sin_yaw, p.cos_yaw);
+      for (int i = -1; i <= 1; ++i) {
+        for (int j = -1; j <= 1; ++j) base = std::min(base, ground.Height(p.center.head<2>() + i * u + j * v));
+      }
+    }
+    return parts.empty() ? 0.0 : base;
   }
 
   World* w_;
   Rng* rng_;
   RoadProfile profile_;
+  OccupancyGrid* grid_ = nullptr;  // null: scenario worlds, every object is added as made
+  std::vector<Primitive> pending_;
 };
 
 // Street canyon: continuous facades, trees and lights on the sidewalks, parked cars.
-void PopulateUrban(Builder& b, Rng& rng) {
+void PopulateUrban(Builder& b, Rng& rng, const std::vector<RoadSegment>& segments) {
   const RoadProfile& prof = b.profile_;
   const double facade_d = prof.road_half_width_m + prof.sidewalk_width_m;
-  for (const RoadSegment& seg : b.w_->roads().segments()) {
+  for (const RoadSegment& seg : segments) {
     for (double side : {-1.0, 1.0}) {
       for (double s = 0.0; s < seg.length_m;) {
         const double width = rng.Uniform(8.0, 24.0), depth = rng.Uniform(10.0, 16.0);
@@ -305,10 +355,10 @@ void PopulateUrban(Builder& b, Rng& rng) {
 }
 
 // Houses behind front gardens with hedges, fences or walls; trees and bushes; a few parked cars.
-void PopulateSuburban(Builder& b, Rng& rng) {
+void PopulateSuburban(Builder& b, Rng& rng, const std::vector<RoadSegment>& segments) {
   const RoadProfile& prof = b.profile_;
   const double lot_d = prof.road_half_width_m + prof.sidewalk_width_m;
-  for (const RoadSegment& seg : b.w_->roads().segments()) {
+  for (const RoadSegment& seg : segments) {
     for (double side : {-1.0, 1.0}) {
       for (double s = rng.Uniform(0.0, 5.0); s < seg.length_m;) {
         const double width = rng.Uniform(8.0, 14.0), depth = rng.Uniform(8.0, 12.0);
@@ -348,9 +398,9 @@ void PopulateSuburban(Builder& b, Rng& rng) {
 }
 
 // Open road: median barrier, guard rails, terrain with bushes and trees, little structure.
-void PopulateHighway(Builder& b, Rng& rng) {
+void PopulateHighway(Builder& b, Rng& rng, const std::vector<RoadSegment>& segments) {
   const RoadProfile& prof = b.profile_;
-  for (const RoadSegment& seg : b.w_->roads().segments()) {
+  for (const RoadSegment& seg : segments) {
     b.Run(seg, 0.0, seg.length_m, 0.0, 10.0, Material::kConcrete, kLabelWall, 0.3, 0.0, 0.9, 0.55);
     for (double side : {-1.0, 1.0}) {
       const double rail_d = side * (prof.road_half_width_m + 0.3);
@@ -358,8 +408,9 @@ void PopulateHighway(Builder& b, Rng& rng) {
       for (double s = 0.0; s < seg.length_m; s += 4.0) {
         const RoadPose pose = SegmentPointAt(seg, s);
         const Eigen::Vector2d c = pose.position + (rail_d + side * 0.12) * LeftOf(pose.heading_rad);
-        b.w_->AddStatic(b.Make(Shape::kBox, Material::kMetal, kLabelGuardRail, {c.x(), c.y(), 0.37},
-                               {0.05, 0.05, 0.37}, pose.heading_rad, 0.35));
+        b.Add(b.Make(Shape::kBox, Material::kMetal, kLabelGuardRail, {c.x(), c.y(), 0.37},
+                     {0.05, 0.05, 0.37}, pose.heading_rad, 0.35));
+        b.Commit();
       }
       for (double s = rng.Uniform(0.0, 8.0); s < seg.length_m; s += rng.Uniform(3.0, 9.0)) {
         const RoadPose pose = SegmentPointAt(seg, s);
@@ -424,6 +475,46 @@ void AddTraffic(Builder& b, Rng& rng, Scenario scenario, double route_length) {
   b.w_->AddMover(lead);
 }
 
+void Populate(Scenario scenario, Builder& b, Rng& rng, const std::vector<RoadSegment>& segments) {
+  switch (scenario) {
+    case Scenario::kUrban: return PopulateUrban(b, rng, segments);
+    case Scenario::kHighway: return PopulateHighway(b, rng, segments);
+    case Scenario::kSuburban: return PopulateSuburban(b, rng, segments);
+  }
+}
+
+// The scene kind with the longest stretches in all.
+Scenario MainKind(const RouteLayout& layout) {
+  double length[3] = {0.0, 0.0, 0.0};
+  for (size_t m = 0; m < layout.segments.size(); ++m) length[static_cast<int>(layout.kind[m])] += layout.segments[m].length_m;
+  return static_cast<Scenario>(std::max_element(length, length + 3) - length);
+}
+
+// One cross-section per scenario, indexed by it; the curb height of the first holds for all.
+std::vector<RoadProfile> RouteProfiles() {
+  std::vector<RoadProfile> profiles;
+  for (Scenario kind : {Scenario::kUrban, Scenario::kHighway, Scenario::kSuburban}) profiles.push_back(ProfileFor(kind));
+  for (RoadProfile& p : profiles) p.curb_height_m = profiles.front().curb_height_m;
+  return profiles;
+}
+
+// Each run of consecutive route segments of one kind, populated as its scenario's streets (in
+// route order: where stretches meet, the earlier one's objects stand); revisits are not populated.
+void PopulateStretches(const RouteLayout& layout, Builder& b, Rng& rng) {
+  const std::vector<RoadSegment>& segments = b.w_->roads().segments();
+  std::vector<RoadSegment> run;
+  for (size_t m = 0; m <= segments.size(); ++m) {
+    const bool ends = m == segments.size() || (!run.empty() && segments[m].profile != run.back().profile);
+    if (ends && !run.empty()) {
+      const Scenario kind = static_cast<Scenario>(run.front().profile);
+      b.profile_ = b.w_->profile(run.front().profile);
+      Populate(kind, b, rng, run);
+      run.clear();
+    }
+    if (m < segments.size() && !layout.revisit[m]) run.push_back(segments[m]);
+  }
+}
+
 RouteDraft RouteFor(Scenario scenario, Rng& rng, double needed) {
   switch (scenario) {
     case Scenario::kUrban: return UrbanRoute(rng, needed);
@@ -434,6 +525,9 @@ RouteDraft RouteFor(Scenario scenario, Rng& rng, double needed) {
 }
 
 }  // namespace
+
+RoadProfile ScenarioProfile(Scenario scenario) { return ProfileFor(scenario); }
+MotionOptions ScenarioMotion(Scenario scenario) { return MotionFor(scenario); }
 
 std::unique_ptr<World> World::Build(Scenario scenario, std::uint64_t seed, double route_length_m) {
   Rng rng(Rng::DeriveSeed(seed, 0x5717));
@@ -447,10 +541,39 @@ std::unique_ptr<World> World::Build(Scenario scenario, std::uint64_t seed, doubl
   world->sun_dir_ = Eigen::Vector3d(std::cos(sun_elevation) * std::cos(sun_azimuth),
                                     std::cos(sun_elevation) * std::sin(sun_azimuth), std::sin(sun_elevation));
   Builder builder(world.get(), &rng);
-  if (scenario == Scenario::kUrban) PopulateUrban(builder, rng);
-  if (scenario == Scenario::kHighway) PopulateHighway(builder, rng);
-  if (scenario == Scenario::kSuburban) PopulateSuburban(builder, rng);
+  Populate(scenario, builder, rng, world->roads().segments());
   AddTraffic(builder, rng, scenario, route_length_m);
+  world->Finalize();
+  return world;
+}
+
+std::unique_ptr<World> World::BuildAlongRoute(const RouteLayout& layout, std::uint64_t seed) {
+  Rng rng(Rng::DeriveSeed(seed, 0x5717));
+  const Scenario main = MainKind(layout);
+  MotionOptions motion = MotionFor(main);
+  motion.start_s_m = layout.frame_s_m.front();
+  std::vector<RoadSegment> segments = layout.segments;
+  for (size_t m = 0; m < segments.size(); ++m) segments[m].profile = static_cast<int>(layout.kind[m]);
+  auto world = std::make_unique<World>(RoadNetwork(std::move(segments), 60.0), RouteProfiles(), layout.ground,
+                                       motion, seed);
+  const double sun_azimuth = rng.Uniform(0.0, 2.0 * M_PI), sun_elevation = rng.Uniform(30.0, 55.0) * kDeg;
+  world->sun_dir_ = Eigen::Vector3d(std::cos(sun_elevation) * std::cos(sun_azimuth),
+                                    std::cos(sun_elevation) * std::sin(sun_azimuth), std::sin(sun_elevation));
+  // Objects keep off each other and off the ego's track (the car's half width and a margin).
+  std::vector<Eigen::Vector2d> track;
+  Eigen::Vector2d lo(1e18, 1e18), hi(-1e18, -1e18);
+  for (const Eigen::Vector3d& p : layout.frame_ground) {
+    track.push_back(p.head<2>());
+    lo = lo.cwiseMin(p.head<2>());
+    hi = hi.cwiseMax(p.head<2>());
+  }
+  const Eigen::Vector2d margin = Eigen::Vector2d::Constant(kRouteObjectReachM);
+  OccupancyGrid grid(lo - margin, hi + margin, 0.5);
+  grid.KeepOut(track, kEgoKeepOutM);
+  Builder builder(world.get(), &rng);
+  builder.grid_ = &grid;
+  PopulateStretches(layout, builder, rng);
+  AddTraffic(builder, rng, main, layout.frame_s_m.back() - layout.frame_s_m.front());
   world->Finalize();
   return world;
 }

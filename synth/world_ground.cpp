@@ -1,8 +1,9 @@
-// The ground of a World (pure). The road surface is z = 0. Beyond the asphalt edge, i.e. farther
-// than road_half_width_m from the nearest road centre line, the curb stones, the sidewalk and what
-// lies beyond are raised by curb_height_m; the curb face is the vertical step along the edge.
-// Distances to the nearest centre line are 1-Lipschitz in the horizontal position, which bounds
-// how far a ray must be followed between the two heights.
+// The ground of a World (pure). The road surface is z = H(x, y) (height_field.hpp; H = 0 in the
+// scenario worlds, where every ground distance is the exact plane distance). Beyond the asphalt
+// edge, i.e. farther than road_half_width_m from the nearest road centre line, the curb stones, the
+// sidewalk and what lies beyond are raised by curb_height_m; the curb face is the vertical step
+// along the edge. Distances to the nearest centre line are 1-Lipschitz in the horizontal position,
+// which bounds how far a ray must be followed between the two heights.
 
 #include <algorithm>
 #include <cmath>
@@ -13,7 +14,7 @@ namespace galimo::synth {
 
 RayHit World::ObjectOrGround(const Ray& ray, double t_max, bool found, const RayHit& best) const {
   // No ground lies above the raised height: an object hit before it is the answer as it stands.
-  if (found && best.t <= PlaneDistance(ray, profile_.curb_height_m)) return best;
+  if (found && best.t <= ground_.RayDistance(ray, profile().curb_height_m)) return best;
   const RayHit ground = GroundHit(ray, found ? best.t : t_max);
   return found && ground.sky() ? best : ground;
 }
@@ -21,49 +22,54 @@ RayHit World::ObjectOrGround(const Ray& ray, double t_max, bool found, const Ray
 RayHit World::GroundSurface(const Eigen::Vector3d& p, const RoadProjection& proj, double t) const {
   RayHit g;
   g.t = t;
-  g.normal = Eigen::Vector3d::UnitZ();
+  g.normal = ground_.flat() ? Eigen::Vector3d::UnitZ() : ground_.Normal(p.head<2>());
   g.point.local = p;
   g.point.seed = seed_;
   g.point.face = 4;
   g.point.uv = proj.segment >= 0 ? Eigen::Vector2d(proj.s_m, proj.d_m) : Eigen::Vector2d(p.x(), p.y());
-  const double d = proj.distance_m, w = profile_.road_half_width_m;
+  const RoadProfile& profile = ProfileOf(proj);
+  g.point.profile = static_cast<std::uint8_t>(proj.segment >= 0 ? roads_.segments()[proj.segment].profile : 0);
+  const double d = proj.distance_m, w = profile.road_half_width_m;
   if (d < w) {
     g.label = kLabelRoad;
     g.point.material = Material::kAsphalt;
     g.point.tone = asphalt_tone_;
-  } else if (d < w + std::min(profile_.curb_width_m, profile_.sidewalk_width_m)) {
+  } else if (d < w + std::min(profile.curb_width_m, profile.sidewalk_width_m)) {
     g.label = kLabelSidewalk;  // the curb belongs to the sidewalk, as in Cityscapes
     g.point.material = Material::kCurb;
     g.point.tone = kCurbTone;
-  } else if (d < w + profile_.sidewalk_width_m) {
+  } else if (d < w + profile.sidewalk_width_m) {
     g.label = kLabelSidewalk;
     g.point.material = Material::kSidewalk;
     g.point.tone = 0.42f;
   } else {
-    g.label = profile_.beyond_label;
-    g.point.material = profile_.beyond_material;
-    g.point.tone = profile_.beyond_material == Material::kGrass ? 0.24f : 0.4f;
+    g.label = profile.beyond_label;
+    g.point.material = profile.beyond_material;
+    g.point.tone = profile.beyond_material == Material::kGrass ? 0.24f : 0.4f;
   }
   return g;
 }
 
 RayHit World::GroundHit(const Ray& ray, double t_max) const {
-  const double h = profile_.curb_height_m, w = profile_.road_half_width_m;
-  const double t_road = PlaneDistance(ray, 0.0);
+  const double h = profile().curb_height_m;
+  const double t_road = ground_.RayDistance(ray, 0.0);
   if (t_road == kNoHit) return RayHit{};
   auto at = [&](double t) { return Eigen::Vector3d(ray.origin + t * ray.dir); };
   auto road_surface = [&](const RoadProjection& proj) {
     return t_road < t_max ? GroundSurface(at(t_road), proj, t_road) : RayHit{};
   };
-  if (h <= 0.0 || ray.origin.z() <= h) return road_surface(roads_.Nearest(at(t_road).head<2>()));
-  const double t_top = PlaneDistance(ray, h);
+  if (h <= 0.0 || ray.origin.z() - ground_.Height(ray.origin.head<2>()) <= h) {
+    return road_surface(roads_.Nearest(at(t_road).head<2>()));
+  }
+  const double t_top = ground_.RayDistance(ray, h);
   if (t_top >= t_max) return RayHit{};
   const RoadProjection road = roads_.Nearest(at(t_road).head<2>());
   // Between the two heights the ray moves `run` metres horizontally; no nearer edge, no curb.
   const double run = (t_road - t_top) * ray.dir.head<2>().norm();
+  const double w = ProfileOf(road).road_half_width_m;
   if (road.distance_m + run < w) return road_surface(road);
   const RoadProjection top = roads_.Nearest(at(t_top).head<2>());
-  if (top.distance_m >= w) return GroundSurface(at(t_top), top, t_top);
+  if (top.distance_m >= ProfileOf(top).road_half_width_m) return GroundSurface(at(t_top), top, t_top);
   // Over the road at the raised height; if it also lands on the road, it may have passed over a
   // raised corner in between, which is not followed (less than the curb height from the ray).
   if (road.distance_m < w) return road_surface(road);
@@ -74,13 +80,13 @@ RayHit World::GroundHit(const Ray& ray, double t_max) const {
 // (beyond the edge at z = 0): it meets the curb face there. Regula falsi with the Illinois step on
 // the distance to the edge, which is linear along the ray beside a straight road (one step).
 RayHit World::CurbFace(const Ray& ray, double t_top, double t_road, const RoadProjection& road) const {
-  const double w = profile_.road_half_width_m;
   auto edge_offset = [&](double t, RoadProjection* proj) {
     *proj = roads_.Nearest((ray.origin + t * ray.dir).head<2>());
-    return proj->distance_m - w;
+    return proj->distance_m - ProfileOf(*proj).road_half_width_m;
   };
   RoadProjection proj = road, top;
-  double t_lo = t_top, f_lo = edge_offset(t_top, &top), t_hi = t_road, f_hi = road.distance_m - w;
+  double t_lo = t_top, f_lo = edge_offset(t_top, &top), t_hi = t_road;
+  double f_hi = road.distance_m - ProfileOf(road).road_half_width_m;
   double t = t_hi;
   int last_side = 0;
   for (int i = 0; i < 40 && t_hi - t_lo > 1e-9; ++i) {
@@ -114,7 +120,7 @@ RayHit World::CurbFace(const Ray& ray, double t_top, double t_road, const RoadPr
   g.point.tone = kCurbTone;
   g.point.seed = seed_;
   g.point.face = 0;
-  g.point.uv = Eigen::Vector2d(proj.s_m, p.z());  // along the road, height above it
+  g.point.uv = Eigen::Vector2d(proj.s_m, p.z() - ground_.Height(p.head<2>()));  // along the road, height above it
   g.point.local = p;
   return g;
 }
