@@ -9,7 +9,7 @@ OccupancyGrid::OccupancyGrid(const Eigen::Vector2d& lo, const Eigen::Vector2d& h
     : lo_(lo), cell_m_(cell_m) {
   nx_ = static_cast<int>(std::ceil((hi.x() - lo.x()) / cell_m)) + 1;
   ny_ = static_cast<int>(std::ceil((hi.y() - lo.y()) / cell_m)) + 1;
-  cells_.assign(static_cast<size_t>(nx_) * ny_, kEmpty);
+  keep_out_.assign(static_cast<size_t>(nx_) * ny_, 0);
 }
 
 void OccupancyGrid::KeepOut(const std::vector<Eigen::Vector2d>& track, double radius_m) {
@@ -24,7 +24,7 @@ void OccupancyGrid::KeepOut(const std::vector<Eigen::Vector2d>& track, double ra
       for (int y = std::max(0, cy - r); y <= std::min(ny_ - 1, cy + r); ++y) {
         for (int x = std::max(0, cx - r); x <= std::min(nx_ - 1, cx + r); ++x) {
           const Eigen::Vector2d c = lo_ + cell_m_ * Eigen::Vector2d(x + 0.5, y + 0.5);
-          if ((c - p).norm() <= radius_m) cells_[static_cast<size_t>(y) * nx_ + x] = kKeepOut;
+          if ((c - p).norm() <= radius_m) keep_out_[static_cast<size_t>(y) * nx_ + x] = 1;
         }
       }
     }
@@ -46,9 +46,42 @@ bool OccupancyGrid::AnyCell(const Primitive& p, F f) const {
   for (int y = y0; y <= y1; ++y) {
     for (int x = x0; x <= x1; ++x) {
       const Eigen::Vector2d d = lo_ + cell_m_ * Eigen::Vector2d(x + 0.5, y + 0.5) - c;
-      // 5 cm inside: objects that touch (facades in a row, the chunks of a hedge) do not collide.
-      if (std::abs(d.dot(u)) > p.half.x() - 0.05 || std::abs(d.dot(v)) > p.half.y() - 0.05) continue;
+      if (std::abs(d.dot(u)) > p.half.x() || std::abs(d.dot(v)) > p.half.y()) continue;
       if (f(static_cast<size_t>(y) * nx_ + x)) return true;
+    }
+  }
+  return false;
+}
+
+namespace {
+
+// Footprints overlap by more than `slack` along every separating axis (the four edge normals).
+bool Overlap(const Primitive& a, const Primitive& b, double slack) {
+  const Eigen::Vector2d axes[4] = {{a.cos_yaw, a.sin_yaw}, {-a.sin_yaw, a.cos_yaw},
+                                   {b.cos_yaw, b.sin_yaw}, {-b.sin_yaw, b.cos_yaw}};
+  auto reach = [](const Primitive& p, const Eigen::Vector2d& axis) {
+    return p.half.x() * std::abs(axis.dot(Eigen::Vector2d(p.cos_yaw, p.sin_yaw))) +
+           p.half.y() * std::abs(axis.dot(Eigen::Vector2d(-p.sin_yaw, p.cos_yaw)));
+  };
+  for (const Eigen::Vector2d& axis : axes) {
+    const double gap = std::abs(axis.dot((a.center - b.center).head<2>())) - reach(a, axis) - reach(b, axis);
+    if (gap > -slack) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+template <class F>
+bool OccupancyGrid::AnyBucket(const Primitive& p, F f) const {
+  const double reach = p.BoundingRadiusXY();
+  const long x0 = static_cast<long>(std::floor((p.center.x() - reach) / kBucketM));
+  const long x1 = static_cast<long>(std::floor((p.center.x() + reach) / kBucketM));
+  const long y0 = static_cast<long>(std::floor((p.center.y() - reach) / kBucketM));
+  const long y1 = static_cast<long>(std::floor((p.center.y() + reach) / kBucketM));
+  for (long y = y0; y <= y1; ++y) {
+    for (long x = x0; x <= x1; ++x) {
+      if (f((x << 32) ^ (y & 0xffffffffL))) return true;
     }
   }
   return false;
@@ -56,11 +89,17 @@ bool OccupancyGrid::AnyCell(const Primitive& p, F f) const {
 
 bool OccupancyGrid::Free(const std::vector<Primitive>& parts) const {
   for (const Primitive& p : parts) {
-    const bool grounded = Grounded(p);
-    const bool blocked = AnyCell(p, [&](size_t i) {
-      return cells_[i] == kKeepOut || (grounded && cells_[i] == kObject);
+    if (AnyCell(p, [&](size_t i) { return keep_out_[i] != 0; })) return false;
+    if (!Grounded(p)) continue;
+    const bool overlaps = AnyBucket(p, [&](long key) {
+      const auto it = buckets_.find(key);
+      if (it == buckets_.end()) return false;
+      for (int k : it->second) {
+        if (Overlap(p, footprints_[k], 0.05)) return true;
+      }
+      return false;
     });
-    if (blocked) return false;
+    if (overlaps) return false;
   }
   return true;
 }
@@ -68,8 +107,10 @@ bool OccupancyGrid::Free(const std::vector<Primitive>& parts) const {
 void OccupancyGrid::Occupy(const std::vector<Primitive>& parts) {
   for (const Primitive& p : parts) {
     if (!Grounded(p)) continue;
-    AnyCell(p, [&](size_t i) {
-      if (cells_[i] == kEmpty) cells_[i] = kObject;
+    const int id = static_cast<int>(footprints_.size());
+    footprints_.push_back(p);
+    AnyBucket(p, [&](long key) {
+      buckets_[key].push_back(id);
       return false;
     });
   }

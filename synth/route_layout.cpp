@@ -159,44 +159,66 @@ void PlaceCentre(Centreline* c, const RouteLayoutOptions& o) {
   c->revisit = Revisits(c->centre, o.step_m, o);
 }
 
-// The arc (or line) from p through m to q (the minor arc: m must lie on it).
-RoadSegment ArcThrough(const Eigen::Vector2d& p, const Eigen::Vector2d& m, const Eigen::Vector2d& q) {
+// The arc (or line) leaving p along the unit tangent t that ends at q.
+RoadSegment ArcTo(const Eigen::Vector2d& p, const Eigen::Vector2d& t, const Eigen::Vector2d& q) {
   RoadSegment seg;
   seg.start = p;
-  const Eigen::Vector2d a = m - p, b = q - p;
-  const double chord = b.norm();
-  const double cross = a.x() * b.y() - a.y() * b.x();
-  const double k = 2.0 * cross / (a.norm() * chord * (q - m).norm());
-  const double chord_heading = std::atan2(b.y(), b.x());
-  if (!std::isfinite(k) || std::abs(k) < 1e-7) {
-    seg.heading_rad = chord_heading;
-    seg.length_m = chord;
-    return seg;
-  }
-  // An arc of curvature k and length L has the chord 2 sin(k L / 2) / k at heading + k L / 2.
-  const double half_turn = std::asin(std::clamp(0.5 * k * chord, -1.0, 1.0));
-  seg.heading_rad = chord_heading - half_turn;
-  seg.curvature_per_m = k;
-  seg.length_m = 2.0 * half_turn / k;
+  seg.heading_rad = std::atan2(t.y(), t.x());
+  const Eigen::Vector2d c = q - p;
+  const double chord = c.norm();
+  // The chord leaves at angle phi to the tangent: curvature 2 sin(phi) / chord, turn 2 phi.
+  const double phi = std::atan2(t.x() * c.y() - t.y() * c.x(), t.dot(c));
+  seg.curvature_per_m = 2.0 * std::sin(phi) / chord;
+  seg.length_m = std::abs(phi) < 1e-9 ? chord : 2.0 * phi / seg.curvature_per_m;
+  if (std::abs(seg.curvature_per_m) < 1e-9) seg.curvature_per_m = 0.0;
   return seg;
 }
 
-bool Within(const RoadSegment& seg, const std::vector<Eigen::Vector2d>& points, int i, int j, double tol) {
-  const SegmentGeometry g(seg);
+// The biarc from (p0, tangent t0) to (p1, tangent t1) with equal tangent lengths d (Bolton 1975;
+// Meek and Walton, "Approximating smooth planar curves by arc splines", 1995): two arcs that meet
+// at the mean of p0 + d t0 and p1 - d t1, G1 at both ends. Empty if there is none.
+std::vector<RoadSegment> Biarc(const Eigen::Vector2d& p0, const Eigen::Vector2d& t0, const Eigen::Vector2d& p1,
+                               const Eigen::Vector2d& t1) {
+  const Eigen::Vector2d v = p1 - p0, t = t0 + t1;
+  const double a = 2.0 * (1.0 - t0.dot(t1)), b = v.dot(t);
+  const double d = a < 1e-12 ? (std::abs(v.dot(t1)) > 1e-12 ? v.dot(v) / (4.0 * v.dot(t1)) : -1.0)
+                             : (-b + std::sqrt(b * b + a * v.dot(v))) / a;
+  if (!(d > 0.0) || !std::isfinite(d)) return {};
+  const Eigen::Vector2d joint = 0.5 * (p0 + d * t0 + p1 - d * t1);
+  const RoadSegment first = ArcTo(p0, t0, joint);
+  const RoadPose middle = SegmentPointAt(first, first.length_m);
+  const RoadSegment second = ArcTo(middle.position, {std::cos(middle.heading_rad), std::sin(middle.heading_rad)}, p1);
+  return {first, second};
+}
+
+bool Within(const std::vector<RoadSegment>& arcs, const std::vector<Eigen::Vector2d>& points, int i, int j, double tol) {
+  const SegmentGeometry g0(arcs[0]), g1(arcs[1]);
   for (int k = i; k <= j; ++k) {
-    if (ProjectOntoSegment(seg, g, points[k]).distance_m > tol) return false;
+    const double d = std::min(ProjectOntoSegment(arcs[0], g0, points[k]).distance_m,
+                              ProjectOntoSegment(arcs[1], g1, points[k]).distance_m);
+    if (d > tol) return false;
   }
   return true;
 }
 
-// Greedy chain: from the end of the last segment, the longest arc through the samples (its middle
-// and last one) that stays within tolerance of every sample it spans; no segment spans a change
-// of kind or of revisit. first_sample[m]: the sample where segment m starts.
+// Unit tangents of the centre line, by central differences over +- 3 samples.
+std::vector<Eigen::Vector2d> Tangents(const std::vector<Eigen::Vector2d>& centre) {
+  const int n = static_cast<int>(centre.size());
+  std::vector<Eigen::Vector2d> tangents;
+  for (int k = 0; k < n; ++k) tangents.push_back((centre[std::min(k + 3, n - 1)] - centre[std::max(k - 3, 0)]).normalized());
+  return tangents;
+}
+
+// Greedy chain of biarcs: from the end of the last one, the longest span of samples whose biarc
+// (end points and tangents of the centre line) stays within tolerance of every sample it spans; no
+// span crosses a change of kind or of revisit. The chain is G1: each biarc leaves along the tangent
+// the last one ended with. first_sample[m]: the sample where segment m starts.
 std::vector<RoadSegment> FitChain(const Centreline& c, const RouteLayoutOptions& o, std::vector<int>* first_sample) {
   const int n = static_cast<int>(c.centre.size());
   const int max_span = std::max(2, static_cast<int>(o.max_segment_m / o.step_m));
+  const std::vector<Eigen::Vector2d> tangents = Tangents(c.centre);
   std::vector<RoadSegment> segments;
-  Eigen::Vector2d start = c.centre.front();
+  Eigen::Vector2d start = c.centre.front(), heading = tangents.front();
   double s0 = 0.0;
   for (int i = 0; i < n - 1;) {
     int limit = std::min(n - 1, i + max_span);
@@ -204,18 +226,28 @@ std::vector<RoadSegment> FitChain(const Centreline& c, const RouteLayoutOptions&
       if (c.kind[k] != c.kind[k + 1] || c.revisit[k] != c.revisit[k + 1]) limit = k;
     }
     int end = i + 1;
-    RoadSegment best = ArcThrough(start, 0.5 * (start + c.centre[i + 1]), c.centre[i + 1]);
+    std::vector<RoadSegment> best = Biarc(start, heading, c.centre[i + 1], tangents[i + 1]);
+    if (best.empty()) best = {ArcTo(start, heading, c.centre[i + 1])};
     for (int j = i + 2; j <= limit; ++j) {
-      const RoadSegment seg = ArcThrough(start, c.centre[(i + j) / 2], c.centre[j]);
-      if (!Within(seg, c.centre, i, j, o.fit_tolerance_m)) break;
-      best = seg;
+      const std::vector<RoadSegment> arcs = Biarc(start, heading, c.centre[j], tangents[j]);
+      if (arcs.empty() || !Within(arcs, c.centre, i, j, o.fit_tolerance_m)) break;
+      best = arcs;
       end = j;
     }
-    best.s0_m = s0;
-    s0 += best.length_m;
-    segments.push_back(best);
-    first_sample->push_back(i);
-    start = SegmentPointAt(best, best.length_m).position;
+    // The second arc starts at the first sample nearer to it than to the first.
+    int split = end;
+    for (int k = i; best.size() == 2 && k < end && split == end; ++k) {
+      if (ProjectOntoSegment(best[1], c.centre[k]).distance_m < ProjectOntoSegment(best[0], c.centre[k]).distance_m) split = k;
+    }
+    for (size_t a = 0; a < best.size(); ++a) {
+      best[a].s0_m = s0;
+      s0 += best[a].length_m;
+      segments.push_back(best[a]);
+      first_sample->push_back(a == 0 ? i : std::min(split, end - 1));
+    }
+    const RoadPose last = SegmentPointAt(best.back(), best.back().length_m);
+    start = last.position;
+    heading = {std::cos(last.heading_rad), std::sin(last.heading_rad)};
     i = end;
   }
   first_sample->push_back(n - 1);
@@ -247,8 +279,9 @@ RouteLayout LayOutRoute(const std::vector<Eigen::Isometry3d>& T_world_velo,
   std::vector<int> first_sample;
   out.segments = FitChain(c, o, &first_sample);
   for (size_t m = 0; m < out.segments.size(); ++m) {
-    out.kind.push_back(c.kind[first_sample[m] + 1]);
-    out.revisit.push_back(c.revisit[first_sample[m] + 1]);
+    const size_t inside = std::min<size_t>(first_sample[m] + 1, c.centre.size() - 1);
+    out.kind.push_back(c.kind[inside]);
+    out.revisit.push_back(c.revisit[inside]);
   }
   // Each sample's segment and route arc length, then each frame's by its track position.
   std::vector<int> sample_segment(c.centre.size());

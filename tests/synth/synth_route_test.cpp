@@ -100,9 +100,14 @@ std::vector<double> LaneErrors(const SequenceGenerator& g) {
   const RouteLayout& layout = *g.route_layout();
   std::vector<double> errors;
   for (size_t i = 0; i < layout.frame_ground.size(); ++i) {
-    const RoadSegment& seg = layout.segments[layout.frame_segment[i]];
-    const RoadProjection p = ProjectOntoSegment(seg, layout.frame_ground[i].head<2>());
-    errors.push_back(std::abs(p.d_m - layout.frame_lane_m[i]));
+    // The segment under the frame or a neighbour (a frame near a joint may project past its ends).
+    double error = 1e9;
+    const int m = layout.frame_segment[i];
+    for (int k = std::max(0, m - 1); k <= std::min<int>(layout.segments.size() - 1, m + 1); ++k) {
+      const RoadProjection p = ProjectOntoSegment(layout.segments[k], layout.frame_ground[i].head<2>());
+      error = std::min(error, std::abs(p.d_m - layout.frame_lane_m[i]));
+    }
+    errors.push_back(error);
   }
   return errors;
 }
