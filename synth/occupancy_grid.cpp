@@ -35,7 +35,7 @@ template <class F>
 bool OccupancyGrid::AnyCell(const Primitive& p, F f) const {
   const Eigen::Vector2d c = p.center.head<2>();
   const Eigen::Vector2d u(p.cos_yaw, p.sin_yaw), v(-p.sin_yaw, p.cos_yaw);
-  const double reach = p.BoundingRadiusXY();
+  const double reach = p.BoundingRadiusXY() + cell_m_;
   const int x0 = std::max(0, static_cast<int>(std::floor((c.x() - reach - lo_.x()) / cell_m_)));
   const int x1 = std::min(nx_ - 1, static_cast<int>(std::floor((c.x() + reach - lo_.x()) / cell_m_)));
   const int y0 = std::max(0, static_cast<int>(std::floor((c.y() - reach - lo_.y()) / cell_m_)));
@@ -46,7 +46,9 @@ bool OccupancyGrid::AnyCell(const Primitive& p, F f) const {
   for (int y = y0; y <= y1; ++y) {
     for (int x = x0; x <= x1; ++x) {
       const Eigen::Vector2d d = lo_ + cell_m_ * Eigen::Vector2d(x + 0.5, y + 0.5) - c;
-      if (std::abs(d.dot(u)) > p.half.x() || std::abs(d.dot(v)) > p.half.y()) continue;
+      // Inflated by half a cell's diagonal: every cell the footprint touches (thin fences too).
+      const double grow = 0.7072 * cell_m_;
+      if (std::abs(d.dot(u)) > p.half.x() + grow || std::abs(d.dot(v)) > p.half.y() + grow) continue;
       if (f(static_cast<size_t>(y) * nx_ + x)) return true;
     }
   }

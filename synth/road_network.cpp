@@ -122,6 +122,13 @@ RoadPose RoadNetwork::RoutePose(double s) const {
   return end;
 }
 
+int RoadNetwork::RouteSegmentAt(double s) const {
+  if (route_.empty()) return -1;
+  auto it = std::upper_bound(route_.begin(), route_.end(), s,
+                             [&](double v, int i) { return v < segments_[i].s0_m; });
+  return it == route_.begin() ? route_.front() : *std::prev(it);
+}
+
 void RoadNetwork::BuildGrid() {
   Eigen::Vector2d lo(1e18, 1e18), hi(-1e18, -1e18);
   std::vector<std::vector<Eigen::Vector2d>> samples(segments_.size());

@@ -60,6 +60,9 @@ class RoadNetwork {
   double route_length_m() const { return route_length_m_; }
   // Pose on the driven route at arc length s (extrapolated straight beyond the ends).
   RoadPose RoutePose(double s_m) const;
+  // Index of the route segment at arc length s (the first or last one beyond the ends), or -1
+  // without a route.
+  int RouteSegmentAt(double s_m) const;
   // Nearest segment within reach_m of p, or segment = -1.
   RoadProjection Nearest(const Eigen::Vector2d& p) const;
 

@@ -34,7 +34,7 @@ struct RouteLayoutOptions {
   double blend_m = 30.0;             // lane offset blend at a change of kind (each side) [m]
   double window_s = 5.0;             // speed and curvature are averaged over +- this [s]
   double highway_speed_mps = 17.0;   // faster and straighter than highway_curvature: highway
-  double highway_curvature_per_m = 1.0 / 300.0;
+  double highway_curvature_per_m = 1.0 / 150.0;
   double urban_speed_mps = 11.0;     // faster (not highway): urban; slower: suburban
   HeightFieldOptions ground;
 };

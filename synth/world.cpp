@@ -98,7 +98,12 @@ SceneSnapshot World::Snapshot(double t_s, double ego_s_m, const Eigen::Vector3d&
     const RoadPose road = roads_.RoutePose(s);
     const Eigen::Vector2d left(-std::sin(road.heading_rad), std::cos(road.heading_rad));
     const Eigen::Vector2d xy = road.position + m.lane_offset_m * left;
-    if ((xy - center.head<2>()).norm() > radius_m + 8.0) continue;
+    const double distance = (xy - center.head<2>()).norm();
+    if (distance > radius_m + 8.0) continue;
+    if (traffic_profile_ >= 0 &&
+        (distance < kEgoClearM || roads_.segments()[roads_.RouteSegmentAt(s)].profile != traffic_profile_)) {
+      continue;
+    }
     AddVehicle(m, xy, road.heading_rad + (m.speed_mps < 0.0 ? M_PI : 0.0), &snap);
   }
   return snap;

@@ -169,6 +169,11 @@ class World {
   std::vector<Primitive> statics_;
   std::vector<std::uint32_t> swaying_;  // indices of swaying statics, by sway_slot
   std::vector<Mover> movers_;
+  // Route worlds: vehicles drive only where the route has this profile (their lanes are that
+  // scenario's) and none within kEgoClearM of the sensor (another pass of the route may cross the
+  // ego's lane); -1: scenario worlds, everywhere.
+  int traffic_profile_ = -1;
+  static constexpr double kEgoClearM = 3.0;
   std::vector<Aabb> static_bounds_;
   Bvh bvh_;
   ParallelRayGrid sun_grid_;

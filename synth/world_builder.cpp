@@ -16,7 +16,8 @@ namespace {
 constexpr double kDeg = M_PI / 180.0;
 constexpr double kEgoStartS = 120.0;  // world behind the start, for the 360 deg LIDAR
 constexpr double kRouteObjectReachM = 250.0;  // farthest object from a route (highway buildings)
-constexpr double kEgoKeepOutM = 1.5;          // no object this close to the ego's track [m]
+constexpr double kEgoKeepOutM = 1.2;          // no object this close to the ego's track (the car's
+                                              // half width and a margin; the grid adds < 0.36 m) [m]
 
 Eigen::Vector2d LeftOf(double heading) { return {-std::sin(heading), std::cos(heading)}; }
 
@@ -572,6 +573,7 @@ std::unique_ptr<World> World::BuildAlongRoute(const RouteLayout& layout, std::ui
   grid.KeepOut(track, kEgoKeepOutM);
   Builder builder(world.get(), &rng);
   builder.grid_ = &grid;
+  world->traffic_profile_ = static_cast<int>(main);
   PopulateStretches(layout, builder, rng);
   AddTraffic(builder, rng, main, layout.frame_s_m.back() - layout.frame_s_m.front());
   world->Finalize();

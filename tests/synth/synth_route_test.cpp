@@ -244,6 +244,39 @@ TEST(Route, AStreetPassedTwiceHasOneSetOfObjects) {
   }
 }
 
+// Horizontal distance from p to the footprint of a primitive (a box's rectangle, else its
+// bounding circle) [m].
+double FootprintDistance(const Primitive& q, const Eigen::Vector2d& p) {
+  const Eigen::Vector2d d = p - q.center.head<2>();
+  if (q.shape != Shape::kBox) return std::max(0.0, d.norm() - q.BoundingRadiusXY());
+  const double u = std::abs(d.dot(Eigen::Vector2d(q.cos_yaw, q.sin_yaw))) - q.half.x();
+  const double v = std::abs(d.dot(Eigen::Vector2d(-q.sin_yaw, q.cos_yaw))) - q.half.y();
+  return std::hypot(std::max(u, 0.0), std::max(v, 0.0));
+}
+
+TEST(Route, NothingStandsOrDrivesInTheEgosWay) {
+  for (const std::string sequence : {"00", "01"}) {
+    const SequenceGenerator& g = Clone(sequence);
+    const std::vector<Primitive>& statics = g.world().statics();
+    int blocked_frames = 0;
+    for (int i = 0; i < g.num_frames(); ++i) {
+      const double t = g.times_s()[i];
+      const Eigen::Vector3d c = g.motion().T_world_velo(t).translation();
+      bool blocked = false;
+      // The ego car: about 0.9 m either side of the Velodyne, up to the sensor head (2 m).
+      for (const Primitive& q : statics) {
+        const double bottom = q.center.z() - q.half.z() - g.world().ground().Height(q.center.head<2>());
+        const bool in = bottom < 2.0 && FootprintDistance(q, c.head<2>()) < 1.0;
+        blocked = blocked || in;
+      }
+      const SceneSnapshot snap = g.world().Snapshot(t, g.motion().RouteS(t), c, 10.0);
+      for (const Primitive& q : snap.dynamic) blocked = blocked || FootprintDistance(q, c.head<2>()) < 1.0;
+      blocked_frames += blocked;
+    }
+    EXPECT_EQ(blocked_frames, 0) << sequence;
+  }
+}
+
 TEST(Route, SceneKindFollowsSpeedAndCurvature) {
   auto share = [](const SequenceGenerator& g, Scenario kind) {
     const RouteLayout& layout = *g.route_layout();
