@@ -126,7 +126,7 @@ double HeightField::FieldDistance(const Ray& ray, double offset_m) const {
     if (t <= 0.0) return kNoHit;
     const Eigen::Vector3d p = ray.origin + t * ray.dir;
     above = p.z() - Height(p.head<2>(), &g) - offset_m;
-    if (std::abs(above) < 1e-7) return t;
+    if (std::abs(above) < 1e-5) return t;  // 10 um: far below the range noise and depth steps
   }
   return kNoHit;
 }

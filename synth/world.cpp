@@ -186,18 +186,20 @@ bool World::StaticBlocks(std::uint32_t id, const Ray& ray, double t_max, const S
 
 RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap, RayHints* hints) const {
   RayHit best;
-  best.t = std::min(t_max, ground_.RayDistance(ray, 0.0));
+  const double t_road = ground_.RayDistance(ray, 0.0);
+  best.t = std::min(t_max, t_road);
   bool found = TestDynamic(ray, snap, false, &best);
   const std::uint32_t nearest = TestStatic(ray, snap, hints->nearest, &best);
   if (nearest != RayHints::kNone) hints->nearest = nearest;
   found = found || nearest != RayHints::kNone;
-  return ObjectOrGround(ray, t_max, found, best);
+  return ObjectOrGround(ray, t_max, t_road, found, best);
 }
 
 RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap,
                       std::span<const RayCandidate> candidates) const {
   RayHit best;
-  best.t = std::min(t_max, ground_.RayDistance(ray, 0.0));
+  const double t_road = ground_.RayDistance(ray, 0.0);
+  best.t = std::min(t_max, t_road);
   bool found = TestDynamic(ray, snap, false, &best);
   SurfaceHit hit;
   const Eigen::Vector3d inv_dir = ray.dir.cwiseInverse();
@@ -211,7 +213,7 @@ RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap,
       found = true;
     }
   }
-  return ObjectOrGround(ray, t_max, found, best);
+  return ObjectOrGround(ray, t_max, t_road, found, best);
 }
 
 bool World::SunOccluded(const Eigen::Vector3d& origin, double t_max, const SceneSnapshot& snap,

@@ -12,10 +12,10 @@
 
 namespace galimo::synth {
 
-RayHit World::ObjectOrGround(const Ray& ray, double t_max, bool found, const RayHit& best) const {
+RayHit World::ObjectOrGround(const Ray& ray, double t_max, double t_road, bool found, const RayHit& best) const {
   // No ground lies above the raised height: an object hit before it is the answer as it stands.
   if (found && best.t <= ground_.RayDistance(ray, profile().curb_height_m)) return best;
-  const RayHit ground = GroundHit(ray, found ? best.t : t_max);
+  const RayHit ground = GroundHit(ray, found ? best.t : t_max, t_road);
   return found && ground.sky() ? best : ground;
 }
 
@@ -50,9 +50,8 @@ RayHit World::GroundSurface(const Eigen::Vector3d& p, const RoadProjection& proj
   return g;
 }
 
-RayHit World::GroundHit(const Ray& ray, double t_max) const {
+RayHit World::GroundHit(const Ray& ray, double t_max, double t_road) const {
   const double h = profile().curb_height_m;
-  const double t_road = ground_.RayDistance(ray, 0.0);
   if (t_road == kNoHit) return RayHit{};
   auto at = [&](double t) { return Eigen::Vector3d(ray.origin + t * ray.dir); };
   auto road_surface = [&](const RoadProjection& proj) {

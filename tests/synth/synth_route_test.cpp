@@ -115,6 +115,7 @@ std::vector<double> LaneErrors(const SequenceGenerator& g) {
 TEST(Route, EgoLaneStaysOnTheFittedRoad) {
   for (const std::string sequence : {"00", "01", "04"}) {
     const SequenceGenerator& g = Clone(sequence);
+    EXPECT_EQ(g.num_frames(), static_cast<int>(Route(sequence).T_cam0_cami.size()));  // 4541 for 00
     const std::vector<double> errors = LaneErrors(g);
     const double max = *std::max_element(errors.begin(), errors.end());
     std::cout << "[ route    ] " << sequence << ": lane error max " << max << " m, median " << Median(errors) << " m\n";
@@ -319,6 +320,13 @@ TEST(SynthCommand, RouteErrorsNameTheFileAndAreDataOrUsageErrors) {
   EXPECT_EQ(run("--route " + (dir / "two.txt").string() + " --frames 5").exit_code, 2);
   EXPECT_EQ(run("--times " + (dir / "times.txt").string()).exit_code, 2);
   EXPECT_EQ(run("--route " + (dir / "missing.txt").string()).exit_code, 1);
+  // Given times are written as given; two poses at one place (standing) are a route too.
+  std::ofstream(dir / "still.txt") << "1 0 0 0 0 1 0 0 0 0 1 0\n1 0 0 0 0 1 0 0 0 0 1 0\n";
+  std::ofstream(dir / "two_times.txt") << "0.25\n0.3537\n";
+  EXPECT_EQ(run("--route " + (dir / "still.txt").string() + " --times " + (dir / "two_times.txt").string()).exit_code, 0);
+  const StatusOr<std::vector<double>> written = ReadTimes(dir / "out" / "sequences" / "00" / "times.txt");
+  ASSERT_TRUE(written.ok()) << written.message();
+  EXPECT_EQ(*written, (std::vector<double>{0.25, 0.3537}));
   const testing::CommandResult help = testing::RunChild({GALIMO_BINARY, "synth", "--help"}, 60000);
   EXPECT_NE(help.out.find("--route"), std::string::npos);
   fs::remove_all(dir);
