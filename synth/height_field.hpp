@@ -7,25 +7,39 @@
 // box blurs (about a Gaussian) smooth the field; the residual at the samples is fed back so the
 // ground under the drive keeps its sampled height to millimetres.
 
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "common/options.hpp"
 #include "synth/scene.hpp"
 
 namespace galimo::synth {
 
 struct HeightFieldOptions {
   double cell_m = 2.0;       // grid spacing [m], > 0
-  double margin_m = 300.0;   // extent beyond the samples' bounding box (clamped beyond) [m]
-  double blur_m = 6.0;       // half width of each of the three box blurs [m]
-  int corrections = 4;       // residual feedback passes, >= 0
+  double margin_m = 300.0;   // extent beyond the samples' bounding box (clamped beyond) [m], >= 0
+  double blur_m = 6.0;       // half width of each of the three box blurs [m], >= 0
+  int corrections = 4;       // residual feedback passes, [0, 20]
+
+  static constexpr auto Fields() {
+    using O = HeightFieldOptions;
+    using options::Field;
+    return std::tuple{
+        Field{"cell_m", &O::cell_m, options::Above(0)},
+        Field{"margin_m", &O::margin_m, options::AtLeast(0)},
+        Field{"blur_m", &O::blur_m, options::AtLeast(0)},
+        Field{"corrections", &O::corrections, options::Closed(0, 20)},
+    };
+  }
+  bool IsValid(std::string* why) const { return options::Validate(*this, why); }
 };
 
 class HeightField {
  public:
   HeightField() = default;  // flat: H = 0
-  // samples: (x, y, ground z) [m], at least one.
+  // samples: (x, y, ground z) [m], at least one. Precondition: options.IsValid().
   HeightField(const std::vector<Eigen::Vector3d>& samples, const HeightFieldOptions& options);
 
   bool flat() const { return heights_.empty(); }

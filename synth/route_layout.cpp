@@ -254,6 +254,60 @@ std::vector<RoadSegment> FitChain(const Centreline& c, const RouteLayoutOptions&
   return segments;
 }
 
+// Directions of the lead roads: the track's own over its first and last 5 m where it moves, else
+// the car's forward axis.
+std::pair<Eigen::Vector2d, Eigen::Vector2d> LeadDirections(const std::vector<Eigen::Isometry3d>& T_world_velo,
+                                                           const std::vector<Eigen::Vector3d>& ground,
+                                                           const std::vector<double>& track_s) {
+  auto forward = [&](size_t a, size_t b, const Eigen::Isometry3d& T) -> Eigen::Vector2d {
+    const Eigen::Vector2d d = (ground[b] - ground[a]).head<2>();
+    return d.norm() > 0.5 ? Eigen::Vector2d(d.normalized()) : Eigen::Vector2d(T.linear().col(0).head<2>().normalized());
+  };
+  const size_t n = ground.size();
+  const size_t near0 = std::upper_bound(track_s.begin(), track_s.end(), 5.0) - track_s.begin();
+  const size_t near1 = std::lower_bound(track_s.begin(), track_s.end(), track_s.back() - 5.0) - track_s.begin();
+  return {forward(0, std::min(near0, n - 1), T_world_velo.front()),
+          forward(std::min(near1, n - 2), n - 1, T_world_velo.back())};
+}
+
+// Each segment's kind and revisit flag; each sample's segment and route arc length, then each
+// frame's by its track position.
+void MapFrames(const Centreline& c, const std::vector<int>& first_sample, const std::vector<double>& track_s,
+               double step_m, RouteLayout* out) {
+  std::vector<int> sample_segment(c.centre.size());
+  std::vector<double> sample_s(c.centre.size());
+  for (size_t m = 0; m < out->segments.size(); ++m) {
+    const size_t inside = std::min<size_t>(first_sample[m] + 1, c.centre.size() - 1);
+    out->kind.push_back(c.kind[inside]);
+    out->revisit.push_back(c.revisit[inside]);
+    for (int k = first_sample[m]; k <= first_sample[m + 1]; ++k) {
+      sample_segment[k] = static_cast<int>(m);
+      sample_s[k] = ProjectOntoSegment(out->segments[m], c.centre[k]).s_m;
+    }
+  }
+  for (size_t i = 0; i < track_s.size(); ++i) {
+    const double u = c.first_frame_sample + track_s[i] / step_m;
+    const size_t a = std::min(static_cast<size_t>(u), c.centre.size() - 2);
+    const double f = u - static_cast<double>(a);
+    out->frame_s_m.push_back(sample_s[a] + f * (sample_s[a + 1] - sample_s[a]));
+    out->frame_lane_m.push_back(c.lane_m[a] + f * (c.lane_m[a + 1] - c.lane_m[a]));
+    out->frame_segment.push_back(sample_segment[f < 0.5 ? a : a + 1]);
+  }
+}
+
+// The ground: the track's heights but on revisits and the lead roads (whose heights are those of
+// the nearest track), held across the road (the centre gets the ego's height).
+HeightField GroundOf(const Centreline& c, const RouteLayoutOptions& o) {
+  std::vector<Eigen::Vector3d> heights;
+  const size_t last_frame_sample = c.centre.size() - 1 - static_cast<size_t>(std::lround(o.lead_out_m / o.step_m));
+  for (size_t k = c.first_frame_sample; k <= last_frame_sample; ++k) {
+    if (c.revisit[k]) continue;
+    heights.emplace_back(c.ego[k].x(), c.ego[k].y(), c.z[k]);
+    heights.emplace_back(c.centre[k].x(), c.centre[k].y(), c.z[k]);
+  }
+  return HeightField(heights, o.ground);
+}
+
 }  // namespace
 
 RouteLayout LayOutRoute(const std::vector<Eigen::Isometry3d>& T_world_velo,
@@ -263,53 +317,14 @@ RouteLayout LayOutRoute(const std::vector<Eigen::Isometry3d>& T_world_velo,
     out.frame_ground.push_back(T * Eigen::Vector3d(0.0, 0.0, -o.velo_height_m));
   }
   const std::vector<double> track_s = TrackLengths(out.frame_ground);
-  // Lead directions: the track's own where it moves, else the car's forward axis.
-  auto forward = [&](size_t a, size_t b, const Eigen::Isometry3d& T) -> Eigen::Vector2d {
-    const Eigen::Vector2d d = (out.frame_ground[b] - out.frame_ground[a]).head<2>();
-    return d.norm() > 0.5 ? Eigen::Vector2d(d.normalized()) : Eigen::Vector2d(T.linear().col(0).head<2>().normalized());
-  };
-  const size_t n = T_world_velo.size();
-  const size_t near0 = std::upper_bound(track_s.begin(), track_s.end(), 5.0) - track_s.begin();
-  const size_t near1 = std::lower_bound(track_s.begin(), track_s.end(), track_s.back() - 5.0) - track_s.begin();
-  const Eigen::Vector2d forward0 = forward(0, std::min(near0, n - 1), T_world_velo.front());
-  const Eigen::Vector2d forward1 = forward(std::min(near1, n - 2), n - 1, T_world_velo.back());
+  const auto [forward0, forward1] = LeadDirections(T_world_velo, out.frame_ground, track_s);
   Centreline c = Resample(out.frame_ground, track_s, FrameKinds(T_world_velo, times_s, track_s, o),
                           forward0, forward1, o);
   PlaceCentre(&c, o);
   std::vector<int> first_sample;
   out.segments = FitChain(c, o, &first_sample);
-  for (size_t m = 0; m < out.segments.size(); ++m) {
-    const size_t inside = std::min<size_t>(first_sample[m] + 1, c.centre.size() - 1);
-    out.kind.push_back(c.kind[inside]);
-    out.revisit.push_back(c.revisit[inside]);
-  }
-  // Each sample's segment and route arc length, then each frame's by its track position.
-  std::vector<int> sample_segment(c.centre.size());
-  std::vector<double> sample_s(c.centre.size());
-  for (size_t m = 0; m < out.segments.size(); ++m) {
-    for (int k = first_sample[m]; k <= first_sample[m + 1]; ++k) {
-      sample_segment[k] = static_cast<int>(m);
-      sample_s[k] = ProjectOntoSegment(out.segments[m], c.centre[k]).s_m;
-    }
-  }
-  for (size_t i = 0; i < n; ++i) {
-    const double u = c.first_frame_sample + track_s[i] / o.step_m;
-    const size_t a = std::min(static_cast<size_t>(u), c.centre.size() - 2);
-    const double f = u - static_cast<double>(a);
-    out.frame_s_m.push_back(sample_s[a] + f * (sample_s[a + 1] - sample_s[a]));
-    out.frame_lane_m.push_back(c.lane_m[a] + f * (c.lane_m[a + 1] - c.lane_m[a]));
-    out.frame_segment.push_back(sample_segment[f < 0.5 ? a : a + 1]);
-  }
-  // The ground: the track's heights but on revisits and the lead roads (whose heights are those of
-  // the nearest track), held across the road (the centre gets the ego's height).
-  std::vector<Eigen::Vector3d> heights;
-  const size_t last_frame_sample = c.centre.size() - 1 - static_cast<size_t>(std::lround(o.lead_out_m / o.step_m));
-  for (size_t k = c.first_frame_sample; k <= last_frame_sample; ++k) {
-    if (c.revisit[k]) continue;
-    heights.emplace_back(c.ego[k].x(), c.ego[k].y(), c.z[k]);
-    heights.emplace_back(c.centre[k].x(), c.centre[k].y(), c.z[k]);
-  }
-  out.ground = HeightField(heights, o.ground);
+  MapFrames(c, first_sample, track_s, o.step_m, &out);
+  out.ground = GroundOf(c, o);
   for (const Eigen::Vector3d& p : out.frame_ground) out.frame_lift_m.push_back(p.z() - out.ground.Height(p.head<2>()));
   return out;
 }

@@ -15,6 +15,7 @@
 
 #include <Eigen/Geometry>
 
+#include "common/options.hpp"
 #include "synth/height_field.hpp"
 #include "synth/road_network.hpp"
 #include "synth/world.hpp"
@@ -25,18 +26,41 @@ struct RouteLayoutOptions {
   double velo_height_m = 1.73;       // LIDAR above the road [m], > 0
   double step_m = 1.0;               // resampling of the ground track [m], > 0
   double fit_tolerance_m = 0.05;     // max distance of the centre line from its segments [m], > 0
-  double max_segment_m = 150.0;      // longest fitted segment [m]
-  double lead_in_m = 120.0;          // straight road before the first frame (LIDAR looks back) [m]
-  double lead_out_m = 250.0;         // straight road after the last frame (camera looks ahead) [m]
-  double revisit_radius_m = 10.0;    // centre lines closer than this ...
-  double revisit_gap_m = 80.0;       // ... and farther apart along the route are the same street
-  double min_stretch_m = 150.0;      // shorter runs of one scene kind join their neighbour [m]
-  double blend_m = 30.0;             // lane offset blend at a change of kind (each side) [m]
-  double window_s = 5.0;             // speed and curvature are averaged over +- this [s]
-  double highway_speed_mps = 17.0;   // faster and straighter than highway_curvature: highway
+  double max_segment_m = 150.0;      // longest span of one biarc [m], >= 2
+  double lead_in_m = 120.0;          // straight road before the first frame (LIDAR looks back) [m], >= 0
+  double lead_out_m = 250.0;         // straight road after the last frame (camera looks ahead) [m], >= 0
+  double revisit_radius_m = 10.0;    // centre lines closer than this [m], > 0 ...
+  double revisit_gap_m = 80.0;       // ... and farther apart along the route [m], > 0, are one street
+  double min_stretch_m = 150.0;      // shorter runs of one scene kind join their neighbour [m], >= 0
+  double blend_m = 30.0;             // lane offset blend at a change of kind (each side) [m], >= 0
+  double window_s = 5.0;             // speed and curvature are averaged over +- this [s], > 0
+  double highway_speed_mps = 17.0;   // faster [m/s] and straighter than this [1/m]: highway
   double highway_curvature_per_m = 1.0 / 150.0;
-  double urban_speed_mps = 11.0;     // faster (not highway): urban; slower: suburban
+  double urban_speed_mps = 11.0;     // faster (not highway): urban; slower: suburban [m/s], > 0
   HeightFieldOptions ground;
+
+  static constexpr auto Fields() {
+    using O = RouteLayoutOptions;
+    using options::Field;
+    return std::tuple{
+        Field{"velo_height_m", &O::velo_height_m, options::Above(0)},
+        Field{"step_m", &O::step_m, options::Above(0)},
+        Field{"fit_tolerance_m", &O::fit_tolerance_m, options::Above(0)},
+        Field{"max_segment_m", &O::max_segment_m, options::AtLeast(2)},
+        Field{"lead_in_m", &O::lead_in_m, options::AtLeast(0)},
+        Field{"lead_out_m", &O::lead_out_m, options::AtLeast(0)},
+        Field{"revisit_radius_m", &O::revisit_radius_m, options::Above(0)},
+        Field{"revisit_gap_m", &O::revisit_gap_m, options::Above(0)},
+        Field{"min_stretch_m", &O::min_stretch_m, options::AtLeast(0)},
+        Field{"blend_m", &O::blend_m, options::AtLeast(0)},
+        Field{"window_s", &O::window_s, options::Above(0)},
+        Field{"highway_speed_mps", &O::highway_speed_mps, options::Above(0)},
+        Field{"highway_curvature_per_m", &O::highway_curvature_per_m, options::Above(0)},
+        Field{"urban_speed_mps", &O::urban_speed_mps, options::Above(0)},
+        Field{"ground", &O::ground},
+    };
+  }
+  bool IsValid(std::string* why) const { return options::Validate(*this, why); }
 };
 
 struct RouteLayout {
@@ -54,7 +78,7 @@ struct RouteLayout {
   HeightField ground;
 };
 
-// Precondition: T_world_velo.size() == times_s.size() >= 2, times non-decreasing.
+// Precondition: T_world_velo.size() == times_s.size() >= 2, times non-decreasing, options.IsValid().
 RouteLayout LayOutRoute(const std::vector<Eigen::Isometry3d>& T_world_velo,
                         const std::vector<double>& times_s, const RouteLayoutOptions& options);
 

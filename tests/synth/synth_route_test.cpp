@@ -60,6 +60,15 @@ double Median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+TEST(Route, LayoutOptionsNameTheBadField) {
+  RouteLayoutOptions options;
+  std::string why;
+  EXPECT_TRUE(options.IsValid(&why)) << why;
+  options.ground.cell_m = 0.0;
+  EXPECT_FALSE(options.IsValid(&why));
+  EXPECT_NE(why.find("cell_m"), std::string::npos) << why;
+}
+
 TEST(Route, GroundTruthWrittenIsTheInputExactly) {
   const SequenceGenerator& g = Clone("00", 3);
   const RouteInput input = Route("00");
