@@ -278,7 +278,7 @@ class Builder {
     }
   }
   // With a grid: adds the held object if its footprint is free, standing on the ground at the
-  // lowest height under it.
+  // lowest height under the parts it stands on.
   void Commit() {
     if (grid_ == nullptr) return;
     if (grid_->Free(pending_)) {
@@ -292,10 +292,15 @@ class Builder {
     pending_.clear();
   }
 
+  // The lowest ground under the footprints of the parts that reach down to the ground (a tree's
+  // trunk, not its crowns), or of all parts if none does.
   double BaseHeight(const std::vector<Primitive>& parts) const {
     const HeightField& ground = w_->ground();
+    auto grounded = [](const Primitive& p) { return p.center.z() - p.half.z() < 0.3; };
+    const bool any_grounded = std::any_of(parts.begin(), parts.end(), grounded);
     double base = 1e18;
     for (const Primitive& p : parts) {
+      if (any_grounded && !grounded(p)) continue;
       const Eigen::Vector2d u = p.half.x() * Eigen::Vector2d(p.cos_yaw, p.sin_yaw);
       const Eigen::Vector2d v = p.half.y() * Eigen::Vector2d(-p.sin_yaw, p.cos_yaw);
       for (int i = -1; i <= 1; ++i) {
