@@ -5,8 +5,9 @@
 //
 // Keep-out: a grid of square cells in the world's x, y; a primitive touches the cells whose centres
 // lie inside its footprint rectangle (half.x, half.y turned by its yaw; cylinders and ellipsoids by
-// their bounding rectangle) grown by half a cell's diagonal: at least every cell it overlaps. Objects: the footprint rectangles
-// of their grounded parts in buckets, tested exactly (separating axes) against each new object's.
+// their bounding rectangle) grown by half a cell's diagonal: at least every cell it overlaps.
+// Objects: the footprint rectangles of their grounded parts in buckets, tested exactly (separating
+// axes) against each new object's.
 
 #include <cstdint>
 #include <unordered_map>

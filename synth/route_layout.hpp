@@ -1,8 +1,8 @@
 #pragma once
-// The layout of a world around a given drive (pure): the route (road 0) as a chain of straight and
-// arc segments fitted to the driven ground track, the kind of scene of each stretch, the stretches
-// that revisit a street laid out before, and the height of the ground (docs/design.md, "Routes from
-// real poses").
+// The layout of a world around a given drive (pure): the route (road 0) as a G1 chain of biarcs
+// (straight and arc segments) fitted to the driven ground track, the kind of scene of each
+// stretch, the stretches that revisit a street laid out before, and the height of the ground
+// (docs/design.md, "Routes from real poses").
 //
 // Frames: world W as in scene.hpp (x, y horizontal, z up); the poses given are T_world_velo of the
 // Velodyne (x forward, y left, z up), mounted velo_height_m above the road. The ego drives in its
