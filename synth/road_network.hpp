@@ -17,6 +17,7 @@ struct RoadSegment {
   double curvature_per_m = 0.0;                     // 0 = straight, > 0 turns left
   double s0_m = 0.0;                                // arc length of the start along its road
   int road = 0;                                     // 0 = driven route
+  int profile = 0;                                  // the world's road cross-section of it
 };
 
 struct RoadPose {
@@ -59,6 +60,9 @@ class RoadNetwork {
   double route_length_m() const { return route_length_m_; }
   // Pose on the driven route at arc length s (extrapolated straight beyond the ends).
   RoadPose RoutePose(double s_m) const;
+  // Index of the route segment at arc length s (the first or last one beyond the ends), or -1
+  // without a route.
+  int RouteSegmentAt(double s_m) const;
   // Nearest segment within reach_m of p, or segment = -1.
   RoadProjection Nearest(const Eigen::Vector2d& p) const;
 

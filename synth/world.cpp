@@ -43,8 +43,12 @@ int DefaultFrames(Scenario scenario) {
 }
 
 World::World(RoadNetwork roads, RoadProfile profile, MotionOptions motion, std::uint64_t seed)
-    : roads_(std::move(roads)), profile_(std::move(profile)), motion_(std::move(motion)),
-      seed_(static_cast<std::uint32_t>(seed ^ (seed >> 32))) {
+    : World(std::move(roads), std::vector<RoadProfile>{std::move(profile)}, HeightField(), std::move(motion), seed) {}
+
+World::World(RoadNetwork roads, std::vector<RoadProfile> profiles, HeightField ground, MotionOptions motion,
+             std::uint64_t seed)
+    : roads_(std::move(roads)), profiles_(std::move(profiles)), ground_(std::move(ground)),
+      motion_(std::move(motion)), seed_(static_cast<std::uint32_t>(seed ^ (seed >> 32))) {
   asphalt_tone_ = static_cast<float>(0.24 + 0.08 * Hash01(seed_, 11, 3));
 }
 
@@ -75,7 +79,8 @@ Primitive World::PoseMoverPart(const Primitive& part, const Eigen::Vector2d& xy,
   Primitive p = part;
   const double c = std::cos(heading), s = std::sin(heading);
   p.center = Eigen::Vector3d(xy.x() + c * part.center.x() - s * part.center.y(),
-                             xy.y() + s * part.center.x() + c * part.center.y(), part.center.z());
+                             xy.y() + s * part.center.x() + c * part.center.y(),
+                             part.center.z() + ground_.Height(xy));
   p.SetYaw(heading + std::atan2(part.sin_yaw, part.cos_yaw));
   return p;
 }
@@ -93,7 +98,12 @@ SceneSnapshot World::Snapshot(double t_s, double ego_s_m, const Eigen::Vector3d&
     const RoadPose road = roads_.RoutePose(s);
     const Eigen::Vector2d left(-std::sin(road.heading_rad), std::cos(road.heading_rad));
     const Eigen::Vector2d xy = road.position + m.lane_offset_m * left;
-    if ((xy - center.head<2>()).norm() > radius_m + 8.0) continue;
+    const double distance = (xy - center.head<2>()).norm();
+    if (distance > radius_m + 8.0) continue;
+    if (traffic_profile_ >= 0 &&
+        (distance < kEgoClearM || roads_.segments()[roads_.RouteSegmentAt(s)].profile != traffic_profile_)) {
+      continue;
+    }
     AddVehicle(m, xy, road.heading_rad + (m.speed_mps < 0.0 ? M_PI : 0.0), &snap);
   }
   return snap;
@@ -176,18 +186,20 @@ bool World::StaticBlocks(std::uint32_t id, const Ray& ray, double t_max, const S
 
 RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap, RayHints* hints) const {
   RayHit best;
-  best.t = std::min(t_max, PlaneDistance(ray, 0.0));
+  const double t_road = ground_.RayDistance(ray, 0.0);
+  best.t = std::min(t_max, t_road);
   bool found = TestDynamic(ray, snap, false, &best);
   const std::uint32_t nearest = TestStatic(ray, snap, hints->nearest, &best);
   if (nearest != RayHints::kNone) hints->nearest = nearest;
   found = found || nearest != RayHints::kNone;
-  return ObjectOrGround(ray, t_max, found, best);
+  return ObjectOrGround(ray, t_max, t_road, found, best);
 }
 
 RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap,
                       std::span<const RayCandidate> candidates) const {
   RayHit best;
-  best.t = std::min(t_max, PlaneDistance(ray, 0.0));
+  const double t_road = ground_.RayDistance(ray, 0.0);
+  best.t = std::min(t_max, t_road);
   bool found = TestDynamic(ray, snap, false, &best);
   SurfaceHit hit;
   const Eigen::Vector3d inv_dir = ray.dir.cwiseInverse();
@@ -201,7 +213,7 @@ RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap,
       found = true;
     }
   }
-  return ObjectOrGround(ray, t_max, found, best);
+  return ObjectOrGround(ray, t_max, t_road, found, best);
 }
 
 bool World::SunOccluded(const Eigen::Vector3d& origin, double t_max, const SceneSnapshot& snap,
