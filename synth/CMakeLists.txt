@@ -5,7 +5,7 @@
 
 galimo_add_library(galimo_synth
   SOURCES scene.cpp bvh.cpp parallel_ray_grid.cpp road_network.cpp textures.cpp trajectory.cpp world.cpp world_ground.cpp world_builder.cpp
-          camera_renderer.cpp lidar_scanner.cpp synth_sequence.cpp
+          camera_renderer.cpp camera_sensor.cpp lidar_scanner.cpp synth_sequence.cpp
   DEPS galimo_common Eigen3::Eigen Threads::Threads)
 # The ray caster is the hot loop of `galimo synth`: optimise it even in Debug builds, and let
 # sqrt compile to one instruction (no errno; results are unchanged).

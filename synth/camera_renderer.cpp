@@ -4,7 +4,6 @@
 #include <cmath>
 #include <span>
 
-#include "common/random.hpp"
 #include "synth/parallel.hpp"
 
 namespace galimo::synth {
@@ -15,35 +14,15 @@ double Smoothstep(double a, double b, double x) {
   return t * t * (3.0 - 2.0 * t);
 }
 
-constexpr double kSunIrradiance = 0.7;
+// Light on a surface facing it, relative to white at nominal exposure: the sun, the sky's diffuse
+// light, and the sky's own radiance (times its shape in SkyRadiance). Sunlit surfaces get up to 4x
+// the light of shaded ones and the sky is nearly as bright as sunlit white, so with the auto-exposure
+// metering the road (camera_sensor.hpp) the sky near the horizon and sunlit bright facades saturate
+// and shadows are deep, as in KITTI (docs/design.md, "Camera model").
+constexpr double kSunIrradiance = 1.0;
+constexpr double kSkyLight = 0.3;
+constexpr double kSkyGain = 1.08;
 
-// Standard normal draws, both of each point Marsaglia's polar method accepts (Rng::Normal keeps
-// one and discards the other).
-class NormalStream {
- public:
-  explicit NormalStream(std::uint64_t seed) : rng_(seed) {}
-  double Next() {
-    if (has_spare_) {
-      has_spare_ = false;
-      return spare_;
-    }
-    double u, v, s;
-    do {
-      u = 2.0 * rng_.Uniform() - 1.0;
-      v = 2.0 * rng_.Uniform() - 1.0;
-      s = u * u + v * v;
-    } while (s >= 1.0 || s == 0.0);
-    const double f = std::sqrt(-2.0 * std::log(s) / s);
-    spare_ = v * f;
-    has_spare_ = true;
-    return u * f;
-  }
-
- private:
-  Rng rng_;
-  double spare_ = 0.0;
-  bool has_spare_ = false;
-};
 constexpr int kTilePx = 8;
 // Near clipping plane of the binning [m]: a surface nearer than 1 cm to the lens is not rendered.
 constexpr double kNearZ = 0.01;
@@ -136,19 +115,7 @@ CameraRenderer::ImageTiles CameraRenderer::BinStatics(const Eigen::Isometry3d& T
 
 CameraRenderer::CameraRenderer(const World& world, const PinholeCamera& camera,
                                const CameraOptions& options)
-    : world_(&world), camera_(camera), options_(options) {
-  response_.resize(kResponseSize + 2);
-  for (int i = 0; i <= kResponseSize + 1; ++i) {
-    response_[i] = 255.0 * std::pow(std::min(1.0, static_cast<double>(i) / kResponseSize), 0.8);
-  }
-}
-
-// Camera response curve (gamma 0.8) from a table: radiance [0, 1] -> grey level [0, 255].
-double CameraRenderer::Response(double linear) const {
-  const double x = std::min(linear, 1.0) * kResponseSize;
-  const int i = static_cast<int>(x);
-  return response_[i] + (response_[i + 1] - response_[i]) * (x - i);
-}
+    : world_(&world), camera_(camera), options_(options), sensor_(options.sensor, camera.width, camera.height) {}
 
 Eigen::Vector3d CameraRenderer::PixelRay(double u, double v) const {
   return camera_.k.Ray(u, v).normalized();
@@ -159,7 +126,7 @@ double CameraRenderer::SkyRadiance(const Eigen::Vector3d& dir) const {
   const double elevation = std::asin(std::clamp(dir.z(), -1.0, 1.0));
   const double sun = std::max(0.0, dir.dot(world_->sun_dir()));
   const double sun2 = sun * sun, sun4 = sun2 * sun2;
-  return 1.02 - 0.3 * Smoothstep(0.0, 0.7, elevation) + 0.15 * sun4 * sun4;
+  return kSkyGain * (1.02 - 0.5 * Smoothstep(0.0, 0.3, elevation) + 0.15 * sun4 * sun4);
 }
 
 double CameraRenderer::PixelRadiance(const RayHit& hit, const Ray& ray, const SceneSnapshot& snapshot,
@@ -178,7 +145,7 @@ double CameraRenderer::PixelRadiance(const RayHit& hit, const Ray& ray, const Sc
       if (world_->SunOccluded(shadow_origin, 120.0, snapshot, hints)) sun = 0.0;
     }
   }
-  const double sky_light = 0.6 + 0.1 * hit.normal.z();
+  const double sky_light = kSkyLight + 0.1 * hit.normal.z();
   const double radiance = albedo * (sky_light + sun);
   const double fog = Smoothstep(options_.fog_start_m, options_.max_range_m, hit.t);
   return radiance + (SkyRadiance(ray.dir) - radiance) * fog;
@@ -208,33 +175,8 @@ void CameraRenderer::RenderRow(int row, const Eigen::Isometry3d& T_world_cam, co
   }
 }
 
-void CameraRenderer::FinishRow(int row, const std::vector<float>& radiance, double exposure,
-                               std::uint64_t noise_seed, CameraFrame* frame) const {
-  const int w = camera_.width, h = camera_.height;
-  auto row_of = [&](int y) { return radiance.data() + static_cast<size_t>(std::clamp(y, 0, h - 1)) * w; };
-  const float *above = row_of(row - 1), *here = row_of(row), *below = row_of(row + 1);
-  // The 3x3 binomial blur is separable: vertical pass here, horizontal below; clamped at the border.
-  std::vector<double> column(w + 2);
-  for (int x = 0; x < w; ++x) column[x + 1] = 0.25 * above[x] + 0.5 * here[x] + 0.25 * below[x];
-  column[0] = column[1];
-  column[w + 1] = column[w];
-  NormalStream noise(Rng::DeriveSeed(noise_seed, static_cast<std::uint64_t>(row)));
-  const double half_diag2 = 0.25 * (w * w + h * h), dy2 = (row - 0.5 * h) * (row - 0.5 * h);
-  const double k = options_.blur, read2 = options_.read_noise_dn * options_.read_noise_dn;
-  std::uint8_t* out = frame->image.data() + static_cast<size_t>(row) * w;
-  for (int x = 0; x < w; ++x) {
-    const double blurred = 0.25 * column[x] + 0.5 * column[x + 1] + 0.25 * column[x + 2];
-    const double value = (1.0 - k) * here[x] + k * blurred;
-    const double r2 = ((x - 0.5 * w) * (x - 0.5 * w) + dy2) / half_diag2;
-    const double linear = std::max(0.0, value * exposure * (1.0 - options_.vignetting * r2));
-    double dn = Response(linear);
-    dn += std::sqrt(read2 + options_.shot_noise * dn) * noise.Next();
-    out[x] = static_cast<std::uint8_t>(std::clamp(dn, 0.0, 255.0) + 0.5);  // rounded
-  }
-}
-
 CameraFrame CameraRenderer::Render(const Eigen::Isometry3d& T_world_cam, const SceneSnapshot& snapshot,
-                                   double exposure, std::uint64_t noise_seed, int threads) const {
+                                   double exposure_error, std::uint64_t noise_seed, int threads) const {
   CameraFrame frame;
   frame.width = camera_.width;
   frame.height = camera_.height;
@@ -247,8 +189,10 @@ CameraFrame CameraRenderer::Render(const Eigen::Isometry3d& T_world_cam, const S
   ParallelFor(camera_.height, threads, 4, [&](int row) {
     RenderRow(row, T_world_cam, snapshot, tiles, &radiance, &frame);
   });
+  const double exposure = sensor_.AutoExposure(radiance) * exposure_error;
   ParallelFor(camera_.height, threads, 16, [&](int row) {
-    FinishRow(row, radiance, exposure, noise_seed, &frame);
+    sensor_.DevelopRow(radiance, row, exposure, noise_seed,
+                       std::span(frame.image).subspan(static_cast<size_t>(row) * frame.width, frame.width));
   });
   return frame;
 }

@@ -6,8 +6,8 @@
 // traversal. The first hit gives the label (Cityscapes id), the depth
 // (camera z, the KITTI depth-benchmark convention) and the radiance: albedo from the filtered
 // surface texture x (sky light + sun x cos x shadow), aerial fog towards the far range. Beyond
-// max_range_m the pixel counts as sky (label 23, depth 0). The image then goes through the optics
-// (3x3 binomial blur, vignetting), the frame's exposure and the sensor (read + shot noise, 8 bit).
+// max_range_m the pixel counts as sky (label 23, depth 0). The radiance image then goes through
+// the camera's optics and sensor (camera_sensor.hpp: auto-exposure, PSF, vignetting, noise, 8 bit).
 
 #include <cstdint>
 #include <string>
@@ -17,6 +17,7 @@
 
 #include "common/options.hpp"
 #include "common/sensors.hpp"
+#include "synth/camera_sensor.hpp"
 #include "synth/world.hpp"
 
 namespace galimo::synth {
@@ -30,11 +31,8 @@ struct PinholeCamera {
 struct CameraOptions {
   double max_range_m = 250.0;    // farther hits are sky (depth PNG holds < 256 m), (fog_start, 255]
   double fog_start_m = 140.0;    // aerial perspective starts here [m], > 0
-  double vignetting = 0.22;      // relative fall-off at the image corners, [0, 0.8]
-  double read_noise_dn = 1.0;    // sensor noise sigma at black [grey levels], [0, 10]
-  double shot_noise = 0.015;     // variance per grey level (photon noise), [0, 0.2]
-  double blur = 0.5;             // weight of the 3x3 binomial blur (0 = sharp), [0, 1]
   bool shadows = true;           // cast shadow rays to the sun
+  CameraSensorOptions sensor;    // optics, auto-exposure and sensor noise
 
   static constexpr auto Fields() {
     using O = CameraOptions;
@@ -42,11 +40,8 @@ struct CameraOptions {
     return std::tuple{
         Field{"max_range_m", &O::max_range_m, options::LeftOpen(0, 255)},
         Field{"fog_start_m", &O::fog_start_m, options::Above(0)},
-        Field{"vignetting", &O::vignetting, options::Closed(0, 0.8)},
-        Field{"read_noise_dn", &O::read_noise_dn, options::Closed(0, 10)},
-        Field{"shot_noise", &O::shot_noise, options::Closed(0, 0.2)},
-        Field{"blur", &O::blur, options::Closed(0, 1)},
         Field{"shadows", &O::shadows},
+        Field{"sensor", &O::sensor},
     };
   }
   void CheckRelations(options::Check& check) const {
@@ -67,10 +62,11 @@ class CameraRenderer {
  public:
   CameraRenderer(const World& world, const PinholeCamera& camera, const CameraOptions& options);
 
-  // exposure: the frame's gain (1 = nominal); noise_seed: the frame's sensor-noise stream;
-  // threads >= 1 render rows in parallel (the frame does not depend on it).
+  // exposure_error: the auto-exposure's deviation from the metered exposure (1 = on target);
+  // noise_seed: the frame's sensor-noise stream; threads >= 1 render rows in parallel (the frame
+  // does not depend on it).
   CameraFrame Render(const Eigen::Isometry3d& T_world_cam, const SceneSnapshot& snapshot,
-                     double exposure, std::uint64_t noise_seed, int threads) const;
+                     double exposure_error, std::uint64_t noise_seed, int threads) const;
 
   // Unit ray of pixel (u, v) in the camera frame (x right, y down, z forward).
   Eigen::Vector3d PixelRay(double u, double v) const;
@@ -83,16 +79,11 @@ class CameraRenderer {
   ImageTiles BinStatics(const Eigen::Isometry3d& T_world_cam) const;
   void RenderRow(int row, const Eigen::Isometry3d& T_world_cam, const SceneSnapshot& snapshot,
                  const ImageTiles& tiles, std::vector<float>* radiance, CameraFrame* frame) const;
-  void FinishRow(int row, const std::vector<float>& radiance, double exposure,
-                 std::uint64_t noise_seed, CameraFrame* frame) const;
 
-  double Response(double linear) const;
-
-  static constexpr int kResponseSize = 1024;
-  std::vector<double> response_;
   const World* world_;
   PinholeCamera camera_;
   CameraOptions options_;
+  CameraSensor sensor_;
 };
 
 }  // namespace galimo::synth

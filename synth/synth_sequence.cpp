@@ -45,7 +45,7 @@ SequenceGenerator::SequenceGenerator(const SynthOptions& options)
   double exposure = 1.0;
   for (int i = 0; i < n; ++i) {
     times_s_.push_back(i == 0 ? 0.0 : times_s_.back() + kFramePeriodS + rng.Uniform(-2.5e-4, 2.5e-4));
-    // Auto-exposure hunting: a few percent from frame to frame, pulled back towards nominal.
+    // Auto-exposure hunting: a few percent from frame to frame, pulled back towards the target.
     exposure = 1.0 + 0.6 * (exposure - 1.0) + 0.03 * rng.Normal();
     exposure_.push_back(exposure);
   }

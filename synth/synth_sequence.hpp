@@ -70,7 +70,8 @@ class SequenceGenerator {
   int num_frames() const { return static_cast<int>(times_s_.size()); }
   const std::vector<double>& times_s() const { return times_s_; }
   const Trajectory& poses() const { return poses_; }  // T_cam0_cami
-  double exposure(int frame) const { return exposure_[frame]; }  // camera gain, 1 = nominal
+  // The auto-exposure's error on frame i (hunting): its exposure over the metered one, 1 = on target.
+  double exposure(int frame) const { return exposure_[frame]; }
   const SynthCalibration& calibration() const { return calibration_; }
   const PinholeCamera& camera() const { return camera_; }
   const World& world() const { return *world_; }
