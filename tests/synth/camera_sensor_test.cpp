@@ -95,7 +95,9 @@ TEST(CameraSensor, PsfSpreadsAPointWithTheSpecifiedSigma) {
   for (int v = v0 - 3; v <= v0 + 3; ++v) {
     for (int u = u0 - 3; u <= u0 + 3; ++u) {
       const double g = image[static_cast<size_t>(v) * kWidth + u];
-      if (std::abs(u - u0) > 1 || std::abs(v - v0) > 1) EXPECT_EQ(g, 0.0) << u << "," << v;
+      if (std::abs(u - u0) > 1 || std::abs(v - v0) > 1) {
+        EXPECT_EQ(g, 0.0) << u << "," << v;
+      }
       total += g;
       var_u += g * (u - u0) * (u - u0);
       var_v += g * (v - v0) * (v - v0);
