@@ -1,3 +1,4 @@
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -40,6 +41,18 @@ TEST(JobSpec, ExampleFileParsesWithEveryOption) {
   EXPECT_EQ(spec.ga.seed_chromosomes[0], StockChromosome());
   EXPECT_EQ(spec.evaluation.max_attempts, 3);
   EXPECT_DOUBLE_EQ(spec.evaluation.task_timeout_s, 1800.0);
+}
+
+// Every job file we ship parses (the paper's, the clones', the demo's, ...).
+TEST(JobSpec, EveryShippedJobFileParses) {
+  int files = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(std::string(GALIMO_SOURCE_DIR) + "/configs/jobs")) {
+    if (entry.path().extension() != ".yaml") continue;
+    ++files;
+    const JobSpecParse parsed = ParseJobSpec(ReadFile(entry.path().string()));
+    EXPECT_TRUE(parsed.errors.empty()) << entry.path() << ": " << (parsed.errors.empty() ? "" : parsed.errors.front());
+  }
+  EXPECT_GE(files, 8);
 }
 
 TEST(JobSpec, EveryProblemIsListed) {
