@@ -2,15 +2,18 @@
 // bytes, and `galimo synth` rejects bad options with the documented exit codes.
 
 #include <sys/wait.h>
+#include <unistd.h>
 
+#include <chrono>
 #include <csignal>
-
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <map>
 #include <string>
+#include <thread>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
@@ -165,11 +168,33 @@ TEST(SynthCommand, AnInterruptedRunLeavesNoSequenceThatLooksComplete) {
   fs::remove_all(root.parent_path());
 }
 
+// SIGTERM once the run is writing frames (its partial directory exists; a fixed delay raced the
+// start-up on a loaded machine, where the signal could come before the handler was installed).
 TEST(SynthCommand, SigtermStopsTheRunWhichRemovesItsTemporaryFiles) {
   const fs::path root = TempRoot("terminated");
-  const int status = std::system(("timeout --preserve-status -s TERM 3 " + std::string(GALIMO_BINARY) +
-                                  " synth --frames 300 --sequence 04 --out " + root.string() + " >/dev/null 2>&1").c_str());
-  ASSERT_TRUE(WIFEXITED(status));
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const std::string out = root.string();
+    std::freopen("/dev/null", "w", stdout);
+    std::freopen("/dev/null", "w", stderr);
+    ::execl(GALIMO_BINARY, GALIMO_BINARY, "synth", "--frames", "300", "--sequence", "04", "--out",
+            out.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  bool writing = false;
+  for (int i = 0; i < 1200 && !writing; ++i) {  // up to 60 s
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    std::error_code ec;
+    for (fs::directory_iterator it(root / "sequences", ec), end; !ec && it != end; it.increment(ec)) {
+      writing = writing || it->path().filename().string().find(".partial-") != std::string::npos;
+    }
+  }
+  EXPECT_TRUE(writing) << "the run never started writing";
+  ::kill(pid, SIGTERM);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
   EXPECT_EQ(WEXITSTATUS(status), 128 + SIGTERM);
   EXPECT_FALSE(fs::exists(root / "sequences" / "04"));
   EXPECT_EQ(CountPartials(root), 0);
