@@ -55,10 +55,7 @@ bool OccupancyGrid::AnyCell(const Primitive& p, F f) const {
   return false;
 }
 
-namespace {
-
-// Footprints overlap by more than `slack` along every separating axis (the four edge normals).
-bool Overlap(const Primitive& a, const Primitive& b, double slack) {
+bool FootprintsOverlap(const Primitive& a, const Primitive& b, double slack) {
   const Eigen::Vector2d axes[4] = {{a.cos_yaw, a.sin_yaw}, {-a.sin_yaw, a.cos_yaw},
                                    {b.cos_yaw, b.sin_yaw}, {-b.sin_yaw, b.cos_yaw}};
   auto reach = [](const Primitive& p, const Eigen::Vector2d& axis) {
@@ -71,8 +68,6 @@ bool Overlap(const Primitive& a, const Primitive& b, double slack) {
   }
   return true;
 }
-
-}  // namespace
 
 template <class F>
 bool OccupancyGrid::AnyBucket(const Primitive& p, F f) const {
@@ -97,7 +92,7 @@ bool OccupancyGrid::Free(const std::vector<Primitive>& parts) const {
       const auto it = buckets_.find(key);
       if (it == buckets_.end()) return false;
       for (int k : it->second) {
-        if (Overlap(p, footprints_[k], 0.05)) return true;
+        if (FootprintsOverlap(p, footprints_[k], 0.05)) return true;
       }
       return false;
     });

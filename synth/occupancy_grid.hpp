@@ -19,6 +19,10 @@
 
 namespace galimo::synth {
 
+// Whether the footprint rectangles of a and b (half.x, half.y turned by their yaw) overlap by more
+// than slack_m along every separating axis (their four edge normals).
+bool FootprintsOverlap(const Primitive& a, const Primitive& b, double slack_m);
+
 class OccupancyGrid {
  public:
   // Covers [lo, hi] with cells of cell_m (> 0).

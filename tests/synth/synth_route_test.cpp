@@ -18,6 +18,7 @@
 
 #include "common/kitti/kitti_dataset.hpp"
 #include "synth/io/synth_writer.hpp"
+#include "synth/occupancy_grid.hpp"
 #include "synth/route_layout.hpp"
 #include "synth/synth_sequence.hpp"
 #include "tests/common/run_command.hpp"
@@ -191,20 +192,6 @@ TEST(Route, LidarSeesTheRoadUnderTheCarAtTheMountingHeightOnASlope) {
   EXPECT_NEAR(Median(z), -1.73, 0.05);
 }
 
-// Footprint rectangles of two boxes overlap by more than `slack` on every separating axis.
-bool Overlap(const Primitive& a, const Primitive& b, double slack) {
-  const Eigen::Vector2d axes[4] = {{a.cos_yaw, a.sin_yaw}, {-a.sin_yaw, a.cos_yaw}, {b.cos_yaw, b.sin_yaw}, {-b.sin_yaw, b.cos_yaw}};
-  auto reach = [](const Primitive& p, const Eigen::Vector2d& axis) {
-    return p.half.x() * std::abs(axis.dot(Eigen::Vector2d(p.cos_yaw, p.sin_yaw))) +
-           p.half.y() * std::abs(axis.dot(Eigen::Vector2d(-p.sin_yaw, p.cos_yaw)));
-  };
-  for (const Eigen::Vector2d& axis : axes) {
-    const double gap = std::abs(axis.dot((a.center - b.center).head<2>())) - reach(a, axis) - reach(b, axis);
-    if (gap > -slack) return false;
-  }
-  return true;
-}
-
 TEST(Route, AStreetPassedTwiceHasOneSetOfObjects) {
   const SequenceGenerator& g = Clone("00");
   const RouteLayout& layout = *g.route_layout();
@@ -249,7 +236,7 @@ TEST(Route, AStreetPassedTwiceHasOneSetOfObjects) {
       if (x >= y || statics[x].material != statics[y].material) continue;
       const Material m = statics[x].material;
       if (m != Material::kPlaster && m != Material::kBrick && m != Material::kCarBody) continue;
-      EXPECT_FALSE(Overlap(statics[x], statics[y], 0.1)) << "primitives " << x << " and " << y;
+      EXPECT_FALSE(FootprintsOverlap(statics[x], statics[y], 0.1)) << "primitives " << x << " and " << y;
     }
   }
 }
