@@ -124,10 +124,13 @@ TEST_F(WrittenSequence, SameSeedGivesTheSameBytesWhateverTheThreadCount) {
 }
 
 // Temporary files and directories (".NN.partial-<pid>") anywhere under root.
+// Entries named .NN.partial-<pid> below root (0 when root does not exist). Safe while a run
+// writes or removes them: an entry gone mid-walk ends the walk instead of throwing.
 int CountPartials(const fs::path& root) {
   int count = 0;
-  for (const auto& entry : fs::recursive_directory_iterator(root)) {
-    count += entry.path().filename().string().find(".partial-") != std::string::npos;
+  std::error_code ec;
+  for (fs::recursive_directory_iterator it(root, ec), end; !ec && it != end; it.increment(ec)) {
+    count += it->path().filename().string().find(".partial-") != std::string::npos;
   }
   return count;
 }
@@ -185,10 +188,7 @@ TEST(SynthCommand, SigtermStopsTheRunWhichRemovesItsTemporaryFiles) {
   bool writing = false;
   for (int i = 0; i < 1200 && !writing; ++i) {  // up to 60 s
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    std::error_code ec;
-    for (fs::directory_iterator it(root / "sequences", ec), end; !ec && it != end; it.increment(ec)) {
-      writing = writing || it->path().filename().string().find(".partial-") != std::string::npos;
-    }
+    writing = CountPartials(root) > 0;
   }
   EXPECT_TRUE(writing) << "the run never started writing";
   ::kill(pid, SIGTERM);
