@@ -126,6 +126,11 @@ const std::string kJobYaml =
     "ga:\n  population: 4\n  generations: " + std::to_string(kGenerations) +
     "\n  seed: 11\n  elitism: 1\n  seeds: [stock]\n"
     "evaluation:\n  task_timeout_s: 300\n  max_attempts: 5\n";
+// A job that outlives the refusal check it runs for (ExpectNodesWithoutTheDataRefused).
+const std::string kLongJobYaml =
+    "name: slurm-long\ndataset: demo\nsequences: [\"04\"]\n"
+    "metric: ape_rmse\nfitness: inverse_mean_error\n"
+    "ga:\n  population: 50\n  generations: 50\n  seed: 12\n";
 
 struct DemoData {
   fs::path root, cache, other;  // other: sequence 04 of another drive (another fingerprint)
@@ -374,8 +379,10 @@ void ExpectArraySettings(const SlurmLab& lab, const SlurmCluster& cluster) {
 
 // A node without the dataset directory: the array task fails at once and says which task, node
 // and directory. A node with other data: the coordinator names the worker and node it refuses.
+// That refusal needs a running job; the test's own job may be done by now, so a second, long one
+// (`long_job_file`) runs for it and is cancelled once the line is there.
 void ExpectNodesWithoutTheDataRefused(const SlurmLab& lab, const SlurmCluster& cluster,
-                                      const DemoData& data) {
+                                      const DemoData& data, const fs::path& long_job_file) {
   std::string why;
   const fs::path missing = cluster.shared() / "not-mounted";
   const std::string lacking = cluster.ExtraWorker(7, {"--dataset", "demo=" + missing.string()}, &why);
@@ -386,14 +393,22 @@ void ExpectNodesWithoutTheDataRefused(const SlurmLab& lab, const SlurmCluster& c
                      (missing / "sequences").string()),
             std::string::npos) << log;
 
+  const json submitted = cluster.Control({"submit", long_job_file.string()});
+  ASSERT_TRUE(submitted.contains("job")) << submitted.dump();
+  const std::string job = JobId(submitted["job"]);
   const std::string other = cluster.ExtraWorker(8, {"--dataset", "demo=" + data.other.string()}, &why);
   ASSERT_FALSE(other.empty()) << why;
   const std::string refused = "worker " + other + "@" + HostName() + " (key worker) gets no tasks of job " +
-                              cluster.job() + ": fingerprint of sequence 04 is ";
+                              job + ": fingerprint of sequence 04 is ";
   EXPECT_TRUE(WaitFor([&] { return ReadText(cluster.CoordinatorLog()).find(refused) != std::string::npos; },
                       90000, 250)) << "no line '" << refused << "...' in the coordinator's log";
   lab.Slurm({"scancel", other});
   EXPECT_TRUE(WaitFor([&] { return lab.JobState(other).empty(); }, 30000, 250));
+  const json cancelled = cluster.Control({"cancel", job});
+  EXPECT_FALSE(cancelled.contains("errors")) << cancelled.dump();
+  json status;
+  EXPECT_TRUE(WaitFor([&] { return IsFinished(status = cluster.Control({"status", job})); }, 30000, 250))
+      << status.dump();
 }
 
 struct Interruption {
@@ -401,7 +416,7 @@ struct Interruption {
   std::uint64_t task = 0;         // the galimo task it held
   int attempts = 0;               // scancels until one caught an evaluation in progress
   double handed_back_s = -1;      // scancel -> the coordinator's "handed back" line
-  double rerun_s = -1;            // scancel -> the task leased to the other array task
+  double rerun_s = -1;            // scancel -> the task evaluated on the other array task
   double requeue_running_s = -1;  // scontrol requeue -> the array task running again
   double requeue_joined_s = -1;   // scontrol requeue -> its worker listed by the coordinator
 };
@@ -425,8 +440,9 @@ std::string LineWith(const std::string& log, const std::string& text) {
 }
 
 // A busy array task early in its evaluation (its task appeared at most kFreshS ago, or since the
-// previous look) that has finished one already (it counts in its log); for the first 40 s only one
-// whose peer is idle, so that the handed-back task can run elsewhere at once. Index and task.
+// previous look) that has finished one already (it counts in its log). Index and task. The job is
+// young when this runs (the checks that take time come after the interruption), so one shows up
+// within seconds; the handed-back task runs on the other array task once that is free.
 std::pair<int, std::uint64_t> PickVictim(const SlurmCluster& cluster) {
   constexpr double kFreshS = 0.9;
   std::map<int, std::pair<std::uint64_t, Clock::time_point>> seen;  // index -> task, when it appeared
@@ -445,11 +461,8 @@ std::pair<int, std::uint64_t> PickVictim(const SlurmCluster& cluster) {
     for (int i = 1; i <= 2; ++i) {
       const bool appeared = seen.count(i) && seen[i].first == now[i] && now[i] != 0;
       const bool fresh = appeared && (previous[i] != now[i] || SecondsSince(seen[i].second) <= kFreshS);
-      const bool peer_idle = Field(workers[cluster.WorkerName(3 - i)], "state", std::string()) == "idle";
       const bool done_one = Field(workers[cluster.WorkerName(i)], "tasks_done", 0) >= 1;
-      if (fresh && done_one && (peer_idle ? true : SecondsSince(start) > 40 && previous[i] != now[i])) {
-        return {i, now[i]};
-      }
+      if (fresh && done_one) return {i, now[i]};
     }
     previous = now;
   }
@@ -467,7 +480,6 @@ bool ScancelBusyTask(const SlurmLab& lab, const SlurmCluster& cluster, Interrupt
   out->victim = cluster.Task(index);
   out->task = task;
   ++out->attempts;
-  const auto cancelled = Clock::now();
   const auto cancelled_wall = std::chrono::system_clock::now();
   EXPECT_EQ(lab.Slurm({"scancel", out->victim}).exit_code, 0);
   const std::string handed_back = "handed back task " + std::to_string(task) + " of job " + cluster.job();
@@ -479,12 +491,14 @@ bool ScancelBusyTask(const SlurmLab& lab, const SlurmCluster& cluster, Interrupt
   if (const auto at = LogTime(line)) {
     out->handed_back_s = std::chrono::duration<double>(*at - cancelled_wall).count();
   }
-  const std::string peer = cluster.WorkerName(3 - index);
-  if (WaitFor([&] {
-        const json w = cluster.Workers()[peer];
-        return w.contains("tasks") && std::count(w["tasks"].begin(), w["tasks"].end(), json(task)) > 0;
-      }, 60000, 20)) {
-    out->rerun_s = SecondsSince(cancelled);
+  // The other array task's log, not the coordinator's worker list: an evaluation of a few
+  // seconds can start and end between two looks at the list on a loaded machine.
+  const std::string peer = cluster.Task(3 - index);
+  const std::string evaluated = "evaluated task " + std::to_string(task) + " attempt ";
+  std::string rerun;
+  WaitFor([&] { return !(rerun = LineWith(ReadText(cluster.WorkerLog(peer)), evaluated)).empty(); }, 120000, 100);
+  if (const auto at = rerun.empty() ? std::nullopt : LogTime(rerun)) {
+    out->rerun_s = std::chrono::duration<double>(*at - cancelled_wall).count();
   }
   EXPECT_GE(out->rerun_s, 0) << "task " << task << " never ran on " << peer;
   return true;
@@ -591,7 +605,7 @@ void ReportInterruption(const Interruption& interruption) {
   Figure("scancels of a busy array task until one caught an evaluation", std::to_string(interruption.attempts));
   Figure("scancel " + victim + " to the coordinator's 'handed back task " +
              std::to_string(interruption.task) + "'", FormatSeconds(interruption.handed_back_s));
-  Figure("scancel " + victim + " to that task running on the other array task",
+  Figure("scancel " + victim + " to that task evaluated on the other array task",
          FormatSeconds(interruption.rerun_s));
   Figure("scontrol requeue " + victim + " to RUNNING again", FormatSeconds(interruption.requeue_running_s));
   Figure("scontrol requeue " + victim + " to its worker joined again",
@@ -616,7 +630,6 @@ void RunClusterJob(const SlurmLab& lab, Clock::time_point started) {
   ASSERT_NO_FATAL_FAILURE(ExpectWorkersJoined(cluster));
   Figure("submit.sh to both array tasks joined", FormatSeconds(SecondsSince(phase)));
   ExpectArraySettings(lab, cluster);
-  ASSERT_NO_FATAL_FAILURE(ExpectNodesWithoutTheDataRefused(lab, cluster, *data));
   const Interruption interruption = ScancelAndRequeue(lab, cluster);
   ReportInterruption(interruption);
   json status;
@@ -631,6 +644,9 @@ void RunClusterJob(const SlurmLab& lab, Clock::time_point started) {
   Figure("evaluations", results["evaluations"].dump());
   ExpectHandedBack(cluster, interruption);
   ReportEvaluations(cluster, results);
+  const fs::path long_job_file = lab.dir() / "long-job.yaml";
+  WriteText(long_job_file, kLongJobYaml);
+  ASSERT_NO_FATAL_FAILURE(ExpectNodesWithoutTheDataRefused(lab, cluster, *data, long_job_file));
   StopCluster(lab, cluster);
 }
 
