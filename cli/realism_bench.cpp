@@ -190,37 +190,65 @@ int RunRealismBench(const RealismBenchOptions& opt) {
   return kExitOk;
 }
 
-// What --help says each figure is (docs/design.md, "Realism figures", has the reasons).
-constexpr const char* kFigureHelp = R"(Figures (image and LIDAR ones over all used frames of each dataset):
-  image.gradient_histogram_hellinger  Hellinger distance sqrt(1 - sum sqrt(p q)) of the two
-      normalised histograms of the Sobel gradient magnitude [grey levels/px], 64 bins of 2 from 0
-      (the last open-ended); 0 = same shape, 1 = disjoint.
-  image.gradient_mean_dn_per_px  mean of that gradient magnitude.
-  image.power_spectrum_slope  slope of log10 power against log10 frequency, radially averaged
-      over 12 log-spaced bins in [1/64, 1/4) cycles/px, of the mean-free image under a Hann
-      window, least squares, mean over frames (amplitude ~ 1/f^a gives -2a).
-  image.noise_sigma_dn  sensor noise sigma [grey levels], Immerkaer 1996 (sqrt(pi/2)/6 mean
-      |Laplacian-type 3x3 mask|) over flat pixels: not saturated in 3x3, not among the 10 % with
-      the largest |Sobel u| + |Sobel v| (Tai & Yang 2008); median over frames.
-  image.saturated_share  pixels at 0 or 255 / all pixels.
-  image.corners_per_cell_{mean,cv,min,max}  Shi-Tomasi corners (goodFeaturesToTrack with the
-      frontend's block 3, min eigenvalue 3e-4 absolute, 15 px apart, 10 px from the border) per
-      cell of an 8 x 4 grid, averaged over frames; mean over cells, coefficient of variation
-      (std / mean) across cells, fewest and most of a cell.
-  lidar.range_histogram_hellinger  Hellinger distance of the range histograms (2 m bins, 0-120 m,
-      the last open-ended); lidar.range_median_m: median over scans of the scan's median range.
-  lidar.height_histogram_hellinger  the same for Velodyne z (0.1 m bins, -3 to 3 m, the end bins
-      open); lidar.height_median_m: median over scans of the scan's median z.
-  lidar.ground_height_m  per scan the centre of the fullest 0.1 m bin of z in [-3.5, -1.0] m
-      (the frontend's ground band); median over scans.
-  lidar.ground_share  points within 0.2 m of their scan's ground height / all points.
-  lidar.points_per_scan  mean.
-  frontend.{tracks_per_frame,share_with_depth,median_track_length,mean_track_length}  our
-      frontend (default options, no labels) over the first N frames of each dataset, N the shorter
-      one's used frames: observations per frame (frames 1..), share of observations with LIDAR
-      depth (object or ground), median and mean observations per track.
-Relative difference: (generated - real) / |real|, 0 when both are 0, n/a (JSON null) when only
-real is 0. Against itself every difference and distance is 0.)";
+// A default of RealismOptions as --help prints it (shortest form: 0.1, 0.0003, 64).
+std::string Shown(double value) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%g", value);
+  return text;
+}
+
+// What --help says each figure is, with the defaults of RealismOptions (docs/design.md, "Realism
+// figures", has the reasons).
+std::string FigureHelp() {
+  const realism::RealismOptions o;
+  const double range_end_m = o.range_bin_m * o.range_bins;
+  const double height_end_m = o.height_low_m + o.height_bin_m * o.height_bins;
+  return "Figures (image and LIDAR ones over all used frames of each dataset):\n"
+         "  image.gradient_histogram_hellinger  Hellinger distance sqrt(1 - sum sqrt(p q)) of the two\n"
+         "      normalised histograms of the Sobel gradient magnitude [grey levels/px], " +
+         std::to_string(o.gradient_bins) + " bins of " + Shown(o.gradient_bin_width) +
+         " from 0\n"
+         "      (the last open-ended); 0 = same shape, 1 = disjoint.\n"
+         "  image.gradient_mean_dn_per_px  mean of that gradient magnitude.\n"
+         "  image.power_spectrum_slope  slope of log10 power against log10 frequency, radially averaged\n"
+         "      over " + std::to_string(o.spectrum_bins) + " log-spaced bins in [" +
+         Shown(o.spectrum_low_cpp) + ", " + Shown(o.spectrum_high_cpp) +
+         ") cycles/px, of the mean-free image under a Hann\n"
+         "      window, least squares, mean over frames (amplitude ~ 1/f^a gives -2a).\n"
+         "  image.noise_sigma_dn  sensor noise sigma [grey levels], Immerkaer 1996 (sqrt(pi/2)/6 mean\n"
+         "      |Laplacian-type 3x3 mask|) over flat pixels: not saturated in 3x3, not among the " +
+         Shown(100 * o.noise_edge_share) + " % with\n"
+         "      the largest |Sobel u| + |Sobel v| (Tai & Yang 2008); median over frames.\n"
+         "  image.saturated_share  pixels at 0 or 255 / all pixels.\n"
+         "  image.corners_per_cell_{mean,cv,min,max}  Shi-Tomasi corners (goodFeaturesToTrack with the\n"
+         "      frontend's block " + std::to_string(o.corner_block_size) + ", min eigenvalue " +
+         Shown(o.min_corner_response) + " absolute, " + Shown(o.corner_min_distance_px) + " px apart, " +
+         std::to_string(o.corner_border_px) + " px from the border) per\n"
+         "      cell of an " + std::to_string(o.grid_cols) + " x " + std::to_string(o.grid_rows) +
+         " grid, averaged over frames; mean over cells, coefficient of variation\n"
+         "      (std / mean) across cells, fewest and most of a cell.\n"
+         "  lidar.range_histogram_hellinger  Hellinger distance of the range histograms (" +
+         Shown(o.range_bin_m) + " m bins, 0-" + Shown(range_end_m) +
+         " m,\n"
+         "      the last open-ended); lidar.range_median_m: median over scans of the scan's median range.\n"
+         "  lidar.height_histogram_hellinger  the same for Velodyne z (" + Shown(o.height_bin_m) +
+         " m bins, " + Shown(o.height_low_m) + " to " + Shown(height_end_m) +
+         " m, the end bins\n"
+         "      open); lidar.height_median_m: median over scans of the scan's median z.\n"
+         "  lidar.ground_height_m  per scan the centre of the fullest " + Shown(o.ground_search_bin_m) +
+         " m bin of z in [" + Shown(o.ground_search_low_m) + ", " + Shown(o.ground_search_high_m) +
+         "] m\n"
+         "      (the frontend's ground band); median over scans.\n"
+         "  lidar.ground_share  points within " + Shown(o.ground_band_m) +
+         " m of their scan's ground height / all points.\n"
+         "  lidar.points_per_scan  mean.\n"
+         "  frontend.{tracks_per_frame,share_with_depth,median_track_length,mean_track_length}  our\n"
+         "      frontend (default options, no labels) over the first N frames of each dataset, N the shorter\n"
+         "      one's used frames: observations per frame (frames 1..), share of observations with LIDAR\n"
+         "      depth (object or ground), median and mean observations per track.\n"
+         "Relative difference: (generated - real) / |real|, 0 when both are 0, n/a (JSON null) when only\n"
+         "real is 0. Against itself every difference and distance is 0.";
+}
 
 }  // namespace
 
@@ -241,7 +269,7 @@ void AddRealismBench(CLI::App& bench, int& exit_code) {
   cmd->add_flag("--json", opt->json,
                 "print JSON (real, generated, frontend_frames, notes, figures: name with real, "
                 "generated, relative_difference or with distance)");
-  cmd->footer(kFigureHelp);
+  cmd->footer(FigureHelp());
   cmd->callback([opt, &exit_code] { exit_code = RunRealismBench(*opt); });
 }
 

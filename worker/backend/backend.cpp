@@ -108,7 +108,7 @@ class BackendRun {
     for (int k = 1; k < n && result_.status == BackendStatus::kOk; ++k) {
       if (keep_going && !keep_going(k)) {
         result_.status = BackendStatus::kStopped;
-        result_.message = "stopped before frame " + std::to_string(k) + " of " + std::to_string(n);
+        result_.message = "before frame " + std::to_string(k) + " of " + std::to_string(n);
         return std::move(result_);
       }
       ProcessFrame(k);

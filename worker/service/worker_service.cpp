@@ -604,11 +604,14 @@ wire::Result WorkerService::Impl::Evaluate(const wire::Task& task) {
   out.set_worker_id(options_.worker_id);
   out.mutable_timings()->set_total_s(std::chrono::duration<double>(Clock::now() - start).count());
   if (spdlog::should_log(spdlog::level::info)) {  // the line's arguments cost more than a task
+    // A stop asked for here (its task abandoned, the worker on its way out) is no time-out, though
+    // the evaluator cannot tell the two apart; its result is dropped or handed back.
+    const bool asked = result.status == EvaluationStatus::kTimeout && cancel_;
     spdlog::info("evaluated task {} attempt {} of job {}: {} on {} -> {}", task.task_id(),
                  task.attempt(), task.job_id(), FormatValues(params), task.sequence(),
-                 result.status == EvaluationStatus::kOk
-                     ? std::string("ok")
-                     : std::string(NameOf(kEvaluationStatusNames, result.status)) + ": " + result.message);
+                 result.status == EvaluationStatus::kOk ? std::string("ok")
+                 : asked ? "interrupted, " + result.message
+                         : std::string(NameOf(kEvaluationStatusNames, result.status)) + ": " + result.message);
   }
   return out;
 }
