@@ -32,13 +32,14 @@ TEST(Cluster, TwoWorkersOneWorkerAndInProcessGiveTheSameHistory) {
   {
     Cluster cluster("two");
     cluster.StartCoordinator();
-    cluster.StartWorker("w1", 30);  // slow enough (about 2 s in all) for w-other-data to join
+    cluster.StartWorker("w1", 30);
     cluster.StartWorker("w2", 30);
+    // A worker whose sequence 04 has other data (another fingerprint) gets none of the job. It
+    // lacks the holdout 00, so the job cannot be pinned to its data.
+    cluster.StartWorker("w-other-data", 5, "kitti=virtual:04=270,01=1101");
+    ASSERT_TRUE(cluster.WaitJoined({"w1", "w2", "w-other-data"}));
     const std::string job = Submit(cluster.control(), TestJobYaml());
     ASSERT_FALSE(job.empty());
-    ASSERT_TRUE(WaitFor([&] { return Status(cluster.control(), job)["state"] == "running"; }, 10000));
-    // A worker whose sequence 04 has other data (another fingerprint) gets none of the job.
-    cluster.StartWorker("w-other-data", 5, "kitti=virtual:04=270,01=1101,00=4541");
     EXPECT_EQ(cluster.WaitDone(job)["state"], "done");
     two_results = Results(cluster.control(), job);
     EXPECT_GT(cluster.Evaluations("w1"), 0);
@@ -90,6 +91,7 @@ TEST(Cluster, WorkersWithPrefetchWindowsGiveTheSameHistory) {
   const pid_t victim = cluster.StartWorker("victim", 100, kTestDataset, {"--capacity", "4"});
   cluster.StartWorker("w3", 5, kTestDataset, {"--capacity", "3"});
   cluster.StartWorker("w1", 10);
+  ASSERT_TRUE(cluster.WaitJoined({"victim", "w3", "w1"}));
   const std::string job = Submit(cluster.control(), TestJobYaml());
   ASSERT_TRUE(WaitFor([&] { return cluster.WorkerBusy("victim"); }, 10000));
   cluster.Signal(victim, SIGKILL);

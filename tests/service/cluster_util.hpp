@@ -169,6 +169,25 @@ class Cluster {
     return false;
   }
 
+  // True once the coordinator lists every one of `ids` (a worker started is not yet one joined:
+  // on a loaded machine its start can take longer than a short job).
+  bool WaitJoined(const std::vector<std::string>& ids, int timeout_ms = 30000) {
+    return WaitFor([&] {
+      const json doc = Workers(control_);
+      if (!doc.contains("workers")) return false;
+      std::size_t found = 0;
+      for (const std::string& id : ids) {
+        for (const json& w : doc["workers"]) {
+          if (w["id"] == id) {
+            ++found;
+            break;
+          }
+        }
+      }
+      return found == ids.size();
+    }, timeout_ms);
+  }
+
   int Evaluations(const std::string& worker) {
     return CountOccurrences(ReadText(Log(worker)), "evaluated task");
   }
