@@ -207,7 +207,7 @@ class Coordinator::Impl {
   std::unordered_map<std::string, TaskRef> leased_keys_;  // EvaluationKey string -> unit leasing it
   std::unordered_map<std::string, StoredEvaluation> cache_;  // EvaluationKey string ->
   std::set<std::string> trajectory_keys_;  // EvaluationKey strings with stored trajectories
-  std::map<std::int64_t, std::map<std::string, OwnEntry>> own_;        // job -> unit key ->
+  std::map<std::int64_t, std::unordered_map<std::string, OwnEntry>> own_;  // job -> unit key ->
   std::vector<std::pair<std::string, std::string>> pending_replies_;  // control client, payload
   std::int64_t rr_cursor_ = 0;
   Clock::time_point next_heartbeat_{};

@@ -113,7 +113,7 @@ Job::Lookup Coordinator::Impl::LookupFor(Job& job) {
       *hit = mine->second.generation != job.step_generation();
       return mine->second.not_ok;
     }
-    const std::string key = KeyOf(job, unit).ToString();
+    const std::string& key = unit.evaluation_key;
     auto cached = cache_.find(key);
     if (cached == cache_.end() || MissesTrajectory(unit, key)) return std::nullopt;
     // Evaluated by this job for this very step (before a restart) is not a cache hit.

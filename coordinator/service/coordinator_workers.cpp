@@ -280,6 +280,7 @@ void Coordinator::Impl::AcceptResult(WorkerInfo& worker, Job& job, Unit& unit,
 void Coordinator::Impl::FinishUnit(Job& job, Unit& unit, StoredEvaluation evaluation,
                                    const std::string& source) {
   const EvaluationKey key = KeyOf(job, unit);
+  const std::string& key_text = unit.evaluation_key;
   evaluation.finished_unix_s = UnixNow();
   Status stored = Status::Ok();
   EvaluationResult& result = evaluation.result;
@@ -287,13 +288,13 @@ void Coordinator::Impl::FinishUnit(Job& job, Unit& unit, StoredEvaluation evalua
   // (analytic) stores an empty row, so the unit is not run again for them.
   if (unit.with_poses && result.status == EvaluationStatus::kOk) {
     stored = store_->PutTrajectory(key, wire::PackPoses(result.poses), wire::PackPoses(result.ground_truth));
-    trajectory_keys_.insert(key.ToString());
+    trajectory_keys_.insert(key_text);
     result.poses.clear();
     result.ground_truth.clear();
   }
   if (stored.ok() && evaluation.result.status == EvaluationStatus::kOk) {
     stored = store_->PutEvaluation(key, evaluation);
-    cache_.emplace(key.ToString(), evaluation);
+    cache_.emplace(key_text, evaluation);
   }
   TaskResultRow row{job.row().id, job.step_generation(), unit.params_key, unit.sequence,
                     unit.task_id, unit.attempt, source, evaluation};
@@ -302,7 +303,7 @@ void Coordinator::Impl::FinishUnit(Job& job, Unit& unit, StoredEvaluation evalua
   OwnEntry& own = own_[job.row().id][unit.key];
   own.generation = job.step_generation();
   if (evaluation.result.status != EvaluationStatus::kOk) own.not_ok = evaluation;
-  leased_keys_.erase(key.ToString());  // its task stays in tasks_ until the step ends (late results)
+  leased_keys_.erase(key_text);  // its task stays in tasks_ until the step ends (late results)
   job.MarkFinal(unit, std::move(evaluation));
 }
 
@@ -457,7 +458,7 @@ Unit* Coordinator::Impl::NextDispatchable(Job& job, const WorkerInfo& worker) {
   for (int deferred = 0; deferred < kMaxDeferred;) {
     Unit* unit = job.PopQueued();
     if (!unit) return nullptr;
-    const std::string key = KeyOf(job, *unit).ToString();
+    const std::string& key = unit->evaluation_key;
     if (auto cached = cache_.find(key); cached != cache_.end() && !MissesTrajectory(*unit, key)) {
       job.MarkCached(*unit, cached->second);
       continue;
@@ -519,7 +520,7 @@ void Coordinator::Impl::Lease(WorkerInfo& worker, Job& job, Unit& unit) {
   next_lease_expiry_ = std::min(next_lease_expiry_, unit.deadline);
   job.Take(unit);
   worker.tasks.insert(unit.task_id);
-  leased_keys_[KeyOf(job, unit).ToString()] = {job.row().id, unit.key};
+  leased_keys_[unit.evaluation_key] = {job.row().id, unit.key};
 }
 
 wire::Task Coordinator::Impl::TaskOf(const Job& job, const Unit& unit) const {

@@ -15,6 +15,7 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "coordinator/ga/ga_engine.hpp"
@@ -38,6 +39,7 @@ struct JobPins {
 struct Unit {
   std::string key;          // params|sequence, unique within the job's current step
   std::string params_key;   // FormatValues(params)
+  std::string evaluation_key;  // EvaluationKey::ToString() under the job's pins: the cache's key
   LimoParams params;
   std::string chromosome;   // the first individual's chromosome ("" for the stock parameters)
   int individual = -1;      // the first individual's index (-1 in the final step)
@@ -121,8 +123,10 @@ class Job {
   void Defer(Unit& unit);    // at the back: another job is evaluating the same thing
   bool has_queued() const { return !queue_.empty(); }
   Unit* FindUnit(const std::string& key);
-  std::map<std::string, Unit>& units() { return units_; }
-  const std::map<std::string, Unit>& units() const { return units_; }
+  // By key, hashed: found for every dispatch and result. No one relies on their order.
+  using Units = std::unordered_map<std::string, Unit>;
+  Units& units() { return units_; }
+  const Units& units() const { return units_; }
 
   bool StepComplete() const { return final_units_ == units_.size() && !units_.empty(); }
   void MarkFinal(Unit& unit, StoredEvaluation evaluation);
@@ -159,7 +163,7 @@ class Job {
   GaEngine ga_;
   JobPhase phase_ = JobPhase::kGa;
   std::optional<JobPins> pins_;
-  std::map<std::string, Unit> units_;
+  Units units_;  // a Unit stays where it is until the step ends (leases point at it by key)
   std::vector<std::string> individual_params_;  // params key per pending individual
   std::deque<std::string> queue_;
   std::size_t final_units_ = 0;
