@@ -292,9 +292,9 @@ void Coordinator::Impl::FinishUnit(Job& job, Unit& unit, StoredEvaluation evalua
     result.poses.clear();
     result.ground_truth.clear();
   }
-  if (stored.ok() && evaluation.result.status == EvaluationStatus::kOk) {
+  if (stored.ok() && evaluation.result.status == EvaluationStatus::kOk &&
+      cache_.emplace(key_text, evaluation).second) {
     stored = store_->PutEvaluation(key, evaluation);
-    cache_.emplace(key_text, evaluation);
   }
   TaskResultRow row{job.row().id, job.step_generation(), unit.params_key, unit.sequence,
                     unit.task_id, unit.attempt, source, evaluation};

@@ -26,7 +26,7 @@ CREATE TABLE IF NOT EXISTS generations (
   fitness TEXT NOT NULL, best_fitness REAL NOT NULL, mean_fitness REAL NOT NULL,
   best_chromosome TEXT NOT NULL, PRIMARY KEY (job_id, generation));
 CREATE TABLE IF NOT EXISTS evaluations (
-  key TEXT PRIMARY KEY, params TEXT NOT NULL, fingerprint TEXT NOT NULL, sequence TEXT NOT NULL,
+  key TEXT NOT NULL, params TEXT NOT NULL, fingerprint TEXT NOT NULL, sequence TEXT NOT NULL,
   metric TEXT NOT NULL, pipeline_hash TEXT NOT NULL, status TEXT NOT NULL, message TEXT NOT NULL,
   frames INTEGER, segments INTEGER, t_err_pct REAL, r_err_deg_per_m REAL, ape_rmse_m REAL,
   keyframes INTEGER, prior_fallbacks INTEGER, frontend_s REAL, backend_s REAL, total_s REAL,
@@ -490,7 +490,7 @@ StatusOr<std::vector<GenerationRow>> StateStore::LoadGenerations(std::int64_t jo
 
 Status StateStore::PutEvaluation(const EvaluationKey& key, const StoredEvaluation& evaluation) {
   sqlite3_stmt* s = Prepare(
-      "INSERT OR IGNORE INTO evaluations (key, params, fingerprint, sequence, metric, "
+      "INSERT OR IGNORE INTO evaluations (key, params, fingerprint, sequence, metric, "  // OR IGNORE: older stores' key is unique
       "pipeline_hash, status, message, frames, segments, t_err_pct, r_err_deg_per_m, ape_rmse_m, "
       "keyframes, prior_fallbacks, frontend_s, backend_s, total_s, worker_id, finished_unix_s) "
       "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, "

@@ -120,6 +120,9 @@ class StateStore {
   Status PutGeneration(const GenerationRow& row);
   StatusOr<std::vector<GenerationRow>> LoadGenerations(std::int64_t job_id);
 
+  // Appends the evaluation of `key`. The caller puts each key once (the coordinator's cache knows
+  // them all): the table has no unique index, since one keyed by these strings made every insert
+  // land on a random page, and commits write those pages (docs/design.md, "The fitness cache").
   Status PutEvaluation(const EvaluationKey& key, const StoredEvaluation& evaluation);
   StatusOr<std::map<std::string, StoredEvaluation>> LoadEvaluations();
 
