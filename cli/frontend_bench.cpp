@@ -19,8 +19,10 @@
 #include "cli/cli.hpp"
 #include "cli/commands.hpp"
 #include "common/kitti/kitti_dataset.hpp"
+#include "common/hash.hpp"
 #include "common/random.hpp"
 #include "worker/frontend/frontend_pipeline.hpp"
+#include "worker/frontend/frontend_stats.hpp"
 #include "worker/limo/track_cache.hpp"
 
 namespace galimo::cli {
@@ -87,6 +89,21 @@ StatusOr<std::vector<Frame>> LoadFrames(const KittiSequence& sequence, int max_f
   return frames;
 }
 
+// FNV-1a over every observation's bytes: equal digests mean bit-identical tracks.
+std::string TracksDigest(const FrontendSequence& tracks) {
+  Fnv1a64 digest;
+  for (const FrameTracks& frame : tracks.frames) {
+    for (const TrackObservation& o : frame.observations) {
+      const float values[3] = {o.u, o.v, o.depth_m};
+      digest.Add({reinterpret_cast<const char*>(&o.track_id), sizeof o.track_id})
+          .Add({reinterpret_cast<const char*>(values), sizeof values})
+          .Add({reinterpret_cast<const char*>(&o.depth_kind), 1})
+          .Add({reinterpret_cast<const char*>(&o.label), 1});
+    }
+  }
+  return digest.Hex();
+}
+
 // 0, 1, .., n-1, n-2, .., 1, 0, 1, ..: a continuous image stream from a short sequence.
 int PingPong(int i, int n) {
   const int period = 2 * (n - 1);
@@ -106,15 +123,20 @@ nlohmann::json BenchPipeline(const KittiSequence& sequence, const std::vector<Fr
   const double seconds = Seconds(start);
   const double cpu_seconds = CpuSeconds() - cpu_start;
   const FrontendSequence result = pipeline.TakeResult();
-  std::int64_t observations = 0;
-  for (const FrameTracks& frame : result.frames) observations += frame.observations.size();
+  const FrontendStats stats = ComputeFrontendStats(result);
   return {{"frames", n},
           {"wall_seconds", seconds},
           {"cpu_seconds", cpu_seconds},
           {"frames_per_second", n / cpu_seconds},
           {"frames_per_second_wall", n / seconds},
           {"ms_per_frame", 1000 * cpu_seconds / n},
-          {"tracks_per_frame", double(observations) / n}};
+          {"tracks_per_frame", double(stats.observations) / n},
+          {"share_depth", stats.share_depth_object + stats.share_depth_ground},
+          {"share_depth_object", stats.share_depth_object},
+          {"share_depth_ground", stats.share_depth_ground},
+          {"track_length_mean", stats.length_mean},
+          {"track_length_median", stats.length_median},
+          {"tracks_digest", TracksDigest(result)}};
 }
 
 FrontendSequence SyntheticCache(int num_frames, int tracks_per_frame) {
@@ -200,10 +222,13 @@ int RunBench(const BenchOptions& opt) {
               out["image"]["width"].get<int>(), out["image"]["height"].get<int>(),
               out["labels"].get<std::string>().c_str());
   std::printf("  %d frames in %.3f s CPU (%.3f s wall): %.1f frames/s per core (%.2f ms/frame), "
-              "%.0f tracks/frame\n",
+              "%.0f tracks/frame, %.1f %% with depth, track length mean %.2f median %d "
+              "(digest %s)\n",
               p["frames"].get<int>(), p["cpu_seconds"].get<double>(), p["wall_seconds"].get<double>(),
               p["frames_per_second"].get<double>(), p["ms_per_frame"].get<double>(),
-              p["tracks_per_frame"].get<double>());
+              p["tracks_per_frame"].get<double>(), 100 * p["share_depth"].get<double>(),
+              p["track_length_mean"].get<double>(), p["track_length_median"].get<int>(),
+              p["tracks_digest"].get<std::string>().c_str());
   const auto& c = out["cache"];
   std::printf("cache %d frames x %d tracks (%.1f MB): write %.3f s, load %.3f s (worst of 3: %.3f s)\n",
               c["frames"].get<int>(), c["tracks_per_frame"].get<int>(), c["megabytes"].get<double>(),
