@@ -22,6 +22,85 @@ bool IsLocalMaximum(const cv::Mat& response, int u, int v) {
   return mid[u] >= m;
 }
 
+// In place: each row's first width - block + 1 values become the sums of `block` consecutive ones.
+void BoxSumRows(std::int32_t* values, int width, int height, int block) {
+  for (int r = 0; r < height; ++r) {
+    std::int32_t* row = values + static_cast<std::size_t>(r) * width;
+    for (int c = 0; c + block <= width; ++c) {
+      std::int32_t sum = row[c];
+      for (int j = 1; j < block; ++j) sum += row[c + j];
+      row[c] = sum;
+    }
+  }
+}
+
+// Sum over rows r .. r + block - 1 of column c of the row sums.
+std::int64_t ColumnSum(const std::int32_t* row_sums, int width, int r, int c, int block) {
+  std::int64_t sum = 0;
+  for (int j = 0; j < block; ++j) sum += row_sums[static_cast<std::size_t>(r + j) * width + c];
+  return sum;
+}
+
+// Shi-Tomasi response (the smaller eigenvalue of the gradient structure tensor; Shi & Tomasi,
+// CVPR 1994, sec. 4) at the pixels of `rect` (image coordinates), written into `response`. The
+// scaling is OpenCV's cornerMinEigenVal (3x3 Sobel, block x block unweighted sums, gradients
+// scaled by 1 / (4 block 255)), but the sums are integers: exact, so a pixel's response is the
+// same whichever rectangle it is computed in. `padded` is the image with a border of block / 2 + 1
+// px (`pad`).
+void ShiTomasiResponse(const cv::Mat& padded, int pad, int block, const cv::Rect& rect,
+                       std::vector<std::int32_t>* scratch, cv::Mat* response) {
+  const int half = block / 2;
+  const int gw = rect.width + 2 * half, gh = rect.height + 2 * half;  // gradient window
+  const std::size_t n = static_cast<std::size_t>(gw) * gh;
+  scratch->resize(3 * n);
+  std::int32_t* xx = scratch->data();
+  std::int32_t* xy = xx + n;
+  std::int32_t* yy = xy + n;
+  for (int r = 0; r < gh; ++r) {
+    const int v = rect.y - half + r + pad, u_start = rect.x - half + pad;
+    const std::uint8_t* up = padded.ptr<std::uint8_t>(v - 1) + u_start;
+    const std::uint8_t* mid = padded.ptr<std::uint8_t>(v) + u_start;
+    const std::uint8_t* down = padded.ptr<std::uint8_t>(v + 1) + u_start;
+    for (int c = 0, k = r * gw; c < gw; ++c, ++k) {
+      const int gx = (up[c + 1] - up[c - 1]) + 2 * (mid[c + 1] - mid[c - 1]) + (down[c + 1] - down[c - 1]);
+      const int gy = (down[c - 1] - up[c - 1]) + 2 * (down[c] - up[c]) + (down[c + 1] - up[c + 1]);
+      xx[k] = gx * gx;
+      xy[k] = gx * gy;
+      yy[k] = gy * gy;
+    }
+  }
+  BoxSumRows(xx, gw, gh, block);
+  BoxSumRows(xy, gw, gh, block);
+  BoxSumRows(yy, gw, gh, block);
+  const double scale = 1.0 / (4.0 * block * 255.0);
+  for (int r = 0; r < rect.height; ++r) {
+    float* out = response->ptr<float>(rect.y + r) + rect.x;
+    for (int c = 0; c < rect.width; ++c) {
+      const double a = 0.5 * ColumnSum(xx, gw, r, c, block), b = ColumnSum(xy, gw, r, c, block);
+      const double d = 0.5 * ColumnSum(yy, gw, r, c, block);
+      // The smaller eigenvalue of [[2a, b], [b, 2d]].
+      out[c] = static_cast<float>(((a + d) - std::sqrt((a - d) * (a - d) + b * b)) * scale * scale);
+    }
+  }
+}
+
+// The strongest pixel of `rect` whose response is >= min_response and a 3x3 local maximum, the
+// first in row-major order on ties of the maximum; (-1, -1) when none.
+cv::Point BestLocalMaximum(const cv::Mat& response, const cv::Rect& rect, float min_response) {
+  float best = min_response;
+  cv::Point best_pixel(-1, -1);
+  for (int v = rect.y; v < rect.br().y; ++v) {
+    const float* r = response.ptr<float>(v);
+    for (int u = rect.x; u < rect.br().x; ++u) {
+      if (r[u] >= best && IsLocalMaximum(response, u, v)) {
+        best = r[u];
+        best_pixel = cv::Point(u, v);
+      }
+    }
+  }
+  return best_pixel;
+}
+
 // Indices of the points inside the rectangle, in a serpentine order over 32 px bands: Subdiv2D
 // locates each new point by walking from the previous one, so spatial coherence makes it faster.
 std::vector<int> InsertionOrder(const std::vector<cv::Point2f>& points, int width, int height) {
@@ -408,8 +487,7 @@ TrackerStep FeatureTracker::Advance(const std::vector<bool>& keep,
   return step;
 }
 
-// One corner per empty grid cell: the strongest Shi-Tomasi response that is a 3x3 local maximum
-// (non-maximum suppression) and above min_corner_response. New candidates follow the cell order.
+// New candidates, one per empty cell (BestCornersInEmptyCells), follow the cell order.
 void FeatureTracker::Replenish(const cv::Mat& image) {
   for (const cv::Point& corner : BestCornersInEmptyCells(image)) {
     Feature candidate;
@@ -418,37 +496,55 @@ void FeatureTracker::Replenish(const cv::Mat& image) {
   }
 }
 
-std::vector<cv::Point> FeatureTracker::BestCornersInEmptyCells(const cv::Mat& image) {
+// The search rectangles of the empty cells, a cell row's consecutive ones merged (they share one
+// response computation); border cells whose rectangle is empty are left out.
+std::vector<FeatureTracker::CellRun> FeatureTracker::EmptyCellRuns(cv::Size size) const {
   const int cell = options_.grid_cell_px;
-  const int cols = (image.cols + cell - 1) / cell;
-  const int rows = (image.rows + cell - 1) / cell;
+  const int cols = (size.width + cell - 1) / cell;
+  const int rows = (size.height + cell - 1) / cell;
   std::vector<bool> occupied(static_cast<std::size_t>(cols) * rows, false);
   for (const Feature& f : features_) {
     occupied[static_cast<int>(f.point.y) / cell * cols + static_cast<int>(f.point.x) / cell] = true;
   }
-  cv::cornerMinEigenVal(image, response_, options_.corner_block_size, 3);
   const int lo = options_.border_px;
-  const int hi_u = image.cols - 1 - options_.border_px;
-  const int hi_v = image.rows - 1 - options_.border_px;
-  std::vector<cv::Point> corners;
-  for (int cell_index = 0; cell_index < cols * rows; ++cell_index) {
-    if (occupied[cell_index]) continue;
-    const int u0 = std::max(lo, cell_index % cols * cell);
-    const int v0 = std::max(lo, cell_index / cols * cell);
-    const int u1 = std::min(hi_u, cell_index % cols * cell + cell - 1);
-    const int v1 = std::min(hi_v, cell_index / cols * cell + cell - 1);
-    float best = static_cast<float>(options_.min_corner_response);
-    cv::Point best_pixel(-1, -1);
-    for (int v = v0; v <= v1; ++v) {
-      const float* r = response_.ptr<float>(v);
-      for (int u = u0; u <= u1; ++u) {
-        if (r[u] >= best && IsLocalMaximum(response_, u, v)) {
-          best = r[u];
-          best_pixel = cv::Point(u, v);
-        }
-      }
+  const int hi_u = size.width - 1 - options_.border_px;
+  const int hi_v = size.height - 1 - options_.border_px;
+  std::vector<CellRun> runs;
+  for (int row = 0; row < rows; ++row) {
+    const int v0 = std::max(lo, row * cell), v1 = std::min(hi_v, row * cell + cell - 1);
+    for (int col = 0; col < cols; ++col) {
+      const int u0 = std::max(lo, col * cell), u1 = std::min(hi_u, col * cell + cell - 1);
+      if (occupied[row * cols + col] || u0 > u1 || v0 > v1) continue;
+      const bool extends = !runs.empty() && runs.back().last_col == col - 1 && runs.back().row == row;
+      if (!extends) runs.push_back({row, col, col, cv::Rect(u0, v0, 0, v1 - v0 + 1)});
+      runs.back().last_col = col;
+      runs.back().rect.width = u1 - runs.back().rect.x + 1;
     }
-    if (best_pixel.x >= 0) corners.push_back(best_pixel);
+  }
+  return runs;
+}
+
+// One corner per empty grid cell: the strongest Shi-Tomasi response that is a 3x3 local maximum
+// (non-maximum suppression) and above min_corner_response, in cell order. The response is only
+// computed where the search and its suppression ring read it.
+std::vector<cv::Point> FeatureTracker::BestCornersInEmptyCells(const cv::Mat& image) {
+  const int pad = options_.corner_block_size / 2 + 1;
+  cv::copyMakeBorder(image, padded_image_, pad, pad, pad, pad, cv::BORDER_REFLECT_101);
+  response_.create(image.size(), CV_32F);
+  const cv::Rect whole(0, 0, image.cols, image.rows);
+  const int cell = options_.grid_cell_px;
+  std::vector<cv::Point> corners;
+  for (const CellRun& run : EmptyCellRuns(image.size())) {
+    const cv::Rect ring(run.rect.x - 1, run.rect.y - 1, run.rect.width + 2, run.rect.height + 2);
+    ShiTomasiResponse(padded_image_, pad, options_.corner_block_size, ring & whole,
+                      &tensor_scratch_, &response_);
+    for (int col = run.first_col; col <= run.last_col; ++col) {
+      const int u0 = std::max(run.rect.x, col * cell);
+      const int u1 = std::min(run.rect.br().x - 1, col * cell + cell - 1);
+      const cv::Point best = BestLocalMaximum(response_, cv::Rect(u0, run.rect.y, u1 - u0 + 1, run.rect.height),
+                                              static_cast<float>(options_.min_corner_response));
+      if (best.x >= 0) corners.push_back(best);
+    }
   }
   return corners;
 }

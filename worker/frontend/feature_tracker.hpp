@@ -144,8 +144,7 @@ bool MakePatchTemplate(const cv::Mat& image, cv::Point center, int half_px, Patc
 bool RefineAffineWarp(const cv::Mat& image, const PatchTemplate& patch, int max_iterations,
                       double epsilon_px, AffineWarp* warp);
 
-// The per-pixel Shi-Tomasi response is computed over the whole image every frame; only the empty
-// cells are searched for a new corner.
+// The Shi-Tomasi response is computed, and searched for a new corner, only in the empty cells.
 class FeatureTracker {
  public:
   // Precondition: options.IsValid().
@@ -172,14 +171,24 @@ class FeatureTracker {
                                    std::vector<cv::Point2f>* matched) const;
   TrackerStep Advance(const std::vector<bool>& keep, const std::vector<cv::Point2f>& matched);
   void Replenish(const cv::Mat& image);
+  // Consecutive empty cells of one grid row and the union of their search rectangles.
+  struct CellRun {
+    int row = 0;
+    int first_col = 0;
+    int last_col = 0;
+    cv::Rect rect;
+  };
   void BuildPyramid(const cv::Mat& image, std::vector<cv::Mat>* pyramid) const;
+  std::vector<CellRun> EmptyCellRuns(cv::Size size) const;
   std::vector<cv::Point> BestCornersInEmptyCells(const cv::Mat& image);
 
   TrackerOptions options_;
   // Buffers reused from frame to frame (no per-frame allocation of image-sized memory).
   std::vector<cv::Mat> previous_pyramid_;
   std::vector<cv::Mat> pyramid_;
-  cv::Mat response_;
+  cv::Mat padded_image_;  // the image with a reflected border for the corner response
+  cv::Mat response_;      // Shi-Tomasi response, valid only where this frame's search reads it
+  std::vector<std::int32_t> tensor_scratch_;  // structure tensor sums of one cell run
   cv::Mat image_float_;  // the current image as float, for the affine refinement
   std::vector<Feature> features_;  // tracks (ascending id), then candidates (cell order)
   std::uint64_t next_track_id_ = 0;
