@@ -396,7 +396,9 @@ std::vector<bool> FeatureTracker::MatchFeatures(const std::vector<cv::Mat>& pyra
 }
 
 // Forward LK, backward LK: indices of the matches whose backward track returns within
-// fb_max_error_px (the circular check) and that stay border_px inside the image.
+// fb_max_error_px (the circular check) and that stay border_px inside the image. Only the forward
+// matches that succeed inside are tracked back (LK treats every point on its own, so the others
+// would be computed only to be dropped).
 std::vector<int> FeatureTracker::CircularMatches(const std::vector<cv::Mat>& pyramid,
                                                  const std::vector<cv::Point2f>& prev,
                                                  std::vector<cv::Point2f>* matched) const {
@@ -404,24 +406,30 @@ std::vector<int> FeatureTracker::CircularMatches(const std::vector<cv::Mat>& pyr
   const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
                                   options_.lk_max_iterations, options_.lk_epsilon_px);
   const int max_level = options_.lk_pyramid_levels - 1;
-  std::vector<uchar> status_forward, status_backward;
+  std::vector<uchar> status;
   std::vector<float> error;
-  std::vector<cv::Point2f> back;
-  cv::calcOpticalFlowPyrLK(previous_pyramid_, pyramid, prev, *matched, status_forward, error, window,
-                           max_level, criteria, 0, options_.lk_min_eigen);
-  cv::calcOpticalFlowPyrLK(pyramid, previous_pyramid_, *matched, back, status_backward, error, window,
+  cv::calcOpticalFlowPyrLK(previous_pyramid_, pyramid, prev, *matched, status, error, window,
                            max_level, criteria, 0, options_.lk_min_eigen);
   const cv::Size size = pyramid[0].size();
   const float lo = static_cast<float>(options_.border_px);
   const float hi_u = static_cast<float>(size.width - 1 - options_.border_px);
   const float hi_v = static_cast<float>(size.height - 1 - options_.border_px);
-  std::vector<int> candidates;
+  std::vector<int> forward;
+  std::vector<cv::Point2f> forward_points, back;
   for (std::size_t i = 0; i < prev.size(); ++i) {
     const cv::Point2f& p = (*matched)[i];
-    const bool inside = p.x >= lo && p.y >= lo && p.x <= hi_u && p.y <= hi_v;
-    if (status_forward[i] && status_backward[i] && inside &&
-        cv::norm(back[i] - prev[i]) <= options_.fb_max_error_px) {
-      candidates.push_back(static_cast<int>(i));
+    if (status[i] && p.x >= lo && p.y >= lo && p.x <= hi_u && p.y <= hi_v) {
+      forward.push_back(static_cast<int>(i));
+      forward_points.push_back(p);
+    }
+  }
+  if (forward.empty()) return forward;
+  cv::calcOpticalFlowPyrLK(pyramid, previous_pyramid_, forward_points, back, status, error, window,
+                           max_level, criteria, 0, options_.lk_min_eigen);
+  std::vector<int> candidates;
+  for (std::size_t k = 0; k < forward.size(); ++k) {
+    if (status[k] && cv::norm(back[k] - prev[forward[k]]) <= options_.fb_max_error_px) {
+      candidates.push_back(forward[k]);
     }
   }
   return candidates;
