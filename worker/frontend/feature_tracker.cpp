@@ -188,6 +188,44 @@ float Bilinear(const cv::Mat& image, float u, float v) {
   return upper + b * (lower - upper);
 }
 
+// Four lanes of floats / ints (GCC and Clang vector extensions: element-wise IEEE operations,
+// so a lane computes exactly what the scalar code computes).
+using Float4 = float __attribute__((vector_size(16)));
+using Int4 = std::int32_t __attribute__((vector_size(16)));
+
+// samples[i] = Bilinear<kClamp>(image, u + du i, v + dv i) for i < n, four at a time where the
+// samples need no clamping (the same operations as Bilinear, lane by lane: bit-identical).
+template <bool kClamp>
+void SampleRow(const cv::Mat& image, float u, float v, float du, float dv, int n, float* samples) {
+  int i = 0;
+  if constexpr (!kClamp) {
+    const Float4 lanes = {0.0f, 1.0f, 2.0f, 3.0f};
+    for (; i + 4 <= n; i += 4) {
+      const Float4 index = lanes + static_cast<float>(i);
+      const Float4 uu = u + du * index;
+      const Float4 vv = v + dv * index;
+      const Int4 u0 = __builtin_convertvector(uu, Int4);  // truncation, as static_cast<int>
+      const Int4 v0 = __builtin_convertvector(vv, Int4);
+      const Float4 a = uu - __builtin_convertvector(u0, Float4);
+      const Float4 b = vv - __builtin_convertvector(v0, Float4);
+      Float4 top0, top1, bottom0, bottom1;
+      for (int k = 0; k < 4; ++k) {
+        const float* top = image.ptr<float>(v0[k]) + u0[k];
+        const float* bottom = image.ptr<float>(v0[k] + 1) + u0[k];
+        top0[k] = top[0];
+        top1[k] = top[1];
+        bottom0[k] = bottom[0];
+        bottom1[k] = bottom[1];
+      }
+      const Float4 upper = top0 + a * (top1 - top0);
+      const Float4 lower = bottom0 + a * (bottom1 - bottom0);
+      const Float4 value = upper + b * (lower - upper);
+      for (int k = 0; k < 4; ++k) samples[i + k] = value[k];
+    }
+  }
+  for (; i < n; ++i) samples[i] = Bilinear<kClamp>(image, u + du * i, v + dv * i);
+}
+
 // For e(x) = image(W(x)) - template(x): SD^T e (Baker & Matthews eq. 34) minus its part along the
 // appearance basis {1 / sqrt(n), a2}, i.e. the steepest-descent images projected out.
 template <bool kClamp>
@@ -201,9 +239,8 @@ cv::Vec<float, 6> SteepestDescentResidual(const cv::Mat& image, const PatchTempl
     // Sampling (scattered reads) apart from the sums, which then vectorise.
     const float u = w(0, 2) + w(0, 1) * dv - w(0, 0) * h;
     const float v = w(1, 2) + w(1, 1) * dv - w(1, 0) * h;
-    for (int i = 0; i < side; ++i) {
-      error[i] = Bilinear<kClamp>(image, u + w(0, 0) * i, v + w(1, 0) * i) - patch.values[row_start + i];
-    }
+    SampleRow<kClamp>(image, u, v, w(0, 0), w(1, 0), side, error);
+    for (int i = 0; i < side; ++i) error[i] -= patch.values[row_start + i];
     float row_eu = 0.0f, row_ev = 0.0f, row_du_eu = 0.0f, row_du_ev = 0.0f;
     for (int i = 0; i < side; ++i) {
       const float e = error[i];
