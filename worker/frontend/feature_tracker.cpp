@@ -22,23 +22,24 @@ bool IsLocalMaximum(const cv::Mat& response, int u, int v) {
   return mid[u] >= m;
 }
 
-// In place: each row's first width - block + 1 values become the sums of `block` consecutive ones.
-void BoxSumRows(std::int32_t* values, int width, int height, int block) {
-  for (int r = 0; r < height; ++r) {
-    std::int32_t* row = values + static_cast<std::size_t>(r) * width;
-    for (int c = 0; c + block <= width; ++c) {
-      std::int32_t sum = row[c];
-      for (int j = 1; j < block; ++j) sum += row[c + j];
-      row[c] = sum;
+// out[r * out_width + c] = the sum of values over rows r .. r + block - 1 and columns
+// c .. c + block - 1 (values is out_width + block - 1 wide); `column` holds one row of column sums.
+void BoxSums(const std::int32_t* values, int out_width, int out_height, int block,
+             std::int32_t* column, std::int32_t* out) {
+  const int width = out_width + block - 1;
+  for (int r = 0; r < out_height; ++r) {
+    const std::int32_t* first = values + static_cast<std::size_t>(r) * width;
+    std::copy(first, first + width, column);
+    for (int j = 1; j < block; ++j) {
+      const std::int32_t* row = first + static_cast<std::size_t>(j) * width;
+      for (int c = 0; c < width; ++c) column[c] += row[c];
+    }
+    std::int32_t* sums = out + static_cast<std::size_t>(r) * out_width;
+    std::copy(column, column + out_width, sums);
+    for (int j = 1; j < block; ++j) {
+      for (int c = 0; c < out_width; ++c) sums[c] += column[c + j];
     }
   }
-}
-
-// Sum over rows r .. r + block - 1 of column c of the row sums.
-std::int64_t ColumnSum(const std::int32_t* row_sums, int width, int r, int c, int block) {
-  std::int64_t sum = 0;
-  for (int j = 0; j < block; ++j) sum += row_sums[static_cast<std::size_t>(r + j) * width + c];
-  return sum;
 }
 
 // Shi-Tomasi response (the smaller eigenvalue of the gradient structure tensor; Shi & Tomasi,
@@ -52,7 +53,9 @@ void ShiTomasiResponse(const cv::Mat& padded, int pad, int block, const cv::Rect
   const int half = block / 2;
   const int gw = rect.width + 2 * half, gh = rect.height + 2 * half;  // gradient window
   const std::size_t n = static_cast<std::size_t>(gw) * gh;
-  scratch->resize(3 * n);
+  const std::size_t m = static_cast<std::size_t>(rect.width) * rect.height;
+  // The three gradient products over the window, one row of column sums, the three block sums.
+  scratch->resize(3 * n + gw + 3 * m);
   std::int32_t* xx = scratch->data();
   std::int32_t* xy = xx + n;
   std::int32_t* yy = xy + n;
@@ -69,15 +72,16 @@ void ShiTomasiResponse(const cv::Mat& padded, int pad, int block, const cv::Rect
       yy[k] = gy * gy;
     }
   }
-  BoxSumRows(xx, gw, gh, block);
-  BoxSumRows(xy, gw, gh, block);
-  BoxSumRows(yy, gw, gh, block);
+  std::int32_t* column = scratch->data() + 3 * n;
+  std::int32_t* sums[3] = {column + gw, column + gw + m, column + gw + 2 * m};
+  for (int channel = 0; channel < 3; ++channel) {
+    BoxSums(xx + channel * n, rect.width, rect.height, block, column, sums[channel]);
+  }
   const double scale = 1.0 / (4.0 * block * 255.0);
-  for (int r = 0; r < rect.height; ++r) {
+  for (int r = 0, k = 0; r < rect.height; ++r) {
     float* out = response->ptr<float>(rect.y + r) + rect.x;
-    for (int c = 0; c < rect.width; ++c) {
-      const double a = 0.5 * ColumnSum(xx, gw, r, c, block), b = ColumnSum(xy, gw, r, c, block);
-      const double d = 0.5 * ColumnSum(yy, gw, r, c, block);
+    for (int c = 0; c < rect.width; ++c, ++k) {
+      const double a = 0.5 * sums[0][k], b = sums[1][k], d = 0.5 * sums[2][k];
       // The smaller eigenvalue of [[2a, b], [b, 2d]].
       out[c] = static_cast<float>(((a + d) - std::sqrt((a - d) * (a - d) + b * b)) * scale * scale);
     }
