@@ -530,7 +530,7 @@ TrackerStep FeatureTracker::Advance(const std::vector<bool>& keep,
     }
     feature.point = matched[i];
     step.current.push_back({feature.track_id, feature.point.x, feature.point.y});
-    next.push_back(feature);
+    next.push_back(std::move(feature));
   }
   features_ = std::move(next);
   return step;
