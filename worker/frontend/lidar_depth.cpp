@@ -202,6 +202,9 @@ std::vector<int> LidarDepthEstimator::PointsInBox(float u, float v, double width
   const int row_lo = std::max(0, static_cast<int>(std::ceil(v - height_px / 2)));
   const int row_hi = std::min(height_ - 1, static_cast<int>(std::floor(v + height_px / 2)));
   std::vector<int> points;
+  // At most one point per pixel: one allocation instead of the doublings of push_back.
+  points.reserve(static_cast<std::size_t>(std::max(0, row_hi - row_lo + 1)) *
+                 std::max(0, col_hi - col_lo + 1));
   for (int row = row_lo; row <= row_hi; ++row) {
     const std::int32_t* line = pixel_point_.data() + static_cast<std::size_t>(row) * width_;
     for (int col = col_lo; col <= col_hi; ++col) {
@@ -241,6 +244,7 @@ std::vector<int> ForegroundPoints(const std::vector<Eigen::Vector3d>& points_cam
   }
   std::vector<int> foreground;
   if (peak_count < min_count) return foreground;
+  foreground.reserve(peak_count);
   for (const auto& [b, i] : bins) {
     if (b == peak_bin) foreground.push_back(i);
   }
@@ -317,6 +321,8 @@ std::optional<double> LidarDepthEstimator::GroundDepth(float u, float v) const {
   if (static_cast<int>(box.size()) < options_.min_points) return std::nullopt;
   std::vector<Eigen::Vector3d> points;
   std::vector<double> weights;
+  points.reserve(box.size());
+  weights.reserve(box.size());
   for (const int i : box) {
     const double distance = std::abs(ground_plane_velo_->signedDistance(points_velo_[i]));
     if (distance > options_.ground_neighbour_distance_m) return std::nullopt;
@@ -330,6 +336,7 @@ std::optional<double> LidarDepthEstimator::GroundDepth(float u, float v) const {
   Plane plane = FitPlane(points, weights, &flatness);
   if (flatness < 0.1) {
     std::vector<double> heights;
+    heights.reserve(points.size());
     for (const Eigen::Vector3d& p : points) heights.push_back(ground_plane_cam_.signedDistance(p));
     std::nth_element(heights.begin(), heights.begin() + heights.size() / 2, heights.end());
     plane = ground_plane_cam_;
