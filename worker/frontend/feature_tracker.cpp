@@ -22,6 +22,89 @@ bool IsLocalMaximum(const cv::Mat& response, int u, int v) {
   return mid[u] >= m;
 }
 
+// out[r * out_width + c] = the sum of values over rows r .. r + block - 1 and columns
+// c .. c + block - 1 (values is out_width + block - 1 wide); `column` holds one row of column sums.
+void BoxSums(const std::int32_t* values, int out_width, int out_height, int block,
+             std::int32_t* column, std::int32_t* out) {
+  const int width = out_width + block - 1;
+  for (int r = 0; r < out_height; ++r) {
+    const std::int32_t* first = values + static_cast<std::size_t>(r) * width;
+    std::copy(first, first + width, column);
+    for (int j = 1; j < block; ++j) {
+      const std::int32_t* row = first + static_cast<std::size_t>(j) * width;
+      for (int c = 0; c < width; ++c) column[c] += row[c];
+    }
+    std::int32_t* sums = out + static_cast<std::size_t>(r) * out_width;
+    std::copy(column, column + out_width, sums);
+    for (int j = 1; j < block; ++j) {
+      for (int c = 0; c < out_width; ++c) sums[c] += column[c + j];
+    }
+  }
+}
+
+// Shi-Tomasi response (the smaller eigenvalue of the gradient structure tensor; Shi & Tomasi,
+// CVPR 1994, sec. 4) at the pixels of `rect` (image coordinates), written into `response`. The
+// scaling is OpenCV's cornerMinEigenVal (3x3 Sobel, block x block unweighted sums, gradients
+// scaled by 1 / (4 block 255)), but the sums are integers: exact, so a pixel's response is the
+// same whichever rectangle it is computed in. `padded` is the image with a border of block / 2 + 1
+// px (`pad`).
+void ShiTomasiResponse(const cv::Mat& padded, int pad, int block, const cv::Rect& rect,
+                       std::vector<std::int32_t>* scratch, cv::Mat* response) {
+  const int half = block / 2;
+  const int gw = rect.width + 2 * half, gh = rect.height + 2 * half;  // gradient window
+  const std::size_t n = static_cast<std::size_t>(gw) * gh;
+  const std::size_t m = static_cast<std::size_t>(rect.width) * rect.height;
+  // The three gradient products over the window, one row of column sums, the three block sums.
+  scratch->resize(3 * n + gw + 3 * m);
+  std::int32_t* xx = scratch->data();
+  std::int32_t* xy = xx + n;
+  std::int32_t* yy = xy + n;
+  for (int r = 0; r < gh; ++r) {
+    const int v = rect.y - half + r + pad, u_start = rect.x - half + pad;
+    const std::uint8_t* up = padded.ptr<std::uint8_t>(v - 1) + u_start;
+    const std::uint8_t* mid = padded.ptr<std::uint8_t>(v) + u_start;
+    const std::uint8_t* down = padded.ptr<std::uint8_t>(v + 1) + u_start;
+    for (int c = 0, k = r * gw; c < gw; ++c, ++k) {
+      const int gx = (up[c + 1] - up[c - 1]) + 2 * (mid[c + 1] - mid[c - 1]) + (down[c + 1] - down[c - 1]);
+      const int gy = (down[c - 1] - up[c - 1]) + 2 * (down[c] - up[c]) + (down[c + 1] - up[c + 1]);
+      xx[k] = gx * gx;
+      xy[k] = gx * gy;
+      yy[k] = gy * gy;
+    }
+  }
+  std::int32_t* column = scratch->data() + 3 * n;
+  std::int32_t* sums[3] = {column + gw, column + gw + m, column + gw + 2 * m};
+  for (int channel = 0; channel < 3; ++channel) {
+    BoxSums(xx + channel * n, rect.width, rect.height, block, column, sums[channel]);
+  }
+  const double scale = 1.0 / (4.0 * block * 255.0);
+  for (int r = 0, k = 0; r < rect.height; ++r) {
+    float* out = response->ptr<float>(rect.y + r) + rect.x;
+    for (int c = 0; c < rect.width; ++c, ++k) {
+      const double a = 0.5 * sums[0][k], b = sums[1][k], d = 0.5 * sums[2][k];
+      // The smaller eigenvalue of [[2a, b], [b, 2d]].
+      out[c] = static_cast<float>(((a + d) - std::sqrt((a - d) * (a - d) + b * b)) * scale * scale);
+    }
+  }
+}
+
+// The strongest pixel of `rect` whose response is >= min_response and a 3x3 local maximum, the
+// first in row-major order on ties of the maximum; (-1, -1) when none.
+cv::Point BestLocalMaximum(const cv::Mat& response, const cv::Rect& rect, float min_response) {
+  float best = min_response;
+  cv::Point best_pixel(-1, -1);
+  for (int v = rect.y; v < rect.br().y; ++v) {
+    const float* r = response.ptr<float>(v);
+    for (int u = rect.x; u < rect.br().x; ++u) {
+      if (r[u] >= best && IsLocalMaximum(response, u, v)) {
+        best = r[u];
+        best_pixel = cv::Point(u, v);
+      }
+    }
+  }
+  return best_pixel;
+}
+
 // Indices of the points inside the rectangle, in a serpentine order over 32 px bands: Subdiv2D
 // locates each new point by walking from the previous one, so spatial coherence makes it faster.
 std::vector<int> InsertionOrder(const std::vector<cv::Point2f>& points, int width, int height) {
@@ -109,6 +192,44 @@ float Bilinear(const cv::Mat& image, float u, float v) {
   return upper + b * (lower - upper);
 }
 
+// Four lanes of floats / ints (GCC and Clang vector extensions: element-wise IEEE operations,
+// so a lane computes exactly what the scalar code computes).
+using Float4 = float __attribute__((vector_size(16)));
+using Int4 = std::int32_t __attribute__((vector_size(16)));
+
+// samples[i] = Bilinear<kClamp>(image, u + du i, v + dv i) for i < n, four at a time where the
+// samples need no clamping (the same operations as Bilinear, lane by lane: bit-identical).
+template <bool kClamp>
+void SampleRow(const cv::Mat& image, float u, float v, float du, float dv, int n, float* samples) {
+  int i = 0;
+  if constexpr (!kClamp) {
+    const Float4 lanes = {0.0f, 1.0f, 2.0f, 3.0f};
+    for (; i + 4 <= n; i += 4) {
+      const Float4 index = lanes + static_cast<float>(i);
+      const Float4 uu = u + du * index;
+      const Float4 vv = v + dv * index;
+      const Int4 u0 = __builtin_convertvector(uu, Int4);  // truncation, as static_cast<int>
+      const Int4 v0 = __builtin_convertvector(vv, Int4);
+      const Float4 a = uu - __builtin_convertvector(u0, Float4);
+      const Float4 b = vv - __builtin_convertvector(v0, Float4);
+      Float4 top0, top1, bottom0, bottom1;
+      for (int k = 0; k < 4; ++k) {
+        const float* top = image.ptr<float>(v0[k]) + u0[k];
+        const float* bottom = image.ptr<float>(v0[k] + 1) + u0[k];
+        top0[k] = top[0];
+        top1[k] = top[1];
+        bottom0[k] = bottom[0];
+        bottom1[k] = bottom[1];
+      }
+      const Float4 upper = top0 + a * (top1 - top0);
+      const Float4 lower = bottom0 + a * (bottom1 - bottom0);
+      const Float4 value = upper + b * (lower - upper);
+      for (int k = 0; k < 4; ++k) samples[i + k] = value[k];
+    }
+  }
+  for (; i < n; ++i) samples[i] = Bilinear<kClamp>(image, u + du * i, v + dv * i);
+}
+
 // For e(x) = image(W(x)) - template(x): SD^T e (Baker & Matthews eq. 34) minus its part along the
 // appearance basis {1 / sqrt(n), a2}, i.e. the steepest-descent images projected out.
 template <bool kClamp>
@@ -122,9 +243,8 @@ cv::Vec<float, 6> SteepestDescentResidual(const cv::Mat& image, const PatchTempl
     // Sampling (scattered reads) apart from the sums, which then vectorise.
     const float u = w(0, 2) + w(0, 1) * dv - w(0, 0) * h;
     const float v = w(1, 2) + w(1, 1) * dv - w(1, 0) * h;
-    for (int i = 0; i < side; ++i) {
-      error[i] = Bilinear<kClamp>(image, u + w(0, 0) * i, v + w(1, 0) * i) - patch.values[row_start + i];
-    }
+    SampleRow<kClamp>(image, u, v, w(0, 0), w(1, 0), side, error);
+    for (int i = 0; i < side; ++i) error[i] -= patch.values[row_start + i];
     float row_eu = 0.0f, row_ev = 0.0f, row_du_eu = 0.0f, row_du_ev = 0.0f;
     for (int i = 0; i < side; ++i) {
       const float e = error[i];
@@ -317,7 +437,9 @@ std::vector<bool> FeatureTracker::MatchFeatures(const std::vector<cv::Mat>& pyra
 }
 
 // Forward LK, backward LK: indices of the matches whose backward track returns within
-// fb_max_error_px (the circular check) and that stay border_px inside the image.
+// fb_max_error_px (the circular check) and that stay border_px inside the image. Only the forward
+// matches that succeed inside are tracked back (LK treats every point on its own, so the others
+// would be computed only to be dropped).
 std::vector<int> FeatureTracker::CircularMatches(const std::vector<cv::Mat>& pyramid,
                                                  const std::vector<cv::Point2f>& prev,
                                                  std::vector<cv::Point2f>* matched) const {
@@ -325,24 +447,30 @@ std::vector<int> FeatureTracker::CircularMatches(const std::vector<cv::Mat>& pyr
   const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
                                   options_.lk_max_iterations, options_.lk_epsilon_px);
   const int max_level = options_.lk_pyramid_levels - 1;
-  std::vector<uchar> status_forward, status_backward;
+  std::vector<uchar> status;
   std::vector<float> error;
-  std::vector<cv::Point2f> back;
-  cv::calcOpticalFlowPyrLK(previous_pyramid_, pyramid, prev, *matched, status_forward, error, window,
-                           max_level, criteria, 0, options_.lk_min_eigen);
-  cv::calcOpticalFlowPyrLK(pyramid, previous_pyramid_, *matched, back, status_backward, error, window,
+  cv::calcOpticalFlowPyrLK(previous_pyramid_, pyramid, prev, *matched, status, error, window,
                            max_level, criteria, 0, options_.lk_min_eigen);
   const cv::Size size = pyramid[0].size();
   const float lo = static_cast<float>(options_.border_px);
   const float hi_u = static_cast<float>(size.width - 1 - options_.border_px);
   const float hi_v = static_cast<float>(size.height - 1 - options_.border_px);
-  std::vector<int> candidates;
+  std::vector<int> forward;
+  std::vector<cv::Point2f> forward_points, back;
   for (std::size_t i = 0; i < prev.size(); ++i) {
     const cv::Point2f& p = (*matched)[i];
-    const bool inside = p.x >= lo && p.y >= lo && p.x <= hi_u && p.y <= hi_v;
-    if (status_forward[i] && status_backward[i] && inside &&
-        cv::norm(back[i] - prev[i]) <= options_.fb_max_error_px) {
-      candidates.push_back(static_cast<int>(i));
+    if (status[i] && p.x >= lo && p.y >= lo && p.x <= hi_u && p.y <= hi_v) {
+      forward.push_back(static_cast<int>(i));
+      forward_points.push_back(p);
+    }
+  }
+  if (forward.empty()) return forward;
+  cv::calcOpticalFlowPyrLK(pyramid, previous_pyramid_, forward_points, back, status, error, window,
+                           max_level, criteria, 0, options_.lk_min_eigen);
+  std::vector<int> candidates;
+  for (std::size_t k = 0; k < forward.size(); ++k) {
+    if (status[k] && cv::norm(back[k] - prev[forward[k]]) <= options_.fb_max_error_px) {
+      candidates.push_back(forward[k]);
     }
   }
   return candidates;
@@ -402,14 +530,13 @@ TrackerStep FeatureTracker::Advance(const std::vector<bool>& keep,
     }
     feature.point = matched[i];
     step.current.push_back({feature.track_id, feature.point.x, feature.point.y});
-    next.push_back(feature);
+    next.push_back(std::move(feature));
   }
   features_ = std::move(next);
   return step;
 }
 
-// One corner per empty grid cell: the strongest Shi-Tomasi response that is a 3x3 local maximum
-// (non-maximum suppression) and above min_corner_response. New candidates follow the cell order.
+// New candidates, one per empty cell (BestCornersInEmptyCells), follow the cell order.
 void FeatureTracker::Replenish(const cv::Mat& image) {
   for (const cv::Point& corner : BestCornersInEmptyCells(image)) {
     Feature candidate;
@@ -418,37 +545,55 @@ void FeatureTracker::Replenish(const cv::Mat& image) {
   }
 }
 
-std::vector<cv::Point> FeatureTracker::BestCornersInEmptyCells(const cv::Mat& image) {
+// The search rectangles of the empty cells, a cell row's consecutive ones merged (they share one
+// response computation); border cells whose rectangle is empty are left out.
+std::vector<FeatureTracker::CellRun> FeatureTracker::EmptyCellRuns(cv::Size size) const {
   const int cell = options_.grid_cell_px;
-  const int cols = (image.cols + cell - 1) / cell;
-  const int rows = (image.rows + cell - 1) / cell;
+  const int cols = (size.width + cell - 1) / cell;
+  const int rows = (size.height + cell - 1) / cell;
   std::vector<bool> occupied(static_cast<std::size_t>(cols) * rows, false);
   for (const Feature& f : features_) {
     occupied[static_cast<int>(f.point.y) / cell * cols + static_cast<int>(f.point.x) / cell] = true;
   }
-  cv::cornerMinEigenVal(image, response_, options_.corner_block_size, 3);
   const int lo = options_.border_px;
-  const int hi_u = image.cols - 1 - options_.border_px;
-  const int hi_v = image.rows - 1 - options_.border_px;
-  std::vector<cv::Point> corners;
-  for (int cell_index = 0; cell_index < cols * rows; ++cell_index) {
-    if (occupied[cell_index]) continue;
-    const int u0 = std::max(lo, cell_index % cols * cell);
-    const int v0 = std::max(lo, cell_index / cols * cell);
-    const int u1 = std::min(hi_u, cell_index % cols * cell + cell - 1);
-    const int v1 = std::min(hi_v, cell_index / cols * cell + cell - 1);
-    float best = static_cast<float>(options_.min_corner_response);
-    cv::Point best_pixel(-1, -1);
-    for (int v = v0; v <= v1; ++v) {
-      const float* r = response_.ptr<float>(v);
-      for (int u = u0; u <= u1; ++u) {
-        if (r[u] >= best && IsLocalMaximum(response_, u, v)) {
-          best = r[u];
-          best_pixel = cv::Point(u, v);
-        }
-      }
+  const int hi_u = size.width - 1 - options_.border_px;
+  const int hi_v = size.height - 1 - options_.border_px;
+  std::vector<CellRun> runs;
+  for (int row = 0; row < rows; ++row) {
+    const int v0 = std::max(lo, row * cell), v1 = std::min(hi_v, row * cell + cell - 1);
+    for (int col = 0; col < cols; ++col) {
+      const int u0 = std::max(lo, col * cell), u1 = std::min(hi_u, col * cell + cell - 1);
+      if (occupied[row * cols + col] || u0 > u1 || v0 > v1) continue;
+      const bool extends = !runs.empty() && runs.back().last_col == col - 1 && runs.back().row == row;
+      if (!extends) runs.push_back({row, col, col, cv::Rect(u0, v0, 0, v1 - v0 + 1)});
+      runs.back().last_col = col;
+      runs.back().rect.width = u1 - runs.back().rect.x + 1;
     }
-    if (best_pixel.x >= 0) corners.push_back(best_pixel);
+  }
+  return runs;
+}
+
+// One corner per empty grid cell: the strongest Shi-Tomasi response that is a 3x3 local maximum
+// (non-maximum suppression) and above min_corner_response, in cell order. The response is only
+// computed where the search and its suppression ring read it.
+std::vector<cv::Point> FeatureTracker::BestCornersInEmptyCells(const cv::Mat& image) {
+  const int pad = options_.corner_block_size / 2 + 1;
+  cv::copyMakeBorder(image, padded_image_, pad, pad, pad, pad, cv::BORDER_REFLECT_101);
+  response_.create(image.size(), CV_32F);
+  const cv::Rect whole(0, 0, image.cols, image.rows);
+  const int cell = options_.grid_cell_px;
+  std::vector<cv::Point> corners;
+  for (const CellRun& run : EmptyCellRuns(image.size())) {
+    const cv::Rect ring(run.rect.x - 1, run.rect.y - 1, run.rect.width + 2, run.rect.height + 2);
+    ShiTomasiResponse(padded_image_, pad, options_.corner_block_size, ring & whole,
+                      &tensor_scratch_, &response_);
+    for (int col = run.first_col; col <= run.last_col; ++col) {
+      const int u0 = std::max(run.rect.x, col * cell);
+      const int u1 = std::min(run.rect.br().x - 1, col * cell + cell - 1);
+      const cv::Point best = BestLocalMaximum(response_, cv::Rect(u0, run.rect.y, u1 - u0 + 1, run.rect.height),
+                                              static_cast<float>(options_.min_corner_response));
+      if (best.x >= 0) corners.push_back(best);
+    }
   }
   return corners;
 }
