@@ -186,17 +186,26 @@ class Builder {
     Commit();
   }
 
+  // A trunk under a crown of 5-9 leafy lobes packed inside the crown's ellipsoid: an irregular
+  // outline with sky between the lobes, where a single ellipsoid gave a smooth blob with few
+  // corners against the sky (docs/design.md, "Scene content").
   void Tree(const Eigen::Vector2d& c, double scale) {
     const double trunk_h = rng_->Uniform(1.8, 3.2) * scale, r = rng_->Uniform(0.12, 0.22) * scale;
     Add(Make(Shape::kCylinder, Material::kBark, kLabelVegetation, {c.x(), c.y(), 0.5 * trunk_h},
              {r, r, 0.5 * trunk_h}, 0.0, rng_->Uniform(0.12, 0.25)));
-    const int lobes = 1 + static_cast<int>(rng_->UniformIndex(3));
+    const double crown_r = rng_->Uniform(1.6, 2.6) * scale, crown_h = rng_->Uniform(1.4, 2.3) * scale;
+    const double tone = rng_->Uniform(0.16, 0.3);
+    const int lobes = 5 + static_cast<int>(rng_->UniformIndex(5));
     for (int i = 0; i < lobes; ++i) {
-      const double rx = rng_->Uniform(1.4, 2.6) * scale, rz = rng_->Uniform(1.3, 2.4) * scale;
-      const Eigen::Vector3d center(c.x() + rng_->Uniform(-0.8, 0.8) * scale, c.y() + rng_->Uniform(-0.8, 0.8) * scale,
-                                   trunk_h + rz * rng_->Uniform(0.6, 0.9));
+      const double lobe = rng_->Uniform(0.4, 0.65) * crown_r;
+      const double angle = rng_->Uniform(0.0, 2.0 * M_PI), radial = std::sqrt(rng_->Uniform());
+      const double dz = rng_->Uniform(-0.8, 1.0);
+      const Eigen::Vector3d center(c.x() + (crown_r - lobe) * radial * std::cos(angle),
+                                   c.y() + (crown_r - lobe) * radial * std::sin(angle),
+                                   trunk_h + crown_h + std::max(0.0, crown_h - 0.8 * lobe) * dz);
       Primitive crown = Make(Shape::kEllipsoid, Material::kFoliage, kLabelVegetation, center,
-                             {rx, rx * rng_->Uniform(0.8, 1.1), rz}, rng_->Uniform(0.0, M_PI), rng_->Uniform(0.16, 0.3));
+                             {lobe * rng_->Uniform(0.8, 1.2), lobe * rng_->Uniform(0.8, 1.2), lobe * rng_->Uniform(0.7, 1.0)},
+                             rng_->Uniform(0.0, M_PI), tone * rng_->Uniform(0.85, 1.15));
       crown.sways = true;
       Add(crown);
     }
@@ -385,6 +394,13 @@ void PopulateSuburban(Builder& b, Rng& rng, const std::vector<RoadSegment>& segm
           if (rng.Bernoulli(0.5)) b.Bush(garden + side * 1.0 * l, rng.Uniform(0.8, 1.5));
         }
         s += lot;
+      }
+      // Street trees on the sidewalk's outer edge, as along KITTI 00's streets.
+      for (double s = rng.Uniform(0.0, 8.0); s < seg.length_m; s += rng.Uniform(8.0, 14.0)) {
+        const RoadPose pose = SegmentPointAt(seg, s);
+        const Eigen::Vector2d c = pose.position + side * (lot_d - 0.5) * LeftOf(pose.heading_rad);
+        if (!rng.Bernoulli(0.8) || b.NearOtherRoad(c, seg.road, prof.road_half_width_m + 1.0)) continue;
+        b.Tree(c, rng.Uniform(1.0, 1.4));
       }
       for (double s = rng.Uniform(0.0, 10.0); s < seg.length_m; s += rng.Uniform(6.0, 30.0)) {
         const RoadPose pose = SegmentPointAt(seg, s);
