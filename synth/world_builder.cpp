@@ -382,7 +382,7 @@ void PopulateSuburban(Builder& b, Rng& rng, const std::vector<RoadSegment>& segm
         const Eigen::Vector2d l = LeftOf(pose.heading_rad);
         const Eigen::Vector2d c = pose.position + side * (lot_d + setback + 0.5 * depth) * l;
         if (b.Clear(c, pose.heading_rad, 0.5 * width, 0.5 * depth, lot_d + 1.0)) {
-          b.Building(c, pose.heading_rad + 0.5 * M_PI, width, depth, rng.Uniform(5.5, 9.0),
+          b.Building(c, pose.heading_rad + 0.5 * M_PI, width, depth, rng.Uniform(6.0, 12.0),
                      rng.Bernoulli(0.25), rng.Uniform(0.5, 0.85));
           const double kind = rng.Uniform();
           const double d = side * (lot_d + 0.4);
