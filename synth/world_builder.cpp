@@ -400,7 +400,7 @@ void PopulateSuburban(Builder& b, Rng& rng, const std::vector<RoadSegment>& segm
         const RoadPose pose = SegmentPointAt(seg, s);
         const Eigen::Vector2d c = pose.position + side * (lot_d - 0.5) * LeftOf(pose.heading_rad);
         if (!rng.Bernoulli(0.8) || b.NearOtherRoad(c, seg.road, prof.road_half_width_m + 1.0)) continue;
-        b.Tree(c, rng.Uniform(1.0, 1.4));
+        b.Tree(c, rng.Uniform(1.2, 1.6));
       }
       for (double s = rng.Uniform(0.0, 10.0); s < seg.length_m; s += rng.Uniform(6.0, 30.0)) {
         const RoadPose pose = SegmentPointAt(seg, s);
