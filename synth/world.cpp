@@ -49,7 +49,7 @@ World::World(RoadNetwork roads, std::vector<RoadProfile> profiles, HeightField g
              std::uint64_t seed)
     : roads_(std::move(roads)), profiles_(std::move(profiles)), ground_(std::move(ground)),
       motion_(std::move(motion)), seed_(static_cast<std::uint32_t>(seed ^ (seed >> 32))) {
-  asphalt_tone_ = static_cast<float>(0.24 + 0.08 * Hash01(seed_, 11, 3));
+  asphalt_tone_ = static_cast<float>(0.18 + 0.06 * Hash01(seed_, 11, 3));
 }
 
 void World::Finalize() {
