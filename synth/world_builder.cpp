@@ -203,14 +203,9 @@ class Builder {
       const Eigen::Vector3d center(c.x() + (crown_r - lobe) * radial * std::cos(angle),
                                    c.y() + (crown_r - lobe) * radial * std::sin(angle),
                                    trunk_h + crown_h + std::max(0.0, crown_h - 0.8 * lobe) * dz);
-      // One draw per statement: the order of a call's arguments is unspecified.
-      const double rx = lobe * rng_->Uniform(0.8, 1.2);
-      const double ry = lobe * rng_->Uniform(0.8, 1.2);
-      const double rz = lobe * rng_->Uniform(0.7, 1.0);
-      const double yaw = rng_->Uniform(0.0, M_PI);
-      const double lobe_tone = tone * rng_->Uniform(0.85, 1.15);
-      Primitive crown = Make(Shape::kEllipsoid, Material::kFoliage, kLabelVegetation, center, {rx, ry, rz},
-                             yaw, lobe_tone);
+      Primitive crown = Make(Shape::kEllipsoid, Material::kFoliage, kLabelVegetation, center,
+                             {lobe * rng_->Uniform(0.8, 1.2), lobe * rng_->Uniform(0.8, 1.2), lobe * rng_->Uniform(0.7, 1.0)},
+                             rng_->Uniform(0.0, M_PI), tone * rng_->Uniform(0.85, 1.15));
       crown.sways = true;
       Add(crown);
     }
