@@ -3,6 +3,7 @@
 // evaluator, short heartbeats (200 ms, dead after 600 ms).
 
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 #include <zmq.hpp>
 #include <zmq_addon.hpp>
 
@@ -126,6 +127,20 @@ TEST(Cluster, KilledCoordinatorResumesWithoutRedoingFinishedEvaluations) {
   EXPECT_GE(ran, int(reference.distinct_evaluations));
   EXPECT_LE(ran, int(reference.distinct_evaluations) + 2);
   EXPECT_NE(ReadText(cluster.Log("coordinator")).find("continues at generation"), std::string::npos);
+  // The evaluations table has no unique key (docs/design.md, "The fitness cache"): the restarted
+  // coordinator wrote none of them twice.
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open_v2((cluster.state_dir() + "/galimo.sqlite").c_str(), &db, SQLITE_OPEN_READONLY,
+                            nullptr),
+            SQLITE_OK);
+  sqlite3_stmt* count = nullptr;
+  ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT COUNT(*), COUNT(DISTINCT key) FROM evaluations", -1, &count, nullptr),
+            SQLITE_OK);
+  ASSERT_EQ(sqlite3_step(count), SQLITE_ROW);
+  EXPECT_GT(sqlite3_column_int(count, 0), 0);
+  EXPECT_EQ(sqlite3_column_int(count, 0), sqlite3_column_int(count, 1));
+  sqlite3_finalize(count);
+  sqlite3_close(db);
 }
 
 TEST(Cluster, StoppedWorkerLeaseExpiresAndItsLateResultIsDropped) {

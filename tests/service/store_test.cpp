@@ -3,6 +3,7 @@
 #include <thread>
 
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include "coordinator/service/state_store.hpp"
 
@@ -77,6 +78,40 @@ TEST(StateStore, EverythingSurvivesReopening) {
   EXPECT_EQ(results[0].task_id, 9u);
   EXPECT_EQ(results[0].attempt, 2);
   EXPECT_EQ(results[0].evaluation.worker_id, "w1");
+  std::filesystem::remove_all(dir);
+}
+
+// A state directory made before the evaluations table became append-only keeps its unique key:
+// the insert of a key it holds is ignored, not an error (docs/design.md, "The fitness cache").
+TEST(StateStore, AStoreWithTheOldUniqueKeyStillTakesEvaluations) {
+  const auto dir = TempDir("oldkey");
+  std::filesystem::create_directories(dir);
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open((dir / "galimo.sqlite").c_str(), &db), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(db,
+                         "CREATE TABLE evaluations (key TEXT PRIMARY KEY, params TEXT NOT NULL, "
+                         "fingerprint TEXT NOT NULL, sequence TEXT NOT NULL, metric TEXT NOT NULL, "
+                         "pipeline_hash TEXT NOT NULL, status TEXT NOT NULL, message TEXT NOT NULL, "
+                         "frames INTEGER, segments INTEGER, t_err_pct REAL, r_err_deg_per_m REAL, "
+                         "ape_rmse_m REAL, keyframes INTEGER, prior_fallbacks INTEGER, frontend_s REAL, "
+                         "backend_s REAL, total_s REAL, worker_id TEXT NOT NULL)",
+                         nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  sqlite3_close(db);
+  const EvaluationKey key{"0.95,400,400,400,0.9", "fp", "04", "kitti_t_err", "limo-v3"};
+  {
+    auto store = StateStore::Open(dir);
+    ASSERT_TRUE(store.ok()) << store.message();
+    ASSERT_TRUE((*store)->Begin().ok());
+    ASSERT_TRUE((*store)->PutEvaluation(key, Evaluation(0.5)).ok());
+    ASSERT_TRUE((*store)->PutEvaluation(key, Evaluation(0.5)).ok());
+    ASSERT_TRUE((*store)->Commit().ok());
+  }
+  auto store = StateStore::Open(dir);
+  ASSERT_TRUE(store.ok()) << store.message();
+  const auto cache = *(*store)->LoadEvaluations();
+  ASSERT_EQ(cache.size(), 1u);
+  EXPECT_EQ(cache.at(key.ToString()).result.t_err_pct, 0.5);
   std::filesystem::remove_all(dir);
 }
 
