@@ -84,8 +84,14 @@ struct JobView {
 
 class Dashboard {
  public:
+  // Until the first answer the page says whom it waits for: the server listens at once, and the
+  // first request may take the whole control timeout (a coordinator down, a key it refuses).
   Dashboard(ResolvedControl target, const DashboardOptions& options)
-      : target_(std::move(target)), options_(options) {}
+      : target_(std::move(target)), options_(options),
+        snapshot_{{"jobs", json::array()},
+                  {"workers", json::array()},
+                  {"error", "coordinator " + target_.endpoint + ": no answer yet"},
+                  {"updated_unix_s", UnixSeconds()}} {}
 
   // Asks the coordinator once and replaces the snapshot (on failure keeps the last data and
   // says why, so the page shows a stale state as stale).
@@ -96,7 +102,7 @@ class Dashboard {
     StatusOr<json> workers = status.ok() ? Ask(WorkersRequest(), &error) : status.status();
     std::lock_guard<std::mutex> lock(mutex_);
     if (!status.ok() || !workers.ok()) {
-      state = snapshot_.is_null() ? json{{"jobs", json::array()}, {"workers", json::array()}} : snapshot_;
+      state = snapshot_;
       state["error"] = "coordinator " + target_.endpoint + ": " + error;
       state["updated_unix_s"] = UnixSeconds();
       snapshot_ = state;
@@ -236,8 +242,7 @@ int RunDashboard(const DashboardOptions& opt) {
   if (!listen.ok()) return Fail("dashboard", listen.message(), kExitUsage);
   StatusOr<ResolvedControl> target = Resolve(opt.target);
   if (!target.ok()) return Fail("dashboard", target.message(), kExitUsage);
-  Dashboard dashboard(*target, opt);
-  dashboard.Poll();
+  Dashboard dashboard(*target, opt);  // the poller thread asks the coordinator first
   httplib::Server server;
   Serve(server, dashboard);
   const int port = listen->port == 0 ? server.bind_to_any_port(listen->host)

@@ -213,10 +213,14 @@ TEST(DashboardBrowser, WithKeysItReadsWithAReadOnlyKeyAndAWrongKeyIsShownNotHidd
                                    (other.dir() / "dashboard.url").string(), "--secret-key",
                                    cluster.SecretKey("stranger"), "--coordinator-key", pub};
   other.Start(args, "dashboard");
+  // The page is served at once; it says "no answer yet" until the first request times out.
   ASSERT_TRUE(WaitFor([&] { return std::filesystem::exists(other.dir() / "dashboard.url"); }, 15000));
   std::string url = ReadText(other.dir() / "dashboard.url");
   url.erase(url.find_last_not_of("\n") + 1);
-  EXPECT_NE(ElementText(Dom(url), "stale").find("coordinator"), std::string::npos);
+  const std::string refused = "key admitted";  // the control client's hint on a refused handshake
+  std::string stale;
+  EXPECT_TRUE(WaitFor([&] { return (stale = ElementText(Dom(url), "stale")).find(refused) != std::string::npos; },
+                      20000, 500)) << stale;
 }
 
 }  // namespace
