@@ -150,7 +150,6 @@ class Coordinator::Impl {
                                          const std::vector<GenerationRow>& generations);
   void PinJobs();
   Job::Lookup LookupFor(Job& job);
-  EvaluationKey KeyOf(const Job& job, const Unit& unit) const;
   bool MissesTrajectory(const Unit& unit, const std::string& key) const;
   Status AdvanceJobs();
   Status AdvanceJob(Job& job);

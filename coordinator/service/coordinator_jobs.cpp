@@ -100,11 +100,6 @@ bool Coordinator::Impl::MissesTrajectory(const Unit& unit, const std::string& ke
   return cached == cache_.end() || cached->second.result.status == EvaluationStatus::kOk;
 }
 
-EvaluationKey Coordinator::Impl::KeyOf(const Job& job, const Unit& unit) const {
-  return {unit.params_key, job.pins()->fingerprints.at(unit.sequence), unit.sequence,
-          job.spec().metric, job.pins()->pipeline_hash};
-}
-
 Job::Lookup Coordinator::Impl::LookupFor(Job& job) {
   return [this, &job](const Unit& unit, bool* hit) -> std::optional<StoredEvaluation> {
     const auto& own = own_[job.row().id];

@@ -279,7 +279,6 @@ void Coordinator::Impl::AcceptResult(WorkerInfo& worker, Job& job, Unit& unit,
 // transaction, then counted. A failed write ends the pass's commit and the loop (Pass).
 void Coordinator::Impl::FinishUnit(Job& job, Unit& unit, StoredEvaluation evaluation,
                                    const std::string& source) {
-  const EvaluationKey key = KeyOf(job, unit);
   const std::string& key_text = unit.evaluation_key;
   evaluation.finished_unix_s = UnixNow();
   Status stored = Status::Ok();
@@ -287,14 +286,15 @@ void Coordinator::Impl::FinishUnit(Job& job, Unit& unit, StoredEvaluation evalua
   // Kept apart: the cache and memory hold the errors only. An evaluator that gives no poses
   // (analytic) stores an empty row, so the unit is not run again for them.
   if (unit.with_poses && result.status == EvaluationStatus::kOk) {
-    stored = store_->PutTrajectory(key, wire::PackPoses(result.poses), wire::PackPoses(result.ground_truth));
+    stored = store_->PutTrajectory(job.KeyOf(unit), wire::PackPoses(result.poses),
+                                   wire::PackPoses(result.ground_truth));
     trajectory_keys_.insert(key_text);
     result.poses.clear();
     result.ground_truth.clear();
   }
   if (stored.ok() && evaluation.result.status == EvaluationStatus::kOk &&
       cache_.emplace(key_text, evaluation).second) {
-    stored = store_->PutEvaluation(key, evaluation);
+    stored = store_->PutEvaluation(job.KeyOf(unit), evaluation);
   }
   TaskResultRow row{job.row().id, job.step_generation(), unit.params_key, unit.sequence,
                     unit.task_id, unit.attempt, source, evaluation};

@@ -79,11 +79,7 @@ void Job::AddCandidate(const Candidate& candidate, const std::string& sequence,
   unit.individual = candidate.individual;
   unit.sequence = sequence;
   unit.frames = pins_ ? pins_->frames.at(sequence) : 0;
-  if (pins_) {
-    unit.evaluation_key =
-        EvaluationKey{params_key, pins_->fingerprints.at(sequence), sequence, spec_.metric, pins_->pipeline_hash}
-            .ToString();
-  }
+  if (pins_) unit.evaluation_key = KeyOf(unit).ToString();
   bool hit = false;
   std::optional<StoredEvaluation> known = lookup(unit, &hit);
   if (known) {

@@ -123,6 +123,11 @@ class Job {
   void Defer(Unit& unit);    // at the back: another job is evaluating the same thing
   bool has_queued() const { return !queue_.empty(); }
   Unit* FindUnit(const std::string& key);
+  // The fitness cache's key of `unit` under the job's pins. Precondition: pins() set.
+  EvaluationKey KeyOf(const Unit& unit) const {
+    return {unit.params_key, pins_->fingerprints.at(unit.sequence), unit.sequence, spec_.metric,
+            pins_->pipeline_hash};
+  }
   // By key, hashed: found for every dispatch and result. No one relies on their order.
   using Units = std::unordered_map<std::string, Unit>;
   Units& units() { return units_; }

@@ -489,8 +489,9 @@ StatusOr<std::vector<GenerationRow>> StateStore::LoadGenerations(std::int64_t jo
 }
 
 Status StateStore::PutEvaluation(const EvaluationKey& key, const StoredEvaluation& evaluation) {
+  // OR IGNORE: the key of a store made before the table became append-only is unique.
   sqlite3_stmt* s = Prepare(
-      "INSERT OR IGNORE INTO evaluations (key, params, fingerprint, sequence, metric, "  // OR IGNORE: older stores' key is unique
+      "INSERT OR IGNORE INTO evaluations (key, params, fingerprint, sequence, metric, "
       "pipeline_hash, status, message, frames, segments, t_err_pct, r_err_deg_per_m, ape_rmse_m, "
       "keyframes, prior_fallbacks, frontend_s, backend_s, total_s, worker_id, finished_unix_s) "
       "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, "
