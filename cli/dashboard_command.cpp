@@ -90,7 +90,7 @@ class Dashboard {
       : target_(std::move(target)), options_(options),
         snapshot_{{"jobs", json::array()},
                   {"workers", json::array()},
-                  {"error", "coordinator " + target_.endpoint + ": no answer yet"},
+                  {"error", CoordinatorError("no answer yet")},
                   {"updated_unix_s", UnixSeconds()}} {}
 
   // Asks the coordinator once and replaces the snapshot (on failure keeps the last data and
@@ -103,7 +103,7 @@ class Dashboard {
     std::lock_guard<std::mutex> lock(mutex_);
     if (!status.ok() || !workers.ok()) {
       state = snapshot_;
-      state["error"] = "coordinator " + target_.endpoint + ": " + error;
+      state["error"] = CoordinatorError(error);
       state["updated_unix_s"] = UnixSeconds();
       snapshot_ = state;
       return;
@@ -135,6 +135,9 @@ class Dashboard {
   }
 
  private:
+  std::string CoordinatorError(const std::string& what) const {
+    return "coordinator " + target_.endpoint + ": " + what;
+  }
   static double UnixSeconds() {
     return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
   }

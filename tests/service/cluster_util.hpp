@@ -4,8 +4,10 @@
 // dead after 600 ms), optionally CURVE keys made with `galimo keygen`. The destructor kills every
 // process it started and removes its directory.
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -175,16 +177,10 @@ class Cluster {
     return WaitFor([&] {
       const json doc = Workers(control_);
       if (!doc.contains("workers")) return false;
-      std::size_t found = 0;
-      for (const std::string& id : ids) {
-        for (const json& w : doc["workers"]) {
-          if (w["id"] == id) {
-            ++found;
-            break;
-          }
-        }
-      }
-      return found == ids.size();
+      std::set<std::string> joined;
+      for (const json& w : doc["workers"]) joined.insert(w["id"].get<std::string>());
+      return std::all_of(ids.begin(), ids.end(),
+                         [&](const std::string& id) { return joined.count(id) > 0; });
     }, timeout_ms);
   }
 
