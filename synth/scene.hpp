@@ -47,8 +47,11 @@ enum class Material : std::uint8_t {
   kBark,
   kCarBody,
   kCarGlass,
+  kCarCabin,   // a car's glass cabin (ellipsoid, forward +x): windows, pillars
+  kTyre,       // wheel disc (ellipsoid standing on edge): rubber and rim
   kCloth,
-  kWood,      // fences
+  kWood,       // fences
+  kShopFront,  // ground floor shop front or door in front of a facade (box, facing +-x)
 };
 
 enum class Shape : std::uint8_t { kBox, kCylinder, kEllipsoid };

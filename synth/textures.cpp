@@ -81,17 +81,13 @@ struct WindowGrid {
   std::int64_t column = 0, row = 0;
 };
 
-WindowGrid Windows(const SurfacePoint& p, double fp) {
-  const double floor_h = 2.8 + 0.6 * Hash01(p.seed, 1, 7);
-  const double win_w = 0.9 + 0.7 * Hash01(p.seed, 2, 7);
-  const double spacing = win_w + 0.9 + 1.6 * Hash01(p.seed, 3, 7);
-  const double win_h = 1.2 + 0.4 * Hash01(p.seed, 4, 7), sill = 0.9;
-  const int columns = static_cast<int>((p.extent.x() - 1.0) / spacing);
-  const int floors = static_cast<int>((p.extent.y() - 0.8) / floor_h);
+WindowGrid Windows(const SurfacePoint& p, const FacadeLayout& layout, double fp) {
+  const double floor_h = layout.floor_h_m, win_w = layout.window_w_m, spacing = layout.spacing_m;
+  const double win_h = layout.window_h_m, sill = layout.sill_m;
+  const int columns = layout.columns, floors = layout.floors;
   WindowGrid g;
   if (columns < 1 || floors < 1) return g;
-  const double margin = 0.5 * (p.extent.x() - columns * spacing);
-  const double u = p.uv.x() + 0.5 * p.extent.x() - margin, v = p.uv.y();
+  const double u = p.uv.x() + 0.5 * p.extent.x() - layout.margin_m, v = p.uv.y();
   const double gap = 0.5 * (spacing - win_w), frame = 0.09;
   const double cu = FilteredPulse(u - gap, spacing, win_w / spacing, fp) *
                     FilteredBox(u, 0.0, columns * spacing, fp);
@@ -129,23 +125,23 @@ double BrickWall(const SurfacePoint& p, double fp) {
 }
 
 // Plaster with weathering stains (soft-thresholded noise) and a cornice band at every floor.
-double Plaster(const SurfacePoint& p, double fp) {
+double Plaster(const SurfacePoint& p, double floor_h, double fp) {
   const double u = p.uv.x(), v = p.uv.y();
   double wall = p.tone * (1.0 + 0.35 * Fbm2(u, v, p.seed, 0.4, 5, fp));
   for (double f : {2.5, 9.0}) {
     const double stains = Threshold(ValueNoise2(u * f, v * f * 0.6, p.seed + 3 + static_cast<std::uint32_t>(f)), 0.74, f, fp);
     wall *= 1.0 - 0.5 * (OctaveFade(f, fp) * stains + (1.0 - OctaveFade(f, fp)) * 0.2);
   }
-  const double floor_h = 2.8 + 0.6 * Hash01(p.seed, 1, 7);
   const double cornice = FilteredPulse(v + 0.1, floor_h, 0.18 / floor_h, fp) * FilteredBox(v, 1.0, p.extent.y() - 0.5, fp);
   return Mix(wall, p.tone > 0.6 ? 0.45 : 0.9, 0.6 * cornice);
 }
 
 double Facade(const SurfacePoint& p, double fp) {
   if (p.face >= 4) return 0.22 * (1.0 + 0.4 * Fbm2(p.uv.x(), p.uv.y(), p.seed, 0.5, 5, fp));
-  double wall = p.material == Material::kBrick ? BrickWall(p, fp) : Plaster(p, fp);
+  const FacadeLayout layout = FacadeLayoutOf(p.seed, p.extent.x(), p.extent.y());
+  double wall = p.material == Material::kBrick ? BrickWall(p, fp) : Plaster(p, layout.floor_h_m, fp);
   wall *= 1.0 - 0.35 * FilteredBox(p.uv.y(), 0.0, 0.6, fp);  // darker plinth
-  const WindowGrid g = Windows(p, fp);
+  const WindowGrid g = Windows(p, layout, fp);
   // Each window its own darkness; some have light blinds drawn down part of the way.
   const double blind = Hash01(g.column, g.row, p.seed + 98) < 0.3 ? 0.55 : 0.0;
   const double v_in = p.uv.y() - 0.9 - FastFloor((p.uv.y() - 0.9) / 3.0) * 3.0;
@@ -240,37 +236,89 @@ double Foliage(const SurfacePoint& p, double fp, double time_s) {
   return Clamp01(p.tone * (0.25 + 2.2 * leaves) * (1.0 + 1.5 * clusters));
 }
 
+// Car paint; a door seam on the sides, a licence plate on a bumper's face (a front or back face
+// under 0.5 m high), tail lights on a taller back (a van's), a door seam on a van's rear doors.
 double CarBody(const SurfacePoint& p, double fp) {
   double a = p.tone * (1.0 + 0.05 * Fbm2(p.uv.x(), p.uv.y(), p.seed, 2.0, 2, fp));
-  if (p.face == 2 || p.face == 3) {  // sides: wheels near the bottom, a door seam
-    const double wx = 0.5 * p.extent.x() - 0.75;
-    for (double cx : {-wx, wx}) {
-      const double dist = std::hypot(p.uv.x() - cx, p.uv.y() - 0.18) - 0.33;
-      a = Mix(a, 0.05, Clamp01(0.5 - dist / std::max(fp, 0.01)));
-    }
-    a = Mix(a, 0.05, LineCoverage(std::abs(p.uv.x() - 0.1), 0.01, fp));
-  } else if (p.face <= 1) {  // front/back: licence plate and lights
-    const double plate = FilteredBox(p.uv.x(), -0.26, 0.26, fp) * FilteredBox(p.uv.y(), 0.25, 0.36, fp);
-    const double lights = FilteredBox(std::abs(p.uv.x()), 0.5 * p.extent.x() - 0.35, 0.5 * p.extent.x() - 0.08, fp) *
-                          FilteredBox(p.uv.y(), 0.5, 0.65, fp);
-    a = Mix(Mix(a, 0.85, plate), 0.6, lights);
+  if (p.face == 2 || p.face == 3) return Mix(a, 0.05, LineCoverage(std::abs(p.uv.x() - 0.1), 0.01, fp));
+  if (p.face > 1) return a;
+  const double h = p.extent.y();
+  if (h < 0.5) {
+    const double plate = FilteredBox(p.uv.x(), -0.26, 0.26, fp) * FilteredBox(p.uv.y(), 0.5 * h - 0.055, 0.5 * h + 0.055, fp);
+    return Mix(Mix(a, 0.12, 0.7), 0.85, plate);  // bumpers are darker than the paint
   }
-  return a;
+  const double lights = FilteredBox(std::abs(p.uv.x()), 0.5 * p.extent.x() - 0.3, 0.5 * p.extent.x() - 0.06, fp) *
+                        FilteredBox(p.uv.y(), h - 0.3, h - 0.1, fp);
+  return Mix(Mix(a, 0.05, LineCoverage(std::abs(p.uv.x()), 0.01, fp)), 0.6, lights);
 }
 
+// Side windows of a cabin box: glass between pillars at both ends and in the middle, the roof in
+// the body's colour.
 double CarGlass(const SurfacePoint& p, double fp) {
-  if (p.face >= 4) return p.tone;  // roof in body colour
-  const double pillars = 1.0 - FilteredBox(p.uv.x(), -0.5 * p.extent.x() + 0.12, 0.5 * p.extent.x() - 0.12, fp);
+  if (p.face >= 4) return p.tone;
+  const double pillars = 1.0 - FilteredBox(p.uv.x(), -0.5 * p.extent.x() + 0.12, 0.5 * p.extent.x() - 0.12, fp) +
+                         FilteredBox(p.uv.x(), -0.06, 0.06, fp);
   const double glass = 0.07 + 0.05 * (ValueNoise2(p.uv.x() * 1.5, p.uv.y() * 3.0, p.seed) - 0.5);
   return Mix(glass, p.tone, Clamp01(pillars + FilteredBox(p.uv.y(), p.extent.y() - 0.08, p.extent.y(), fp)));
 }
 
+// A car's glass cabin, the upper half of an ellipsoid (forward +x): wind screen, side windows and
+// rear window between the A-, B- and C-pillars at 0.62, -0.05 and -0.7 of its half length.
+double CarCabin(const SurfacePoint& p, double fp) {
+  const double radius = p.extent.x() / (2.0 * M_PI), x = p.local.x();
+  double pillar = 0.0;
+  for (double at : {0.62, -0.05, -0.7}) pillar = std::max(pillar, FilteredBox(x, at * radius - 0.06, at * radius + 0.06, fp));
+  const double glass = 0.06 + 0.05 * (ValueNoise2(p.uv.x() * 1.5, p.uv.y() * 3.0, p.seed) - 0.5);
+  return Mix(glass, p.tone, pillar);
+}
+
+// A wheel disc (an ellipsoid flat along its y): black rubber around a grey rim.
+double Tyre(const SurfacePoint& p, double fp) {
+  const double radius = p.extent.x() / (2.0 * M_PI);
+  const double r = std::hypot(p.local.x(), p.local.z());
+  return Mix(0.04, p.tone, FilteredBox(r, 0.0, 0.62 * radius, fp));
+}
+
+// The face of a box in front of a ground floor: a shop front (a fascia over windows with piers, a
+// door) if wider than 2.5 m, else a door in its frame.
+double ShopFront(const SurfacePoint& p, double fp) {
+  if (p.face > 1) return p.tone;
+  const double u = p.uv.x() + 0.5 * p.extent.x(), v = p.uv.y(), w = p.extent.x(), h = p.extent.y();
+  if (w < 2.5) {
+    const double door = FilteredBox(u, 0.2, w - 0.2, fp) * FilteredBox(v, 0.0, h - 0.25, fp);
+    return Mix(p.tone, 0.1 + 0.15 * Hash01(0, 0, p.seed), door);
+  }
+  const double fascia = FilteredBox(v, h - 0.8, h - 0.15, fp);
+  const double bay = 1.6 + 1.0 * Hash01(1, 0, p.seed);
+  const double door_u = 0.6 + (w - 2.2) * Hash01(2, 0, p.seed);
+  const double door = FilteredBox(u, door_u, door_u + 1.0, fp) * FilteredBox(v, 0.0, 2.3, fp);
+  const double window = (1.0 - FilteredPulse(u, bay, 0.12 / bay, fp)) * FilteredBox(u, 0.3, w - 0.3, fp) *
+                        FilteredBox(v, 0.5, h - 0.95, fp);
+  const double inside = 0.08 + 0.2 * ValueNoise2(u * 0.8, v * 0.8, p.seed);  // goods behind the glass
+  const double sign = Mix(0.15, 0.85, Hash01(3, 0, p.seed));
+  return Mix(Mix(Mix(p.tone, inside, window), 0.06, door), sign, fascia);
+}
+
+// Sign plates face +x (their back, -x, is grey): a ring (prohibition), a filled disc
+// (mandatory), a square turned by 45 deg (priority) or a bordered rectangle (information), by seed.
 double Sign(const SurfacePoint& p, double fp) {
-  if (p.face > 1) return 0.4;
-  const double r = std::hypot(p.uv.x(), p.uv.y() - 0.5 * p.extent.y());
-  const double ring = FilteredBox(r, 0.22, 0.3, fp);
-  const double symbol = FilteredBox(p.uv.x(), -0.12, 0.12, fp) * FilteredBox(p.uv.y() - 0.5 * p.extent.y(), -0.04, 0.04, fp);
-  return Mix(Mix(0.85, 0.25, ring), 0.1, symbol);
+  if (p.face != 0) return 0.4;
+  const double x = p.uv.x(), y = p.uv.y() - 0.5 * p.extent.y();
+  const double hw = 0.5 * p.extent.x(), hh = 0.5 * p.extent.y(), r = std::hypot(x, y);
+  const double rim = std::min(hw, hh);
+  const double symbol = FilteredBox(x, -0.3 * rim, 0.3 * rim, fp) * FilteredBox(y, -0.1 * rim, 0.1 * rim, fp);
+  switch (static_cast<int>(4.0 * Hash01(5, 0, p.seed))) {
+    case 0: return Mix(Mix(0.85, 0.25, FilteredBox(r, 0.72 * rim, 0.95 * rim, fp)), 0.1, symbol);
+    case 1: return Mix(Mix(0.85, 0.2, FilteredBox(r, 0.0, 0.95 * rim, fp)), 0.9, symbol);
+    case 2: {
+      const double diamond = std::abs(x) + std::abs(y);
+      return Mix(Mix(0.85, 0.1, FilteredBox(diamond, 0.96 * rim, 1.0 * rim, fp)), 0.7, FilteredBox(diamond, 0.0, 0.6 * rim, fp));
+    }
+    default: {
+      const double inner = FilteredBox(std::abs(x), 0.0, hw - 0.05, fp) * FilteredBox(std::abs(y), 0.0, hh - 0.05, fp);
+      return Mix(0.85, 0.3, inner * (1.0 - 0.6 * symbol));
+    }
+  }
 }
 
 double Albedo(const SurfacePoint& p, const RoadProfile& profile, double fp, double time_s) {
@@ -292,8 +340,11 @@ double Albedo(const SurfacePoint& p, const RoadProfile& profile, double fp, doub
     case Material::kBark: return p.tone * (1.0 + 0.5 * Fbm2(u * 4.0, v, p.seed, 1.0, 4, fp));
     case Material::kCarBody: return CarBody(p, fp);
     case Material::kCarGlass: return CarGlass(p, fp);
+    case Material::kCarCabin: return CarCabin(p, fp);
+    case Material::kTyre: return Tyre(p, fp);
     case Material::kCloth: return p.tone * (1.0 + 0.3 * Fbm2(u, v, p.seed, 3.0, 3, fp));
     case Material::kWood: return Mix(p.tone, 0.05, 1.0 - FilteredPulse(u, 0.16, 0.75, fp));
+    case Material::kShopFront: return ShopFront(p, fp);
   }
   return 0.5;
 }
@@ -315,8 +366,11 @@ double BaseReflectance(Material m) {
     case Material::kBark: return 0.28;
     case Material::kCarBody: return 0.15;
     case Material::kCarGlass: return 0.05;
+    case Material::kCarCabin: return 0.05;
+    case Material::kTyre: return 0.1;
     case Material::kCloth: return 0.25;
     case Material::kWood: return 0.3;
+    case Material::kShopFront: return 0.2;
   }
   return 0.3;
 }
@@ -324,6 +378,18 @@ double BaseReflectance(Material m) {
 }  // namespace
 
 double Hash01(std::int64_t x, std::int64_t y, std::uint32_t seed) { return Hash3(x, y, 0, seed); }
+
+FacadeLayout FacadeLayoutOf(std::uint32_t seed, double width_m, double height_m) {
+  FacadeLayout f;
+  f.floor_h_m = 2.8 + 0.6 * Hash01(seed, 1, 7);
+  f.window_w_m = 0.9 + 0.7 * Hash01(seed, 2, 7);
+  f.spacing_m = f.window_w_m + 0.9 + 1.6 * Hash01(seed, 3, 7);
+  f.window_h_m = 1.2 + 0.4 * Hash01(seed, 4, 7);
+  f.columns = static_cast<int>((width_m - 1.0) / f.spacing_m);
+  f.floors = static_cast<int>((height_m - 0.8) / f.floor_h_m);
+  f.margin_m = 0.5 * (width_m - f.columns * f.spacing_m);
+  return f;
+}
 
 double ValueNoise2(double x, double y, std::uint32_t seed) {
   const double fx = FastFloor(x), fy = FastFloor(y);

@@ -61,6 +61,24 @@ ShadeSample Shade(const SurfacePoint& point, const RoadProfile& profile, double 
 double ShadeAlbedo(const SurfacePoint& point, const RoadProfile& profile, double footprint_m,
                    double time_s);
 
+// The window grid of a facade face of width x height [m] whose primitive has `seed`: the builder
+// hangs balconies under its windows, the shader paints them (`Material::kPlaster`, `kBrick`).
+struct FacadeLayout {
+  double floor_h_m = 3.0;   // storey height
+  double window_w_m = 1.2;
+  double spacing_m = 2.5;   // window centre to centre
+  double window_h_m = 1.4;
+  double sill_m = 0.9;      // window bottom above its floor
+  int columns = 0;          // windows per storey (0: none)
+  int floors = 0;
+  double margin_m = 0.0;    // from the face's edge to the first column's cell
+  // Centre of column k from the face's centre along its width [m].
+  double ColumnCenter(int k, double width_m) const {
+    return margin_m + (k + 0.5) * spacing_m - 0.5 * width_m;
+  }
+};
+FacadeLayout FacadeLayoutOf(std::uint32_t seed, double width_m, double height_m);
+
 // Building blocks, exposed for tests.
 // Value noise in [0, 1] on the integer lattice (smooth, C1).
 double ValueNoise2(double x, double y, std::uint32_t seed);

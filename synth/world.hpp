@@ -172,9 +172,10 @@ class World {
   std::vector<Mover> movers_;
   // Route worlds: vehicles drive only where the route has this profile (their lanes are that
   // scenario's) and none within kEgoClearM of the sensor (another pass of the route may cross the
-  // ego's lane); -1: scenario worlds, everywhere.
+  // ego's lane; 4 m: a van's half length, 2.75 m, and the ego's half width with a margin); -1:
+  // scenario worlds, everywhere.
   int traffic_profile_ = -1;
-  static constexpr double kEgoClearM = 3.0;
+  static constexpr double kEgoClearM = 4.0;
   std::vector<Aabb> static_bounds_;
   Bvh bvh_;
   ParallelRayGrid sun_grid_;

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "common/random.hpp"
+#include "synth/textures.hpp"
 #include "synth/occupancy_grid.hpp"
 #include "synth/route_layout.hpp"
 #include "synth/world.hpp"
@@ -181,31 +182,97 @@ class Builder {
 
   void Building(const Eigen::Vector2d& c, double heading, double width, double depth, double height,
                 bool brick, double tone) {
-    Add(Make(Shape::kBox, brick ? Material::kBrick : Material::kPlaster, kLabelBuilding,
-             {c.x(), c.y(), 0.5 * height}, {0.5 * depth, 0.5 * width, 0.5 * height}, heading, tone));
+    AddBuilding(c, heading, width, depth, height, brick, tone);
     Commit();
+  }
+
+  Primitive AddBuilding(const Eigen::Vector2d& c, double heading, double width, double depth, double height,
+                        bool brick, double tone) {
+    const Primitive p = Make(Shape::kBox, brick ? Material::kBrick : Material::kPlaster, kLabelBuilding,
+                             {c.x(), c.y(), 0.5 * height}, {0.5 * depth, 0.5 * width, 0.5 * height}, heading, tone);
+    Add(p);
+    return p;
+  }
+
+  // A street-canyon building whose facade (the face at local x = -toward * depth / 2 of a box
+  // turned by `yaw`) faces the street: a shop front or a door on its ground floor, and on some
+  // buildings balconies under a few of the window columns, aligned with the facade's window
+  // grid (docs/design.md, "Scene content").
+  void UrbanBuilding(const Eigen::Vector2d& c, double yaw, double width, double depth, double toward) {
+    const double height = rng_->Uniform(9.0, 24.0);
+    const bool brick = rng_->Bernoulli(0.4);
+    const double tone = brick ? rng_->Uniform(0.3, 0.45) : rng_->Uniform(0.45, 0.85);
+    const Primitive house = AddBuilding(c, yaw, width, depth, height, brick, tone);
+    const FacadeLayout layout = FacadeLayoutOf(house.seed, width, height);
+    const double front_x = -toward * 0.5 * depth;  // facade plane, local x
+    const bool shop = rng_->Bernoulli(0.55);
+    const double shop_w = shop ? width - 2.0 * rng_->Uniform(0.3, 1.0) : 1.6;
+    const double shop_h = shop ? layout.floor_h_m - 0.25 : 2.6;
+    const double shop_y = shop ? 0.0 : layout.ColumnCenter(static_cast<int>(rng_->UniformIndex(std::max(1, layout.columns))), width);
+    const double proud = shop ? rng_->Uniform(0.15, 0.4) : 0.15;  // how far it stands out [m]
+    const double shop_tone = rng_->Uniform(0.15, 0.6);
+    AddOnFacade(house, Shape::kBox, Material::kShopFront, {front_x - toward * 0.5 * (proud - 0.1), shop_y, 0.5 * shop_h},
+                {0.5 * (proud + 0.1), 0.5 * shop_w, 0.5 * shop_h}, shop_tone);
+    if (rng_->Bernoulli(0.45)) Balconies(house, layout, width, front_x, toward);
+    Commit();
+  }
+
+  // Balconies (a slab and a parapet) on every upper floor of about a third of the window columns.
+  void Balconies(const Primitive& house, const FacadeLayout& layout, double width, double front_x, double toward) {
+    const double out = rng_->Uniform(0.9, 1.4), half_w = 0.5 * std::min(layout.spacing_m - 0.3, layout.window_w_m + 1.2);
+    const bool metal = rng_->Bernoulli(0.5);
+    const double tone = rng_->Uniform(0.3, 0.7);
+    for (int k = 0; k < layout.columns; ++k) {
+      if (!rng_->Bernoulli(0.35)) continue;
+      const double y = layout.ColumnCenter(k, width);
+      for (int floor = 1; floor < layout.floors; ++floor) {
+        const double z = floor * layout.floor_h_m;
+        AddOnFacade(house, Shape::kBox, Material::kConcrete, {front_x - toward * 0.5 * out, y, z - 0.08},
+                    {0.5 * out, half_w, 0.08}, tone);
+        AddOnFacade(house, Shape::kBox, metal ? Material::kMetal : Material::kConcrete,
+                    {front_x - toward * (out - 0.03), y, z + 0.5}, {0.03, half_w, 0.5}, tone);
+      }
+    }
+  }
+
+  // Adds a building part given in the frame of `house`'s box (z from its bottom).
+  void AddOnFacade(const Primitive& house, Shape shape, Material material, const Eigen::Vector3d& local,
+                   const Eigen::Vector3d& half, double tone) {
+    const double bottom = house.center.z() - house.half.z();
+    const Eigen::Vector3d center(house.center.x() + house.cos_yaw * local.x() - house.sin_yaw * local.y(),
+                                 house.center.y() + house.sin_yaw * local.x() + house.cos_yaw * local.y(),
+                                 bottom + local.z());
+    Add(Make(shape, material, kLabelBuilding, center, half, std::atan2(house.sin_yaw, house.cos_yaw), tone));
   }
 
   // A trunk under a crown of 5-9 leafy lobes packed inside the crown's ellipsoid: an irregular
   // outline with sky between the lobes, where a single ellipsoid gave a smooth blob with few
-  // corners against the sky (docs/design.md, "Scene content").
+  // corners against the sky (docs/design.md, "Scene content"). Every draw is its own statement:
+  // the order in which a call's arguments are evaluated is unspecified.
   void Tree(const Eigen::Vector2d& c, double scale) {
-    const double trunk_h = rng_->Uniform(1.8, 3.2) * scale, r = rng_->Uniform(0.12, 0.22) * scale;
+    const double trunk_h = rng_->Uniform(1.8, 3.2) * scale;
+    const double r = rng_->Uniform(0.12, 0.22) * scale;
+    const double bark = rng_->Uniform(0.12, 0.25);
     Add(Make(Shape::kCylinder, Material::kBark, kLabelVegetation, {c.x(), c.y(), 0.5 * trunk_h},
-             {r, r, 0.5 * trunk_h}, 0.0, rng_->Uniform(0.12, 0.25)));
-    const double crown_r = rng_->Uniform(1.6, 2.6) * scale, crown_h = rng_->Uniform(1.4, 2.3) * scale;
+             {r, r, 0.5 * trunk_h}, 0.0, bark));
+    const double crown_r = rng_->Uniform(1.6, 2.6) * scale;
+    const double crown_h = rng_->Uniform(1.4, 2.3) * scale;
     const double tone = rng_->Uniform(0.16, 0.3);
     const int lobes = 5 + static_cast<int>(rng_->UniformIndex(5));
     for (int i = 0; i < lobes; ++i) {
       const double lobe = rng_->Uniform(0.4, 0.65) * crown_r;
-      const double angle = rng_->Uniform(0.0, 2.0 * M_PI), radial = std::sqrt(rng_->Uniform());
+      const double angle = rng_->Uniform(0.0, 2.0 * M_PI);
+      const double radial = std::sqrt(rng_->Uniform());
       const double dz = rng_->Uniform(-0.8, 1.0);
       const Eigen::Vector3d center(c.x() + (crown_r - lobe) * radial * std::cos(angle),
                                    c.y() + (crown_r - lobe) * radial * std::sin(angle),
                                    trunk_h + crown_h + std::max(0.0, crown_h - 0.8 * lobe) * dz);
-      Primitive crown = Make(Shape::kEllipsoid, Material::kFoliage, kLabelVegetation, center,
-                             {lobe * rng_->Uniform(0.8, 1.2), lobe * rng_->Uniform(0.8, 1.2), lobe * rng_->Uniform(0.7, 1.0)},
-                             rng_->Uniform(0.0, M_PI), tone * rng_->Uniform(0.85, 1.15));
+      const double rx = lobe * rng_->Uniform(0.8, 1.2);
+      const double ry = lobe * rng_->Uniform(0.8, 1.2);
+      const double rz = lobe * rng_->Uniform(0.7, 1.0);
+      const double yaw = rng_->Uniform(0.0, M_PI);
+      const double lobe_tone = tone * rng_->Uniform(0.85, 1.15);
+      Primitive crown = Make(Shape::kEllipsoid, Material::kFoliage, kLabelVegetation, center, {rx, ry, rz}, yaw, lobe_tone);
       crown.sways = true;
       Add(crown);
     }
@@ -214,35 +281,106 @@ class Builder {
 
   void Bush(const Eigen::Vector2d& c, double size) {
     const double r = rng_->Uniform(0.5, 1.0) * size;
-    Primitive bush = Make(Shape::kEllipsoid, Material::kFoliage, kLabelVegetation, {c.x(), c.y(), 0.55 * r},
-                          {r * rng_->Uniform(1.0, 1.8), r, r * rng_->Uniform(0.6, 0.9)},
-                          rng_->Uniform(0.0, M_PI), rng_->Uniform(0.15, 0.28));
+    const double rx = r * rng_->Uniform(1.0, 1.8);
+    const double rz = r * rng_->Uniform(0.6, 0.9);
+    const double yaw = rng_->Uniform(0.0, M_PI);
+    const double tone = rng_->Uniform(0.15, 0.28);
+    Primitive bush = Make(Shape::kEllipsoid, Material::kFoliage, kLabelVegetation, {c.x(), c.y(), 0.55 * r}, {rx, r, rz}, yaw, tone);
     bush.sways = true;
     Add(bush);
     Commit();
   }
 
-  std::vector<Primitive> CarParts() {
+  // The parts of a car (4.0-4.8 x 1.7-1.85 x 1.4-1.5 m) or, one in five, a van (4.8-5.5 x 1.9-2.0
+  // x 1.9-2.3 m) in the vehicle frame (x forward, y left, z up from the road); the parts share
+  // the vehicle's seed. Lower body: a box with ellipsoid nose (and tail), bumpers, four wheel
+  // discs; above it a glass cabin narrower than the body (docs/design.md,
+  // "Scene content").
+  std::vector<Primitive> VehicleParts() {
     static const double kTones[] = {0.04, 0.07, 0.12, 0.25, 0.5, 0.7, 0.85};
-    const double tone = kTones[rng_->UniformIndex(7)];
-    const double hl = rng_->Uniform(1.9, 2.4), hw = rng_->Uniform(0.85, 0.95);
-    std::vector<Primitive> parts;
-    parts.push_back(Make(Shape::kBox, Material::kCarBody, kLabelCar, {0.0, 0.0, 0.58}, {hl, hw, 0.43}, 0.0, tone));
-    parts.push_back(Make(Shape::kBox, Material::kCarGlass, kLabelCar, {-0.2 * hl, 0.0, 1.01 + 0.27},
-                         {0.55 * hl, hw - 0.08, 0.27}, 0.0, tone));
+    const bool van = rng_->Bernoulli(0.2);
+    Vehicle v;
+    v.tone = kTones[rng_->UniformIndex(7)];
+    v.hl = 0.5 * (van ? rng_->Uniform(4.8, 5.5) : rng_->Uniform(4.0, 4.8));
+    v.hw = 0.5 * (van ? rng_->Uniform(1.9, 2.0) : rng_->Uniform(1.7, 1.85));
+    v.height = van ? rng_->Uniform(1.9, 2.3) : rng_->Uniform(1.4, 1.5);
+    v.belt = van ? 1.05 : v.height - 0.55;
+    v.bottom = van ? 0.35 : 0.3;
+    std::vector<Primitive> parts = LowerBody(v, van);
+    for (Primitive& p : van ? VanCabin(v) : CarCabin(v)) parts.push_back(p);
+    const std::uint32_t seed = parts.front().seed;
+    for (Primitive& p : parts) p.seed = seed;
     return parts;
   }
 
-  void ParkedCar(const Eigen::Vector2d& c, double heading) {
-    for (Primitive part : CarParts()) {
-      const double co = std::cos(heading), si = std::sin(heading);
+  struct Vehicle {
+    double hl = 2.2, hw = 0.9, height = 1.45, belt = 0.9, bottom = 0.3;  // [m]
+    double tone = 0.5;
+  };
+
+  Primitive Part(Shape shape, Material material, const Eigen::Vector3d& center, const Eigen::Vector3d& half,
+                 double yaw, double tone) {
+    return Make(shape, material, kLabelCar, center, half, yaw, tone);
+  }
+
+  std::vector<Primitive> LowerBody(const Vehicle& v, bool van) {
+    const double rear = van ? v.hl : v.hl - 0.3, front = v.hl - 0.3;  // box ends behind and ahead
+    const double mid_z = 0.5 * (v.bottom + v.belt), half_z = 0.5 * (v.belt - v.bottom);
+    std::vector<Primitive> parts;
+    parts.push_back(Part(Shape::kBox, Material::kCarBody, {0.5 * (front - rear), 0.0, mid_z},
+                         {0.5 * (front + rear), v.hw, half_z}, 0.0, v.tone));
+    const Eigen::Vector3d end_half(0.55, v.hw, half_z + 0.02);
+    parts.push_back(Part(Shape::kEllipsoid, Material::kCarBody, {v.hl - 0.55, 0.0, mid_z}, end_half, 0.0, v.tone));
+    if (!van) parts.push_back(Part(Shape::kEllipsoid, Material::kCarBody, {0.55 - v.hl, 0.0, mid_z}, end_half, M_PI, v.tone));
+    for (double end : {1.0, -1.0}) {
+      parts.push_back(Part(Shape::kBox, Material::kCarBody, {end * (v.hl - 0.12), 0.0, 0.4},
+                           {0.13, v.hw - 0.04, 0.14}, end > 0 ? 0.0 : M_PI, v.tone));
+    }
+    const double r = van ? 0.34 : 0.31, axle = v.hl - (van ? 0.9 : 0.85);
+    for (double x : {axle, -axle}) {
+      for (double y : {v.hw - 0.06, 0.06 - v.hw}) {
+        parts.push_back(Part(Shape::kEllipsoid, Material::kTyre, {x, y, r}, {r, 0.12, r}, 0.0, 0.45));
+      }
+    }
+    return parts;
+  }
+
+  // A glass cabin: the upper half of an ellipsoid narrower than the body (its windows and
+  // pillars are painted, textures.cpp) under a flat roof panel.
+  std::vector<Primitive> CarCabin(const Vehicle& v) {
+    const double hw = v.hw - 0.12, hz = v.height - v.belt, rx = 0.62 * v.hl, x = -0.12 * v.hl;
+    std::vector<Primitive> parts;
+    parts.push_back(Part(Shape::kEllipsoid, Material::kCarCabin, {x, 0.0, v.belt}, {rx, hw, hz - 0.02}, 0.0, v.tone));
+    parts.push_back(Part(Shape::kBox, Material::kCarBody, {x - 0.05 * rx, 0.0, v.height - 0.04},
+                         {0.42 * rx, 0.5 * hw, 0.04}, 0.0, v.tone));
+    return parts;
+  }
+
+  // A closed cargo box behind a glazed cab, a raked wind screen over a short bonnet: the screen is
+  // the front of an ellipsoid centred inside the box, its A-pillar at the box's front face.
+  std::vector<Primitive> VanCabin(const Vehicle& v) {
+    const double hz = v.height - v.belt, cab = v.hl - 1.4;
+    std::vector<Primitive> parts;
+    parts.push_back(Part(Shape::kBox, Material::kCarBody, {0.5 * (cab - v.hl), 0.0, v.belt + 0.5 * hz},
+                         {0.5 * (cab + v.hl), v.hw - 0.03, 0.5 * hz}, 0.0, v.tone));
+    parts.push_back(Part(Shape::kBox, Material::kCarGlass, {cab - 0.45, 0.0, v.belt + 0.5 * hz - 0.04},
+                         {0.45, v.hw - 0.02, 0.5 * hz - 0.04}, 0.0, v.tone));
+    parts.push_back(Part(Shape::kEllipsoid, Material::kCarCabin, {cab - 1.0, 0.0, v.belt}, {1.9, v.hw - 0.05, hz}, 0.0, v.tone));
+    return parts;
+  }
+
+  void ParkedVehicle(const std::vector<Primitive>& parts, const Eigen::Vector2d& c, double heading) {
+    const double co = std::cos(heading), si = std::sin(heading);
+    for (Primitive part : parts) {
       part.center = {c.x() + co * part.center.x() - si * part.center.y(),
                      c.y() + si * part.center.x() + co * part.center.y(), part.center.z()};
-      part.SetYaw(heading);
+      part.SetYaw(heading + std::atan2(part.sin_yaw, part.cos_yaw));
       Add(part);
     }
     Commit();
   }
+
+  void ParkedCar(const Eigen::Vector2d& c, double heading) { ParkedVehicle(VehicleParts(), c, heading); }
 
   void StreetLight(const Eigen::Vector2d& c, double toward_road) {
     const double h = rng_->Uniform(6.0, 8.0);
@@ -252,10 +390,36 @@ class Builder {
     Commit();
   }
 
+  // A sign pole (2.3-2.8 m) with a plate of 0.6-0.75 m whose face (+x) looks along `facing`, and
+  // one time in three a smaller plate under it.
   void TrafficSign(const Eigen::Vector2d& c, double facing) {
-    Add(Make(Shape::kCylinder, Material::kMetal, kLabelPole, {c.x(), c.y(), 1.3}, {0.04, 0.04, 1.3}, 0.0, 0.5));
-    Add(Make(Shape::kBox, Material::kSign, kLabelTrafficSign, {c.x(), c.y(), 2.55}, {0.03, 0.32, 0.32}, facing, 0.8));
+    const double top = rng_->Uniform(2.3, 2.8);
+    const double size = rng_->Uniform(0.6, 0.75);
+    const bool wide = rng_->Bernoulli(0.25);
+    const bool extra = rng_->Bernoulli(0.33);
+    const double half_w = wide ? 0.5 * size + 0.15 : 0.5 * size;
+    Add(Make(Shape::kCylinder, Material::kMetal, kLabelPole, {c.x(), c.y(), 0.5 * top}, {0.035, 0.035, 0.5 * top}, 0.0, 0.5));
+    const Eigen::Vector2d front = c + 0.05 * Eigen::Vector2d(std::cos(facing), std::sin(facing));
+    Add(Make(Shape::kBox, Material::kSign, kLabelTrafficSign, {front.x(), front.y(), top - 0.5 * size},
+             {0.015, half_w, 0.5 * size}, facing, 0.8));
+    if (extra) {
+      Add(Make(Shape::kBox, Material::kSign, kLabelTrafficSign, {front.x(), front.y(), top - size - 0.2},
+               {0.015, 0.3, 0.12}, facing, 0.8));
+    }
     Commit();
+  }
+
+  // A row of bollards (0.9-1.1 m posts) from c along `heading`, `count` of them `step` apart.
+  void Bollards(const Eigen::Vector2d& c, double heading, int count, double step) {
+    const double h = rng_->Uniform(0.9, 1.1);
+    const double r = rng_->Uniform(0.06, 0.1);
+    const double tone = rng_->Bernoulli(0.5) ? 0.25 : 0.6;
+    const Eigen::Vector2d f(std::cos(heading), std::sin(heading));
+    for (int i = 0; i < count; ++i) {
+      const Eigen::Vector2d p = c + i * step * f;
+      Add(Make(Shape::kCylinder, Material::kMetal, kLabelPole, {p.x(), p.y(), 0.5 * h}, {r, r, 0.5 * h}, 0.0, tone));
+      Commit();
+    }
   }
 
   void Person(const Eigen::Vector2d& c) {
@@ -326,24 +490,91 @@ class Builder {
   std::vector<Primitive> pending_;
 };
 
-// Street canyon: continuous facades, trees and lights on the sidewalks, parked cars.
-void PopulateUrban(Builder& b, Rng& rng, const std::vector<RoadSegment>& segments) {
+// The facing of a sign plate at the kerb of `side`: towards the traffic of that side's lane.
+double SignFacing(double heading, double side) { return side < 0.0 ? heading + M_PI : heading; }
+
+// Length of a vehicle from its parts (vehicle frame, yaw 0 or pi) [m].
+double VehicleLength(const std::vector<Primitive>& parts) {
+  double front = 0.0;
+  for (const Primitive& p : parts) front = std::max(front, std::abs(p.center.x()) + p.half.x());
+  return 2.0 * front;
+}
+
+// Signs and bollards where a kerb meets a junction (the kerb's point of `seg`'s side at lateral
+// distance d comes within `near` of another road), and groups of bollards every gap_min-gap_max
+// metres along it.
+void KerbFurniture(Builder& b, Rng& rng, const RoadSegment& seg, double side, double d, double near,
+                   double gap_min, double gap_max) {
+  constexpr double kStep = 2.0;
+  bool was_near = b.NearOtherRoad(SegmentPointAt(seg, 0.0).position, seg.road, near);
+  for (double s = kStep; s < seg.length_m; s += kStep) {
+    const RoadPose pose = SegmentPointAt(seg, s);
+    const Eigen::Vector2d l = LeftOf(pose.heading_rad), f(std::cos(pose.heading_rad), std::sin(pose.heading_rad));
+    const bool is_near = b.NearOtherRoad(pose.position + side * d * l, seg.road, near);
+    if (is_near != was_near) {
+      const double back = is_near ? -1.0 : 1.0;  // towards the free kerb
+      const Eigen::Vector2d corner = pose.position + side * d * l + back * kStep * f;
+      b.TrafficSign(corner, SignFacing(pose.heading_rad, side));
+      const int count = 2 + static_cast<int>(rng.UniformIndex(3));
+      b.Bollards(corner + back * 1.5 * f + side * 0.2 * l, pose.heading_rad + (back < 0.0 ? M_PI : 0.0), count, 1.4);
+    }
+    was_near = is_near;
+  }
+  for (double s = rng.Uniform(0.0, gap_max); s + 8.0 < seg.length_m; s += rng.Uniform(gap_min, gap_max)) {
+    const RoadPose pose = SegmentPointAt(seg, s);
+    const Eigen::Vector2d c = pose.position + side * d * LeftOf(pose.heading_rad);
+    const int count = 3 + static_cast<int>(rng.UniformIndex(4));
+    if (b.NearOtherRoad(c, seg.road, near + 4.0)) continue;
+    b.Bollards(c, pose.heading_rad, count, rng.Uniform(1.3, 2.0));
+  }
+}
+
+// Parked cars and vans along the parking strip at lateral distance d, one in 0.7 of the slots,
+// bumper to bumper 0.8-4.2 m apart (a slot is 5-9 m long on average, as before vans came).
+void ParkedRow(Builder& b, Rng& rng, const RoadSegment& seg, double side, double d) {
+  const RoadProfile& prof = b.profile_;
+  for (double s = rng.Uniform(0.0, 5.0); s < seg.length_m;) {
+    if (!rng.Bernoulli(0.7)) {
+      s += rng.Uniform(5.0, 9.0);
+      continue;
+    }
+    const std::vector<Primitive> parts = b.VehicleParts();
+    const double length = VehicleLength(parts);
+    const double yaw = rng.Uniform(-0.03, 0.03);
+    const RoadPose pose = SegmentPointAt(seg, std::min(s + 0.5 * length, seg.length_m));
+    const Eigen::Vector2d c = pose.position + side * d * LeftOf(pose.heading_rad);
+    if (!b.NearOtherRoad(c, seg.road, prof.road_half_width_m + 3.0)) {
+      b.ParkedVehicle(parts, c, pose.heading_rad + (side > 0 ? M_PI : 0.0) + yaw);
+    }
+    s += length + rng.Uniform(0.8, 4.2);
+  }
+}
+
+// A row of canyon buildings along one side: widths 8-24 m, set back 0-3 m from the sidewalk (half
+// of them within 0.5 m), with an occasional gap.
+void FacadeRow(Builder& b, Rng& rng, const RoadSegment& seg, double side) {
   const RoadProfile& prof = b.profile_;
   const double facade_d = prof.road_half_width_m + prof.sidewalk_width_m;
+  for (double s = 0.0; s < seg.length_m;) {
+    const double width = rng.Uniform(8.0, 24.0);
+    const double depth = rng.Uniform(10.0, 16.0);
+    const double setback = rng.Bernoulli(0.5) ? rng.Uniform(0.0, 0.5) : rng.Uniform(0.5, 3.0);
+    const RoadPose pose = SegmentPointAt(seg, std::min(s + 0.5 * width, seg.length_m));
+    const Eigen::Vector2d c = pose.position + side * (facade_d + setback + 0.5 * depth) * LeftOf(pose.heading_rad);
+    if (b.Clear(c, pose.heading_rad, 0.5 * width, 0.5 * depth, facade_d - 0.2)) {
+      b.UrbanBuilding(c, pose.heading_rad + 0.5 * M_PI, width, depth, side);
+    }
+    s += width + (rng.Bernoulli(0.15) ? rng.Uniform(4.0, 8.0) : rng.Uniform(0.0, 0.4));
+  }
+}
+
+// Street canyon: facades with shop fronts and balconies, trees, lights, signs and bollards on the
+// sidewalks, parked cars and vans.
+void PopulateUrban(Builder& b, Rng& rng, const std::vector<RoadSegment>& segments) {
+  const RoadProfile& prof = b.profile_;
   for (const RoadSegment& seg : segments) {
     for (double side : {-1.0, 1.0}) {
-      for (double s = 0.0; s < seg.length_m;) {
-        const double width = rng.Uniform(8.0, 24.0), depth = rng.Uniform(10.0, 16.0);
-        const RoadPose pose = SegmentPointAt(seg, std::min(s + 0.5 * width, seg.length_m));
-        const double d = side * (facade_d + rng.Uniform(0.0, 0.6) + 0.5 * depth);
-        const Eigen::Vector2d c = pose.position + d * LeftOf(pose.heading_rad);
-        if (b.Clear(c, pose.heading_rad, 0.5 * width, 0.5 * depth, facade_d - 0.2)) {
-          const bool brick = rng.Bernoulli(0.4);
-          b.Building(c, pose.heading_rad + 0.5 * M_PI, width, depth, rng.Uniform(9.0, 24.0), brick,
-                     brick ? rng.Uniform(0.3, 0.45) : rng.Uniform(0.45, 0.85));
-        }
-        s += width + (rng.Bernoulli(0.15) ? rng.Uniform(4.0, 8.0) : rng.Uniform(0.0, 0.4));
-      }
+      FacadeRow(b, rng, seg, side);
       for (double s = rng.Uniform(0.0, 10.0); s < seg.length_m; s += rng.Uniform(9.0, 16.0)) {
         const RoadPose pose = SegmentPointAt(seg, s);
         const Eigen::Vector2d c = pose.position + side * (prof.road_half_width_m + 1.2) * LeftOf(pose.heading_rad);
@@ -357,14 +588,10 @@ void PopulateUrban(Builder& b, Rng& rng, const std::vector<RoadSegment>& segment
         if (b.NearOtherRoad(c, seg.road, prof.road_half_width_m + 0.5)) continue;
         const double toward = pose.heading_rad - side * 0.5 * M_PI;
         if (rng.Bernoulli(0.6)) b.StreetLight(c, toward);
-        else b.TrafficSign(c, pose.heading_rad);
+        else b.TrafficSign(c, SignFacing(pose.heading_rad, side));
       }
-      for (double s = rng.Uniform(0.0, 5.0); s < seg.length_m; s += rng.Uniform(5.0, 9.0)) {
-        const RoadPose pose = SegmentPointAt(seg, s);
-        const Eigen::Vector2d c = pose.position + side * (prof.road_half_width_m - 1.05) * LeftOf(pose.heading_rad);
-        if (!rng.Bernoulli(0.7) || b.NearOtherRoad(c, seg.road, prof.road_half_width_m + 3.0)) continue;
-        b.ParkedCar(c, pose.heading_rad + (side > 0 ? M_PI : 0.0) + rng.Uniform(-0.03, 0.03));
-      }
+      KerbFurniture(b, rng, seg, side, prof.road_half_width_m + 0.35, prof.road_half_width_m + 0.5, 40.0, 90.0);
+      ParkedRow(b, rng, seg, side, prof.road_half_width_m - 1.05);
     }
   }
 }
@@ -382,15 +609,21 @@ void PopulateSuburban(Builder& b, Rng& rng, const std::vector<RoadSegment>& segm
         const Eigen::Vector2d l = LeftOf(pose.heading_rad);
         const Eigen::Vector2d c = pose.position + side * (lot_d + setback + 0.5 * depth) * l;
         if (b.Clear(c, pose.heading_rad, 0.5 * width, 0.5 * depth, lot_d + 1.0)) {
-          b.Building(c, pose.heading_rad + 0.5 * M_PI, width, depth, rng.Uniform(6.0, 12.0),
-                     rng.Bernoulli(0.25), rng.Uniform(0.5, 0.85));
+          const double height = rng.Uniform(6.0, 12.0);
+          const bool brick = rng.Bernoulli(0.25);
+          const double tone = rng.Uniform(0.5, 0.85);
+          b.Building(c, pose.heading_rad + 0.5 * M_PI, width, depth, height, brick, tone);
           const double kind = rng.Uniform();
           const double d = side * (lot_d + 0.4);
           if (kind < 0.45) b.Run(seg, s, s + lot - 1.5, d, 4.0, Material::kFoliage, kLabelVegetation, 0.4, 0.0, rng.Uniform(0.8, 1.6), 0.2);
           else if (kind < 0.75) b.Run(seg, s, s + lot - 1.5, d, 4.0, Material::kWood, kLabelFence, 0.03, 0.0, 1.1, rng.Uniform(0.3, 0.6));
           else b.Run(seg, s, s + lot - 1.5, d, 4.0, Material::kConcrete, kLabelWall, 0.12, 0.0, 0.7, 0.5);
           const Eigen::Vector2d garden = pose.position + side * (lot_d + 0.5 * setback + 0.5) * l;
-          if (rng.Bernoulli(0.6)) b.Tree(garden + rng.Uniform(-3.0, 3.0) * Eigen::Vector2d(std::cos(pose.heading_rad), std::sin(pose.heading_rad)), rng.Uniform(0.8, 1.3));
+          if (rng.Bernoulli(0.6)) {
+            const double along = rng.Uniform(-3.0, 3.0);
+            const double scale = rng.Uniform(0.8, 1.3);
+            b.Tree(garden + along * Eigen::Vector2d(std::cos(pose.heading_rad), std::sin(pose.heading_rad)), scale);
+          }
           if (rng.Bernoulli(0.5)) b.Bush(garden + side * 1.0 * l, rng.Uniform(0.8, 1.5));
         }
         s += lot;
@@ -413,8 +646,9 @@ void PopulateSuburban(Builder& b, Rng& rng, const std::vector<RoadSegment>& segm
         const Eigen::Vector2d c = pose.position + side * (prof.road_half_width_m + 0.5) * LeftOf(pose.heading_rad);
         if (b.NearOtherRoad(c, seg.road, prof.road_half_width_m + 0.3)) continue;
         if (rng.Bernoulli(0.7)) b.StreetLight(c, pose.heading_rad - side * 0.5 * M_PI);
-        else b.TrafficSign(c, pose.heading_rad);
+        else b.TrafficSign(c, SignFacing(pose.heading_rad, side));
       }
+      KerbFurniture(b, rng, seg, side, prof.road_half_width_m + 0.35, prof.road_half_width_m + 0.3, 120.0, 240.0);
     }
   }
 }
@@ -444,13 +678,17 @@ void PopulateHighway(Builder& b, Rng& rng, const std::vector<RoadSegment>& segme
       for (double s = rng.Uniform(0.0, 200.0); s < seg.length_m; s += rng.Uniform(150.0, 400.0)) {
         const RoadPose pose = SegmentPointAt(seg, s);
         const Eigen::Vector2d c = pose.position + side * rng.Uniform(60.0, 110.0) * LeftOf(pose.heading_rad);
-        b.Building(c, pose.heading_rad + rng.Uniform(-0.3, 0.3), rng.Uniform(15.0, 40.0), rng.Uniform(10.0, 25.0),
-                   rng.Uniform(5.0, 12.0), false, rng.Uniform(0.4, 0.7));
+        const double yaw = rng.Uniform(-0.3, 0.3);
+        const double width = rng.Uniform(15.0, 40.0);
+        const double depth = rng.Uniform(10.0, 25.0);
+        const double height = rng.Uniform(5.0, 12.0);
+        const double tone = rng.Uniform(0.4, 0.7);
+        b.Building(c, pose.heading_rad + yaw, width, depth, height, false, tone);
       }
       for (double s = rng.Uniform(0.0, 150.0); s < seg.length_m; s += rng.Uniform(120.0, 300.0)) {
         const RoadPose pose = SegmentPointAt(seg, s);
         const Eigen::Vector2d c = pose.position + side * (prof.road_half_width_m + 1.5) * LeftOf(pose.heading_rad);
-        b.TrafficSign(c, pose.heading_rad);
+        b.TrafficSign(c, SignFacing(pose.heading_rad, side));
       }
     }
   }
@@ -471,7 +709,7 @@ void AddTraffic(Builder& b, Rng& rng, Scenario scenario, double route_length) {
   const double v = 0.5 * (m.cruise_min_mps + m.cruise_max_mps);
   for (int i = 0; i < count; ++i) {
     Mover car;
-    car.parts = b.CarParts();
+    car.parts = b.VehicleParts();
     car.lane_offset_m = lanes[rng.UniformIndex(lanes.size())];
     car.speed_mps = -rng.Uniform(0.8, 1.1) * v;
     car.s0_m = m.start_s_m + rng.Uniform(0.0, 2.0 * route_length);
@@ -480,7 +718,7 @@ void AddTraffic(Builder& b, Rng& rng, Scenario scenario, double route_length) {
   for (size_t k = 0; k < same.size(); ++k) {
     for (int i = 0; i < count / 2; ++i) {
       Mover car;
-      car.parts = b.CarParts();
+      car.parts = b.VehicleParts();
       car.lane_offset_m = same[k];
       car.speed_mps = rng.Uniform(0.8, 1.25) * v;
       car.s0_m = m.start_s_m + rng.Uniform(-0.5, 1.0) * route_length;
@@ -488,7 +726,7 @@ void AddTraffic(Builder& b, Rng& rng, Scenario scenario, double route_length) {
     }
   }
   Mover lead;  // a car ahead in the ego lane that keeps its distance
-  lead.parts = b.CarParts();
+  lead.parts = b.VehicleParts();
   lead.follows_ego = true;
   lead.lane_offset_m = m.lane_offset_m;
   lead.s0_m = rng.Uniform(25.0, 45.0);

@@ -1,7 +1,9 @@
 // Pure building blocks of the generator: ray/primitive intersections, road projections, filtered
 // patterns, ring elevations, the drive.
 
+#include <algorithm>
 #include <cmath>
+#include <map>
 
 #include <gtest/gtest.h>
 
@@ -320,6 +322,91 @@ TEST(World, DifferentSeedsBuildDifferentWorlds) {
   EXPECT_EQ(a->num_static(), b->num_static());
   EXPECT_NE(a->num_static(), c->num_static());
   EXPECT_NE(a->roads().segments()[0].length_m, c->roads().segments()[0].length_m);
+}
+
+// A vehicle's parts (they share its seed) measured along its heading (the yaw of its first part).
+struct VehicleSize {
+  double length = 0.0, width = 0.0, height = 0.0;
+  int wheels = 0;
+};
+
+VehicleSize MeasureVehicle(const std::vector<Primitive>& parts) {
+  const Eigen::Vector2d f(parts.front().cos_yaw, parts.front().sin_yaw), l(-f.y(), f.x());
+  double x0 = 1e9, x1 = -1e9, y0 = 1e9, y1 = -1e9;
+  VehicleSize size;
+  for (const Primitive& p : parts) {
+    EXPECT_EQ(p.label, kLabelCar);
+    EXPECT_NEAR(std::abs(f.dot(Eigen::Vector2d(p.cos_yaw, p.sin_yaw))), 1.0, 1e-9);  // yaw 0 or pi
+    x0 = std::min(x0, p.center.head<2>().dot(f) - p.half.x()), x1 = std::max(x1, p.center.head<2>().dot(f) + p.half.x());
+    y0 = std::min(y0, p.center.head<2>().dot(l) - p.half.y()), y1 = std::max(y1, p.center.head<2>().dot(l) + p.half.y());
+    size.height = std::max(size.height, p.center.z() + p.half.z());
+    size.wheels += p.material == Material::kTyre;
+  }
+  size.length = x1 - x0, size.width = y1 - y0;
+  return size;
+}
+
+TEST(World, UrbanStreetsHoldCarsAndVansOfRealSizes) {
+  const auto world = World::Build(Scenario::kUrban, 1, 600.0);
+  std::map<std::uint32_t, std::vector<Primitive>> vehicles;
+  for (const Primitive& p : world->statics()) {
+    if (p.label == kLabelCar) vehicles[p.seed].push_back(p);
+  }
+  ASSERT_GT(vehicles.size(), 50u);
+  int vans = 0;
+  for (const auto& [seed, parts] : vehicles) {
+    const VehicleSize v = MeasureVehicle(parts);
+    EXPECT_EQ(v.wheels, 4) << seed;
+    const bool van = v.height > 1.6;
+    vans += van;
+    // Wheels stand 6 cm proud of the body, bumpers 1 cm beyond the nose.
+    EXPECT_GE(v.length, van ? 4.8 : 4.0) << seed;
+    EXPECT_LE(v.length, (van ? 5.5 : 4.8) + 0.03) << seed;
+    EXPECT_GE(v.width, van ? 1.9 : 1.7) << seed;
+    EXPECT_LE(v.width, (van ? 2.0 : 1.85) + 0.13) << seed;
+    EXPECT_GE(v.height, van ? 1.9 : 1.4) << seed;
+    EXPECT_LE(v.height, van ? 2.3 : 1.5) << seed;
+  }
+  EXPECT_GT(vans, 0.08 * vehicles.size());
+  EXPECT_LT(vans, 0.35 * vehicles.size());
+}
+
+TEST(World, UrbanFacadesHaveSetbacksBalconiesShopFrontsAndSignsStandOnPoles) {
+  const auto world = World::Build(Scenario::kUrban, 1, 600.0);
+  const RoadNetwork& roads = world->roads();
+  const double facade_d = world->profile().road_half_width_m + world->profile().sidewalk_width_m;
+  double least = 1e9, most = 0.0;
+  int balconies = 0, shops = 0, signs = 0, bollards = 0;
+  std::vector<const Primitive*> poles;
+  for (const Primitive& p : world->statics()) {
+    if (p.label != kLabelPole || p.shape != Shape::kCylinder) continue;
+    poles.push_back(&p);
+    bollards += p.half.z() < 0.6;
+  }
+  for (const Primitive& p : world->statics()) {
+    if (p.material == Material::kPlaster || p.material == Material::kBrick) {
+      const RoadProjection r = roads.Nearest(p.center.head<2>());
+      if (r.distance_m > 40.0) continue;
+      const double setback = r.distance_m - p.half.x() - facade_d;  // half.x: half depth
+      least = std::min(least, setback), most = std::max(most, setback);
+    }
+    balconies += p.label == kLabelBuilding && p.material == Material::kConcrete && p.center.z() > 2.0;
+    shops += p.material == Material::kShopFront && p.half.y() > 1.5;
+    if (p.label != kLabelTrafficSign) continue;
+    ++signs;
+    EXPECT_EQ(p.material, Material::kSign);
+    const bool on_pole = std::any_of(poles.begin(), poles.end(), [&](const Primitive* q) {
+      return (q->center - p.center).head<2>().norm() < 0.1 && q->center.z() + q->half.z() > p.center.z();
+    });
+    EXPECT_TRUE(on_pole) << "sign at " << p.center.transpose();
+  }
+  EXPECT_LT(least, 0.5);
+  EXPECT_GT(most, 2.0);
+  EXPECT_LE(most, 3.0 + 1e-6);
+  EXPECT_GT(balconies, 50);
+  EXPECT_GT(shops, 10);
+  EXPECT_GT(signs, 10);
+  EXPECT_GT(bollards, 20);
 }
 
 TEST(World, VegetationSwaysByCentimetresBetweenFrames) {

@@ -228,12 +228,13 @@ TEST(Route, AStreetPassedTwiceHasOneSetOfObjects) {
   EXPECT_TRUE(std::includes(b_wide.begin(), b_wide.end(), a.begin(), a.end()));
   EXPECT_TRUE(std::includes(a_wide.begin(), a_wide.end(), b.begin(), b.end()));
   // No second set: no two buildings or parked car bodies overlap anywhere near (fences, hedges
-  // and walls are runs of boxes that overlap at their joints by design).
+  // and walls are runs of boxes that overlap at their joints by design; the parts of one vehicle,
+  // which share its seed, overlap each other).
   const std::set<size_t> around = near(again, 80.0);
   const std::vector<Primitive>& statics = g.world().statics();
   for (size_t x : around) {
     for (size_t y : around) {
-      if (x >= y || statics[x].material != statics[y].material) continue;
+      if (x >= y || statics[x].material != statics[y].material || statics[x].seed == statics[y].seed) continue;
       const Material m = statics[x].material;
       if (m != Material::kPlaster && m != Material::kBrick && m != Material::kCarBody) continue;
       EXPECT_FALSE(FootprintsOverlap(statics[x], statics[y], 0.1)) << "primitives " << x << " and " << y;
@@ -241,11 +242,11 @@ TEST(Route, AStreetPassedTwiceHasOneSetOfObjects) {
   }
 }
 
-// Horizontal distance from p to the footprint of a primitive (a box's rectangle, else its
-// bounding circle) [m].
+// Horizontal distance from p to the footprint of a primitive (a box's rectangle, an ellipsoid's
+// bounding rectangle, a cylinder's circle) [m].
 double FootprintDistance(const Primitive& q, const Eigen::Vector2d& p) {
   const Eigen::Vector2d d = p - q.center.head<2>();
-  if (q.shape != Shape::kBox) return std::max(0.0, d.norm() - q.BoundingRadiusXY());
+  if (q.shape == Shape::kCylinder) return std::max(0.0, d.norm() - q.BoundingRadiusXY());
   const double u = std::abs(d.dot(Eigen::Vector2d(q.cos_yaw, q.sin_yaw))) - q.half.x();
   const double v = std::abs(d.dot(Eigen::Vector2d(-q.sin_yaw, q.cos_yaw))) - q.half.y();
   return std::hypot(std::max(u, 0.0), std::max(v, 0.0));
@@ -264,10 +265,18 @@ TEST(Route, NothingStandsOrDrivesInTheEgosWay) {
       for (const Primitive& q : statics) {
         const double bottom = q.center.z() - q.half.z() - g.world().ground().Height(q.center.head<2>());
         const bool in = bottom < 2.0 && FootprintDistance(q, c.head<2>()) < 1.0;
+        if (in && !blocked) {
+          ADD_FAILURE() << sequence << " frame " << i << ": static primitive of label " << int(q.label) << ", material "
+                        << int(q.material) << ", shape " << int(q.shape) << " at " << q.center.transpose();
+        }
         blocked = blocked || in;
       }
       const SceneSnapshot snap = g.world().Snapshot(t, g.motion().RouteS(t), c, 10.0);
-      for (const Primitive& q : snap.dynamic) blocked = blocked || FootprintDistance(q, c.head<2>()) < 1.0;
+      for (const Primitive& q : snap.dynamic) {
+        const bool in = FootprintDistance(q, c.head<2>()) < 1.0;
+        if (in && !blocked) ADD_FAILURE() << sequence << " frame " << i << ": a vehicle at " << q.center.transpose();
+        blocked = blocked || in;
+      }
       blocked_frames += blocked;
     }
     EXPECT_EQ(blocked_frames, 0) << sequence;
