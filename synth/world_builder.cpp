@@ -307,7 +307,7 @@ class Builder {
     v.belt = van ? 1.05 : v.height - 0.55;
     v.bottom = van ? 0.35 : 0.3;
     std::vector<Primitive> parts = LowerBody(v, van);
-    for (Primitive& p : van ? VanCabin(v) : CarCabin(v)) parts.push_back(p);
+    for (const Primitive& p : van ? VanCabin(v) : CarCabin(v)) parts.push_back(p);
     const std::uint32_t seed = parts.front().seed;
     for (Primitive& p : parts) p.seed = seed;
     return parts;
