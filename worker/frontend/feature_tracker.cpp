@@ -447,10 +447,12 @@ std::vector<int> FeatureTracker::CircularMatches(const std::vector<cv::Mat>& pyr
   const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
                                   options_.lk_max_iterations, options_.lk_epsilon_px);
   const int max_level = options_.lk_pyramid_levels - 1;
+  // No error output: OpenCV then skips a last pass over every window at level 0, whose only other
+  // effect, failing points that end more than a window outside the image, the border and closure
+  // checks below have anyway.
   std::vector<uchar> status;
-  std::vector<float> error;
-  cv::calcOpticalFlowPyrLK(previous_pyramid_, pyramid, prev, *matched, status, error, window,
-                           max_level, criteria, 0, options_.lk_min_eigen);
+  cv::calcOpticalFlowPyrLK(previous_pyramid_, pyramid, prev, *matched, status, cv::noArray(),
+                           window, max_level, criteria, 0, options_.lk_min_eigen);
   const cv::Size size = pyramid[0].size();
   const float lo = static_cast<float>(options_.border_px);
   const float hi_u = static_cast<float>(size.width - 1 - options_.border_px);
@@ -465,8 +467,8 @@ std::vector<int> FeatureTracker::CircularMatches(const std::vector<cv::Mat>& pyr
     }
   }
   if (forward.empty()) return forward;
-  cv::calcOpticalFlowPyrLK(pyramid, previous_pyramid_, forward_points, back, status, error, window,
-                           max_level, criteria, 0, options_.lk_min_eigen);
+  cv::calcOpticalFlowPyrLK(pyramid, previous_pyramid_, forward_points, back, status, cv::noArray(),
+                           window, max_level, criteria, 0, options_.lk_min_eigen);
   std::vector<int> candidates;
   for (std::size_t k = 0; k < forward.size(); ++k) {
     if (status[k] && cv::norm(back[k] - prev[forward[k]]) <= options_.fb_max_error_px) {
