@@ -1,7 +1,10 @@
 #include "worker/frontend/feature_tracker.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstring>
+#include <limits>
 #include <utility>
 
 #include <opencv2/imgproc.hpp>
@@ -173,98 +176,126 @@ bool WindowInside(const cv::Mat& image, const AffineWarp& w, int half_px) {
          w(1, 2) + reach_v < static_cast<float>(image.rows - 1);
 }
 
-// Bilinear intensity of a float image at (u, v); kClamp: clamped to the image, otherwise (u, v)
-// must have its 2x2 neighbourhood inside.
-template <bool kClamp>
-float Bilinear(const cv::Mat& image, float u, float v) {
-  if constexpr (kClamp) {
-    u = std::clamp(u, 0.0f, static_cast<float>(image.cols) - 1.001f);
-    v = std::clamp(v, 0.0f, static_cast<float>(image.rows) - 1.001f);
-  }
-  const int u0 = static_cast<int>(u);
-  const int v0 = static_cast<int>(v);
-  const float a = u - static_cast<float>(u0);
-  const float b = v - static_cast<float>(v0);
-  const float* top = image.ptr<float>(v0) + u0;
-  const float* bottom = reinterpret_cast<const float*>(reinterpret_cast<const std::uint8_t*>(top) + image.step[0]);
-  const float upper = top[0] + a * (top[1] - top[0]);
-  const float lower = bottom[0] + a * (bottom[1] - bottom[0]);
-  return upper + b * (lower - upper);
-}
-
 // Four lanes of floats / ints (GCC and Clang vector extensions: element-wise IEEE operations,
 // so a lane computes exactly what the scalar code computes).
 using Float4 = float __attribute__((vector_size(16)));
+using Float2 = float __attribute__((vector_size(8)));
 using Int4 = std::int32_t __attribute__((vector_size(16)));
+constexpr int kLanes = 4;
 
-// samples[i] = Bilinear<kClamp>(image, u + du i, v + dv i) for i < n, four at a time where the
-// samples need no clamping (the same operations as Bilinear, lane by lane: bit-identical).
-template <bool kClamp>
-void SampleRow(const cv::Mat& image, float u, float v, float du, float dv, int n, float* samples) {
-  int i = 0;
-  if constexpr (!kClamp) {
-    const Float4 lanes = {0.0f, 1.0f, 2.0f, 3.0f};
-    for (; i + 4 <= n; i += 4) {
-      const Float4 index = lanes + static_cast<float>(i);
-      const Float4 uu = u + du * index;
-      const Float4 vv = v + dv * index;
-      const Int4 u0 = __builtin_convertvector(uu, Int4);  // truncation, as static_cast<int>
-      const Int4 v0 = __builtin_convertvector(vv, Int4);
-      const Float4 a = uu - __builtin_convertvector(u0, Float4);
-      const Float4 b = vv - __builtin_convertvector(v0, Float4);
-      Float4 top0, top1, bottom0, bottom1;
-      for (int k = 0; k < 4; ++k) {
-        const float* top = image.ptr<float>(v0[k]) + u0[k];
-        const float* bottom = image.ptr<float>(v0[k] + 1) + u0[k];
-        top0[k] = top[0];
-        top1[k] = top[1];
-        bottom0[k] = bottom[0];
-        bottom1[k] = bottom[1];
-      }
-      const Float4 upper = top0 + a * (top1 - top0);
-      const Float4 lower = bottom0 + a * (bottom1 - bottom0);
-      const Float4 value = upper + b * (lower - upper);
-      for (int k = 0; k < 4; ++k) samples[i + k] = value[k];
+// The refinement runs four warps at once, one per lane: each lane performs the operations of a
+// refinement on its own in the same order, so its result does not depend on its neighbours.
+// The templates of the warps in the lanes, element k of every lane in one vector.
+struct LaneTemplates {
+  std::vector<Float4> values, grad_u, grad_v;
+
+  explicit LaneTemplates(int half_px) {
+    const std::size_t n = static_cast<std::size_t>(2 * half_px + 1) * (2 * half_px + 1);
+    values.assign(n, Float4{});
+    grad_u.assign(n, Float4{});
+    grad_v.assign(n, Float4{});
+  }
+  void Load(int lane, const PatchTemplate& patch) {
+    for (std::size_t k = 0; k < values.size(); ++k) {
+      values[k][lane] = patch.values[k];
+      grad_u[k][lane] = patch.grad_u[k];
+      grad_v[k][lane] = patch.grad_v[k];
     }
   }
-  for (; i < n; ++i) samples[i] = Bilinear<kClamp>(image, u + du * i, v + dv * i);
+};
+
+// The warps of the lanes and the range each lane's sample positions are clamped to: the image
+// for a window that reaches outside it, (-inf, inf) (no clamping) otherwise.
+struct LaneWarps {
+  Float4 w00, w01, w02, w10, w11, w12;
+  Float4 lo_u, hi_u, lo_v, hi_v;
+
+  void Set(int lane, const AffineWarp& w, bool clamp, const cv::Mat& image) {
+    constexpr float kInf = std::numeric_limits<float>::infinity();
+    w00[lane] = w(0, 0), w01[lane] = w(0, 1), w02[lane] = w(0, 2);
+    w10[lane] = w(1, 0), w11[lane] = w(1, 1), w12[lane] = w(1, 2);
+    lo_u[lane] = clamp ? 0.0f : -kInf;
+    lo_v[lane] = clamp ? 0.0f : -kInf;
+    hi_u[lane] = clamp ? static_cast<float>(image.cols) - 1.001f : kInf;
+    hi_v[lane] = clamp ? static_cast<float>(image.rows) - 1.001f : kInf;
+  }
+};
+
+// std::clamp(x, lo, hi) lane by lane.
+Float4 Clamp(Float4 x, Float4 lo, Float4 hi) { return x < lo ? lo : (hi < x ? hi : x); }
+
+// Bilinear intensities of a float image at four positions whose 2x2 neighbourhoods lie inside.
+Float4 Bilinear(const cv::Mat& image, Float4 u, Float4 v) {
+  const Int4 u0 = __builtin_convertvector(u, Int4);  // truncation, as static_cast<int>
+  const Int4 v0 = __builtin_convertvector(v, Int4);
+  const Float4 a = u - __builtin_convertvector(u0, Float4);
+  const Float4 b = v - __builtin_convertvector(v0, Float4);
+  // Each lane's two horizontal neighbours are adjacent: one 8-byte load per image row.
+  Float2 top[kLanes], bottom[kLanes];
+  for (int k = 0; k < kLanes; ++k) {
+    const float* p = image.ptr<float>(v0[k]) + u0[k];
+    std::memcpy(&top[k], p, sizeof(Float2));
+    std::memcpy(&bottom[k], reinterpret_cast<const std::uint8_t*>(p) + image.step[0], sizeof(Float2));
+  }
+  const Float4 top01 = __builtin_shufflevector(top[0], top[1], 0, 1, 2, 3);
+  const Float4 top23 = __builtin_shufflevector(top[2], top[3], 0, 1, 2, 3);
+  const Float4 bottom01 = __builtin_shufflevector(bottom[0], bottom[1], 0, 1, 2, 3);
+  const Float4 bottom23 = __builtin_shufflevector(bottom[2], bottom[3], 0, 1, 2, 3);
+  const Float4 top0 = __builtin_shufflevector(top01, top23, 0, 2, 4, 6);
+  const Float4 top1 = __builtin_shufflevector(top01, top23, 1, 3, 5, 7);
+  const Float4 bottom0 = __builtin_shufflevector(bottom01, bottom23, 0, 2, 4, 6);
+  const Float4 bottom1 = __builtin_shufflevector(bottom01, bottom23, 1, 3, 5, 7);
+  const Float4 upper = top0 + a * (top1 - top0);
+  const Float4 lower = bottom0 + a * (bottom1 - bottom0);
+  return upper + b * (lower - upper);
 }
 
-// For e(x) = image(W(x)) - template(x): SD^T e (Baker & Matthews eq. 34) minus its part along the
-// appearance basis {1 / sqrt(n), a2}, i.e. the steepest-descent images projected out.
-template <bool kClamp>
-cv::Vec<float, 6> SteepestDescentResidual(const cv::Mat& image, const PatchTemplate& patch, const AffineWarp& w) {
-  const int h = patch.half_px;
-  const int side = 2 * h + 1;
-  cv::Vec<float, 6> b = cv::Vec<float, 6>::all(0.0f);
-  float sum_e = 0.0f, sum_template_e = 0.0f;
-  float error[41];  // one row of e; side <= 41 (TrackerOptions::IsValid)
-  for (int dv = -h, row_start = 0; dv <= h; ++dv, row_start += side) {
-    // Sampling (scattered reads) apart from the sums, which then vectorise.
-    const float u = w(0, 2) + w(0, 1) * dv - w(0, 0) * h;
-    const float v = w(1, 2) + w(1, 1) * dv - w(1, 0) * h;
-    SampleRow<kClamp>(image, u, v, w(0, 0), w(1, 0), side, error);
-    for (int i = 0; i < side; ++i) error[i] -= patch.values[row_start + i];
-    float row_eu = 0.0f, row_ev = 0.0f, row_du_eu = 0.0f, row_du_ev = 0.0f;
-    for (int i = 0; i < side; ++i) {
-      const float e = error[i];
-      const float eu = patch.grad_u[row_start + i] * e, ev = patch.grad_v[row_start + i] * e;
+// For e(x) = image(W(x)) - template(x), per lane: SD^T e (Baker & Matthews eq. 34), the sum of e
+// and the sum of template(x) e, accumulated in row-major order over the window.
+struct ResidualSums {
+  Float4 b[6] = {};
+  Float4 sum_e = {}, sum_template_e = {};
+};
+
+ResidualSums AccumulateResiduals(const cv::Mat& image, const LaneTemplates& patch, int half_px,
+                                 const LaneWarps& w) {
+  const int h = half_px;
+  ResidualSums s;
+  for (int dv = -h, k = 0; dv <= h; ++dv) {
+    const Float4 u = w.w02 + w.w01 * static_cast<float>(dv) - w.w00 * static_cast<float>(h);
+    const Float4 v = w.w12 + w.w11 * static_cast<float>(dv) - w.w10 * static_cast<float>(h);
+    Float4 row_eu = {}, row_ev = {}, row_du_eu = {}, row_du_ev = {};
+    for (int i = 0; i < 2 * h + 1; ++i, ++k) {
+      const float index = static_cast<float>(i);
+      const Float4 e = Bilinear(image, Clamp(u + w.w00 * index, w.lo_u, w.hi_u),
+                                Clamp(v + w.w10 * index, w.lo_v, w.hi_v)) -
+                       patch.values[k];
+      const Float4 eu = patch.grad_u[k] * e, ev = patch.grad_v[k] * e;
       const float du = static_cast<float>(i - h);
       row_du_eu += du * eu;
       row_du_ev += du * ev;
       row_eu += eu;
       row_ev += ev;
-      sum_e += e;
-      sum_template_e += patch.values[row_start + i] * e;
+      s.sum_e += e;
+      s.sum_template_e += patch.values[k] * e;
     }
-    b[0] += row_du_eu;
-    b[1] += row_du_ev;
-    b[2] += dv * row_eu;
-    b[3] += dv * row_ev;
-    b[4] += row_eu;
-    b[5] += row_ev;
+    s.b[0] += row_du_eu;
+    s.b[1] += row_du_ev;
+    s.b[2] += static_cast<float>(dv) * row_eu;
+    s.b[3] += static_cast<float>(dv) * row_ev;
+    s.b[4] += row_eu;
+    s.b[5] += row_ev;
   }
-  const float constant = 1.0f / static_cast<float>(side);  // 1 / sqrt(n)
+  return s;
+}
+
+// One lane's SD^T e minus its part along the appearance basis {1 / sqrt(n), a2}: the
+// steepest-descent images projected out.
+cv::Vec<float, 6> ProjectedResidual(const ResidualSums& s, int lane, const PatchTemplate& patch) {
+  const cv::Vec<float, 6> b(s.b[0][lane], s.b[1][lane], s.b[2][lane], s.b[3][lane], s.b[4][lane],
+                            s.b[5][lane]);
+  const float sum_e = s.sum_e[lane], sum_template_e = s.sum_template_e[lane];
+  const float constant = 1.0f / static_cast<float>(2 * patch.half_px + 1);  // 1 / sqrt(n)
   const cv::Vec2f appearance(sum_e * constant, (sum_template_e - patch.mean * sum_e) * patch.inverse_norm);
   return b - patch.sd_dot_appearance * appearance;
 }
@@ -345,21 +376,46 @@ bool MakePatchTemplate(const cv::Mat& image, cv::Point center, int half_px, Patc
   return true;
 }
 
-bool RefineAffineWarp(const cv::Mat& image, const PatchTemplate& patch, int max_iterations,
-                      double epsilon_px, AffineWarp* warp) {
-  for (int iteration = 0; iteration < max_iterations; ++iteration) {
-    const AffineWarp& w = *warp;
-    const cv::Vec<float, 6> residual = WindowInside(image, w, patch.half_px)
-                                           ? SteepestDescentResidual<false>(image, patch, w)
-                                           : SteepestDescentResidual<true>(image, patch, w);
-    const cv::Vec<float, 6> dp = patch.inverse_hessian * residual;
-    const AffineWarp next = ComposeWithInverse(w, dp);
-    if (!IsPlausibleWarp(next)) return false;
-    const float step = std::hypot(next(0, 2) - w(0, 2), next(1, 2) - w(1, 2));
-    *warp = next;
-    if (step < epsilon_px) break;
+std::vector<bool> RefineAffineWarps(const cv::Mat& image, const std::vector<const PatchTemplate*>& patches,
+                                    int max_iterations, double epsilon_px,
+                                    std::vector<AffineWarp>* warps) {
+  std::vector<bool> plausible(patches.size(), true);
+  if (patches.empty()) return plausible;
+  const int half = patches.front()->half_px;
+  LaneTemplates templates(half);
+  std::array<int, kLanes> job, iteration;  // job -1: the lane is idle
+  int next_job = 0;
+  const auto start_next = [&](int lane) {
+    job[lane] = next_job < static_cast<int>(patches.size()) ? next_job++ : -1;
+    iteration[lane] = 0;
+    if (job[lane] >= 0) templates.Load(lane, *patches[job[lane]]);
+  };
+  for (int lane = 0; lane < kLanes; ++lane) start_next(lane);
+  LaneWarps lane_warps;
+  while (std::any_of(job.begin(), job.end(), [](int j) { return j >= 0; })) {
+    for (int lane = 0; lane < kLanes; ++lane) {
+      // An idle lane samples an identity warp at the origin, clamped: inside the image.
+      const AffineWarp w = job[lane] >= 0 ? (*warps)[job[lane]] : AffineWarp(1, 0, 0, 0, 1, 0);
+      lane_warps.Set(lane, w, job[lane] < 0 || !WindowInside(image, w, half), image);
+    }
+    const ResidualSums sums = AccumulateResiduals(image, templates, half, lane_warps);
+    for (int lane = 0; lane < kLanes; ++lane) {
+      if (job[lane] < 0) continue;
+      const PatchTemplate& patch = *patches[job[lane]];
+      AffineWarp& w = (*warps)[job[lane]];
+      const cv::Vec<float, 6> dp = patch.inverse_hessian * ProjectedResidual(sums, lane, patch);
+      const AffineWarp next = ComposeWithInverse(w, dp);
+      if (!IsPlausibleWarp(next)) {
+        plausible[job[lane]] = false;
+        start_next(lane);
+        continue;
+      }
+      const float step = std::hypot(next(0, 2) - w(0, 2), next(1, 2) - w(1, 2));
+      w = next;
+      if (step < epsilon_px || ++iteration[lane] == max_iterations) start_next(lane);
+    }
   }
-  return true;
+  return plausible;
 }
 
 void TrackerOptions::CheckRelations(options::Check& check) const {
@@ -485,11 +541,9 @@ std::vector<int> FeatureTracker::CircularMatches(const std::vector<cv::Mat>& pyr
 std::vector<int> FeatureTracker::RefineMatches(const cv::Mat& image, const std::vector<int>& candidates,
                                                std::vector<cv::Point2f>* matched) {
   const int half = options_.refine_window_px / 2;
-  const float lo = static_cast<float>(options_.border_px);
-  const float hi_u = static_cast<float>(image.cols - 1 - options_.border_px);
-  const float hi_v = static_cast<float>(image.rows - 1 - options_.border_px);
-  std::vector<int> refined;
-  refined.reserve(candidates.size());
+  std::vector<int> jobs;  // the candidates with a template, in candidate order
+  std::vector<const PatchTemplate*> patches;
+  std::vector<AffineWarp> warps;
   for (const int i : candidates) {
     Feature& feature = features_[i];
     if (!feature.is_track) {
@@ -497,20 +551,28 @@ std::vector<int> FeatureTracker::RefineMatches(const cv::Mat& image, const std::
       if (!MakePatchTemplate(previous_pyramid_[0], corner, half, &feature.patch)) continue;
       feature.warp = AffineWarp(1, 0, feature.point.x, 0, 1, feature.point.y);
     }
-    const cv::Point2f lk = (*matched)[i];
     AffineWarp warp = feature.warp;
-    warp(0, 2) = lk.x;
-    warp(1, 2) = lk.y;
-    if (!RefineAffineWarp(image, feature.patch, options_.refine_max_iterations,
-                          options_.refine_epsilon_px, &warp)) {
-      continue;
-    }
-    const cv::Point2f p(warp(0, 2), warp(1, 2));
+    warp(0, 2) = (*matched)[i].x;
+    warp(1, 2) = (*matched)[i].y;
+    jobs.push_back(i);
+    patches.push_back(&feature.patch);
+    warps.push_back(warp);
+  }
+  const std::vector<bool> plausible = RefineAffineWarps(
+      image, patches, options_.refine_max_iterations, options_.refine_epsilon_px, &warps);
+  const float lo = static_cast<float>(options_.border_px);
+  const float hi_u = static_cast<float>(image.cols - 1 - options_.border_px);
+  const float hi_v = static_cast<float>(image.rows - 1 - options_.border_px);
+  std::vector<int> refined;
+  refined.reserve(jobs.size());
+  for (std::size_t k = 0; k < jobs.size(); ++k) {
+    const cv::Point2f p(warps[k](0, 2), warps[k](1, 2));
     const bool inside = p.x >= lo && p.y >= lo && p.x <= hi_u && p.y <= hi_v;
-    if (!inside || cv::norm(p - lk) > options_.refine_max_shift_px) continue;
-    feature.warp = warp;
-    (*matched)[i] = p;
-    refined.push_back(i);
+    const cv::Point2f lk = (*matched)[jobs[k]];
+    if (!plausible[k] || !inside || cv::norm(p - lk) > options_.refine_max_shift_px) continue;
+    features_[jobs[k]].warp = warps[k];
+    (*matched)[jobs[k]] = p;
+    refined.push_back(jobs[k]);
   }
   return refined;
 }

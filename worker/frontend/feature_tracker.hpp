@@ -137,12 +137,16 @@ using AffineWarp = cv::Matx<float, 2, 3>;
 // False when the window has no texture (singular Hessian).
 bool MakePatchTemplate(const cv::Mat& image, cv::Point center, int half_px, PatchTemplate* patch);
 
-// Inverse compositional refinement of `warp` so that `image` (32-bit float grey) under the warp
-// matches the template up to gain and offset of the intensities. Stops after max_iterations or when
-// the position moves by less than epsilon_px. False when the warp degenerates (or leaves the finite
-// numbers).
-bool RefineAffineWarp(const cv::Mat& image, const PatchTemplate& patch, int max_iterations,
-                      double epsilon_px, AffineWarp* warp);
+// Inverse compositional refinement of each (*warps)[k] so that `image` (32-bit float grey) under
+// the warp matches patches[k] up to gain and offset of the intensities. Each stops after
+// max_iterations or when its position moves by less than epsilon_px. Per warp: false when it
+// degenerates (or leaves the finite numbers), the warp then left at its last plausible value.
+// Four warps are refined at once (SIMD lanes), each with the operations, in the order, of a
+// refinement on its own: a warp's result does not depend on the others. Precondition: the
+// templates have one half_px.
+std::vector<bool> RefineAffineWarps(const cv::Mat& image, const std::vector<const PatchTemplate*>& patches,
+                                    int max_iterations, double epsilon_px,
+                                    std::vector<AffineWarp>* warps);
 
 // The Shi-Tomasi response is computed, and searched for a new corner, only in the empty cells.
 class FeatureTracker {
