@@ -44,12 +44,13 @@ void FrontendPipeline::AddFrame(const cv::Mat& image, const LidarScan& scan, con
 void FrontendPipeline::Append(const std::vector<TrackedPoint>& points, const FrameContext& context,
                               FrameTracks* frame) const {
   frame->observations.reserve(frame->observations.size() + points.size());
+  LidarDepthEstimator::Scratch scratch;
   for (const TrackedPoint& p : points) {
     TrackObservation o;
     o.track_id = p.track_id;
     o.u = p.u;
     o.v = p.v;
-    const DepthEstimate depth = context.depth.Estimate(p.u, p.v);
+    const DepthEstimate depth = context.depth.Estimate(p.u, p.v, &scratch);
     o.depth_m = depth.depth_m;
     o.depth_kind = depth.kind;
     if (!context.labels.empty()) {

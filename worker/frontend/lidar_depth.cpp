@@ -183,35 +183,31 @@ void LidarDepthEstimator::Project(const LidarScan& scan) {
   }
 }
 
-DepthEstimate LidarDepthEstimator::Estimate(float u, float v) const {
-  if (const std::optional<double> depth = ObjectDepth(u, v)) {
+DepthEstimate LidarDepthEstimator::Estimate(float u, float v, Scratch* scratch) const {
+  if (const std::optional<double> depth = ObjectDepth(u, v, scratch)) {
     return {static_cast<float>(*depth), DepthKind::kObjectPlane};
   }
   if (ground_plane_velo_) {
-    if (const std::optional<double> depth = GroundDepth(u, v)) {
+    if (const std::optional<double> depth = GroundDepth(u, v, scratch)) {
       return {static_cast<float>(*depth), DepthKind::kGround};
     }
   }
   return {};
 }
 
-std::vector<int> LidarDepthEstimator::PointsInBox(float u, float v, double width_px,
-                                                  double height_px) const {
+void LidarDepthEstimator::PointsInBox(float u, float v, double width_px, double height_px,
+                                      std::vector<int>* points) const {
   const int col_lo = std::max(0, static_cast<int>(std::ceil(u - width_px / 2)));
   const int col_hi = std::min(width_ - 1, static_cast<int>(std::floor(u + width_px / 2)));
   const int row_lo = std::max(0, static_cast<int>(std::ceil(v - height_px / 2)));
   const int row_hi = std::min(height_ - 1, static_cast<int>(std::floor(v + height_px / 2)));
-  std::vector<int> points;
-  // At most one point per pixel: one allocation instead of the doublings of push_back.
-  points.reserve(static_cast<std::size_t>(std::max(0, row_hi - row_lo + 1)) *
-                 std::max(0, col_hi - col_lo + 1));
+  points->clear();
   for (int row = row_lo; row <= row_hi; ++row) {
     const std::int32_t* line = pixel_point_.data() + static_cast<std::size_t>(row) * width_;
     for (int col = col_lo; col <= col_hi; ++col) {
-      if (line[col] >= 0) points.push_back(line[col]);
+      if (line[col] >= 0) points->push_back(line[col]);
     }
   }
-  return points;
 }
 
 namespace {
@@ -219,11 +215,12 @@ namespace {
 // Foreground of a box: the points in the first local maximum of the camera-z histogram
 // (HistogramPointDepth::FilterPointsMinDistBlob). Scanning bins from near to far, the peak moves
 // on while the count rises strictly and the scan stops at the first bin below the running maximum
-// (an empty bin always stops it).
-std::vector<int> ForegroundPoints(const std::vector<Eigen::Vector3d>& points_cam,
-                                  const std::vector<int>& box, double bin_m, int min_count) {
-  std::vector<std::pair<long, int>> bins;  // (bin, point), sorted by bin
-  bins.reserve(box.size());
+// (an empty bin always stops it). `buffer` holds the bins.
+void ForegroundPoints(const std::vector<Eigen::Vector3d>& points_cam, const std::vector<int>& box,
+                      double bin_m, int min_count, std::vector<std::pair<long, int>>* buffer,
+                      std::vector<int>* foreground) {
+  std::vector<std::pair<long, int>>& bins = *buffer;  // (bin, point), sorted by bin
+  bins.clear();
   for (const int i : box) bins.emplace_back(static_cast<long>(std::floor(points_cam[i].z() / bin_m)), i);
   std::sort(bins.begin(), bins.end());
   long peak_bin = bins.front().first;
@@ -242,13 +239,11 @@ std::vector<int> ForegroundPoints(const std::vector<Eigen::Vector3d>& points_cam
     at = end;
     ++bin;
   }
-  std::vector<int> foreground;
-  if (peak_count < min_count) return foreground;
-  foreground.reserve(peak_count);
+  foreground->clear();
+  if (peak_count < min_count) return;
   for (const auto& [b, i] : bins) {
-    if (b == peak_bin) foreground.push_back(i);
+    if (b == peak_bin) foreground->push_back(i);
   }
-  return foreground;
 }
 
 // Max-spanning triangle: the two points farthest apart, then the point maximising the sum of
@@ -292,11 +287,13 @@ bool IsWellShaped(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eige
 
 }  // namespace
 
-std::optional<double> LidarDepthEstimator::ObjectDepth(float u, float v) const {
-  const std::vector<int> box = PointsInBox(u, v, options_.roi_width_px, options_.roi_height_px);
+std::optional<double> LidarDepthEstimator::ObjectDepth(float u, float v, Scratch* scratch) const {
+  const std::vector<int>& box = scratch->box;
+  PointsInBox(u, v, options_.roi_width_px, options_.roi_height_px, &scratch->box);
   if (static_cast<int>(box.size()) < options_.min_points) return std::nullopt;
-  const std::vector<int> foreground =
-      ForegroundPoints(points_cam_, box, options_.histogram_bin_m, options_.histogram_min_count);
+  const std::vector<int>& foreground = scratch->foreground;
+  ForegroundPoints(points_cam_, box, options_.histogram_bin_m, options_.histogram_min_count,
+                   &scratch->bins, &scratch->foreground);
   if (foreground.size() < 3) return std::nullopt;
   const std::array<int, 3> corner = MaxSpanningTriangle(points_cam_, foreground);
   const Eigen::Vector3d& a = points_cam_[corner[0]];
@@ -314,15 +311,15 @@ std::optional<double> LidarDepthEstimator::ObjectDepth(float u, float v) const {
   return depth_m;
 }
 
-std::optional<double> LidarDepthEstimator::GroundDepth(float u, float v) const {
-  const std::vector<int> box =
-      PointsInBox(u, v, options_.roi_width_px * options_.ground_roi_width_scale,
-                  options_.roi_height_px * options_.ground_roi_height_scale);
+std::optional<double> LidarDepthEstimator::GroundDepth(float u, float v, Scratch* scratch) const {
+  const std::vector<int>& box = scratch->box;
+  PointsInBox(u, v, options_.roi_width_px * options_.ground_roi_width_scale,
+              options_.roi_height_px * options_.ground_roi_height_scale, &scratch->box);
   if (static_cast<int>(box.size()) < options_.min_points) return std::nullopt;
-  std::vector<Eigen::Vector3d> points;
-  std::vector<double> weights;
-  points.reserve(box.size());
-  weights.reserve(box.size());
+  std::vector<Eigen::Vector3d>& points = scratch->points;
+  std::vector<double>& weights = scratch->weights;
+  points.clear();
+  weights.clear();
   for (const int i : box) {
     const double distance = std::abs(ground_plane_velo_->signedDistance(points_velo_[i]));
     if (distance > options_.ground_neighbour_distance_m) return std::nullopt;
@@ -335,8 +332,8 @@ std::optional<double> LidarDepthEstimator::GroundDepth(float u, float v) const {
   double flatness = 0.0;
   Plane plane = FitPlane(points, weights, &flatness);
   if (flatness < 0.1) {
-    std::vector<double> heights;
-    heights.reserve(points.size());
+    std::vector<double>& heights = scratch->heights;
+    heights.clear();
     for (const Eigen::Vector3d& p : points) heights.push_back(ground_plane_cam_.signedDistance(p));
     std::nth_element(heights.begin(), heights.begin() + heights.size() / 2, heights.end());
     plane = ground_plane_cam_;

@@ -22,6 +22,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -121,16 +122,30 @@ class LidarDepthEstimator {
   // Replaces the scan (LIDAR frame).
   void SetScan(const LidarScan& scan);
 
-  DepthEstimate Estimate(float u, float v) const;
+  // Buffers of one estimate; one of them reused over many estimates saves their allocations.
+  struct Scratch {
+    std::vector<int> box;                         // points in the feature's box
+    std::vector<std::pair<long, int>> bins;       // (histogram bin, point) of the box
+    std::vector<int> foreground;                  // points in the foreground bin
+    std::vector<Eigen::Vector3d> points;          // ground box points, camera-0 frame
+    std::vector<double> weights, heights;         // of the ground box points
+  };
+
+  DepthEstimate Estimate(float u, float v) const {
+    Scratch scratch;
+    return Estimate(u, v, &scratch);
+  }
+  // The same, with the buffers in *scratch (owned by the caller; not shared between threads).
+  DepthEstimate Estimate(float u, float v, Scratch* scratch) const;
 
   const std::optional<Plane>& ground_plane_velo() const { return ground_plane_velo_; }
   int num_projected_points() const { return static_cast<int>(points_cam_.size()); }
 
  private:
   void Project(const LidarScan& scan);
-  std::vector<int> PointsInBox(float u, float v, double width_px, double height_px) const;
-  std::optional<double> ObjectDepth(float u, float v) const;
-  std::optional<double> GroundDepth(float u, float v) const;
+  void PointsInBox(float u, float v, double width_px, double height_px, std::vector<int>* points) const;
+  std::optional<double> ObjectDepth(float u, float v, Scratch* scratch) const;
+  std::optional<double> GroundDepth(float u, float v, Scratch* scratch) const;
   bool PassesDepthChecks(double depth_m, const std::vector<int>& points) const;
 
   DepthOptions options_;

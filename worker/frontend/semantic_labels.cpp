@@ -23,10 +23,14 @@ cv::Mat DilateLabels(const cv::Mat& labels, const LabelOptions& options) {
   const int side = 2 * options.dilation_half_kernel_px + 1;
   cv::Mat grown;
   cv::dilate(shifted, grown, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(side, side)));
-  cv::Mat out = labels.clone();
-  const cv::Mat mask = grown > 0;
-  cv::subtract(grown, cv::Scalar(1), grown);
-  grown.copyTo(out, mask);
+  // A pixel the dilation reached takes its id, the others keep theirs: one pass over the image.
+  cv::Mat out(labels.size(), CV_8U);
+  for (int r = 0; r < labels.rows; ++r) {
+    const std::uint8_t* g = grown.ptr<std::uint8_t>(r);
+    const std::uint8_t* l = labels.ptr<std::uint8_t>(r);
+    std::uint8_t* o = out.ptr<std::uint8_t>(r);
+    for (int c = 0; c < labels.cols; ++c) o[c] = g[c] > 0 ? g[c] - 1 : l[c];
+  }
   return out;
 }
 
