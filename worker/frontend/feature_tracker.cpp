@@ -185,21 +185,21 @@ constexpr int kLanes = 4;
 
 // The refinement runs four warps at once, one per lane: each lane performs the operations of a
 // refinement on its own in the same order, so its result does not depend on its neighbours.
-// The templates of the warps in the lanes, element k of every lane in one vector.
+// The templates of the warps in the lanes: element k of every lane in one vector, the value and
+// the two gradients of an element side by side.
 struct LaneTemplates {
-  std::vector<Float4> values, grad_u, grad_v;
+  struct Element {
+    Float4 value, grad_u, grad_v;
+  };
+  std::vector<Element> elements;
 
-  explicit LaneTemplates(int half_px) {
-    const std::size_t n = static_cast<std::size_t>(2 * half_px + 1) * (2 * half_px + 1);
-    values.assign(n, Float4{});
-    grad_u.assign(n, Float4{});
-    grad_v.assign(n, Float4{});
-  }
+  explicit LaneTemplates(int half_px)
+      : elements(static_cast<std::size_t>(2 * half_px + 1) * (2 * half_px + 1)) {}
   void Load(int lane, const PatchTemplate& patch) {
-    for (std::size_t k = 0; k < values.size(); ++k) {
-      values[k][lane] = patch.values[k];
-      grad_u[k][lane] = patch.grad_u[k];
-      grad_v[k][lane] = patch.grad_v[k];
+    for (std::size_t k = 0; k < elements.size(); ++k) {
+      elements[k].value[lane] = patch.values[k];
+      elements[k].grad_u[lane] = patch.grad_u[k];
+      elements[k].grad_v[lane] = patch.grad_v[k];
     }
   }
 };
@@ -269,15 +269,15 @@ ResidualSums AccumulateResiduals(const cv::Mat& image, const LaneTemplates& patc
       const float index = static_cast<float>(i);
       const Float4 e = Bilinear(image, Clamp(u + w.w00 * index, w.lo_u, w.hi_u),
                                 Clamp(v + w.w10 * index, w.lo_v, w.hi_v)) -
-                       patch.values[k];
-      const Float4 eu = patch.grad_u[k] * e, ev = patch.grad_v[k] * e;
+                       patch.elements[k].value;
+      const Float4 eu = patch.elements[k].grad_u * e, ev = patch.elements[k].grad_v * e;
       const float du = static_cast<float>(i - h);
       row_du_eu += du * eu;
       row_du_ev += du * ev;
       row_eu += eu;
       row_ev += ev;
       s.sum_e += e;
-      s.sum_template_e += patch.values[k] * e;
+      s.sum_template_e += patch.elements[k].value * e;
     }
     s.b[0] += row_du_eu;
     s.b[1] += row_du_ev;
