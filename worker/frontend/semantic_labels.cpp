@@ -38,7 +38,7 @@ std::uint8_t VoteLabel(const cv::Mat& labels, float u, float v, int window_px) {
   const int half = window_px / 2;
   const int col = static_cast<int>(std::lround(u));
   const int row = static_cast<int>(std::lround(v));
-  std::array<std::uint8_t, 15 * 15> values;
+  std::array<std::uint8_t, 15 * 15> values{};  // zeroed: a point outside the image votes 0
   int n = 0;
   for (int r = std::max(0, row - half); r <= std::min(labels.rows - 1, row + half); ++r) {
     const std::uint8_t* line = labels.ptr<std::uint8_t>(r);
