@@ -1,6 +1,7 @@
 // `galimo synth` and `galimo bench synth`.
 
 
+#include <malloc.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -60,6 +61,15 @@ class StopOnSignals {
   static constexpr int kSignals[2] = {SIGINT, SIGTERM};
   struct sigaction previous_[2] {};
 };
+
+// A frame allocates and frees some 10 MB (radiance, images, scans, PNG buffers), each block above
+// glibc's 128 KiB mmap threshold or trimmed off the top of its arena at once, so every frame
+// faulted its memory back in page by page (about 15 % of the CPU time of `bench synth`). Freed
+// memory now stays in the process for the next frame (peak RSS about 11 MiB more).
+void KeepFreedMemory() {
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 64 << 20);
+}
 
 inline constexpr EnumName<bool> kOnOffNames[] = {{true, "on"}, {false, "off"}};
 
@@ -163,6 +173,7 @@ int RunSynth(const SynthCliOptions& cli) {
     route = std::move(*read);
   }
   const StopOnSignals stop;
+  KeepFreedMemory();
   const std::unique_ptr<synth::SequenceGenerator> made = MakeGenerator(options, route ? &*route : nullptr);
   const synth::SequenceGenerator& generator = *made;
   synth::WriteOptions write;
@@ -253,6 +264,7 @@ int RunBench(const SynthCliOptions& cli) {
   synth::SynthOptions options;
   const std::string error = ToOptions(cli, &options);
   if (!error.empty()) return Fail("bench synth", error, kExitUsage);
+  KeepFreedMemory();
   const auto build_start = std::chrono::steady_clock::now();
   const synth::SequenceGenerator generator(options);
   const double build_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - build_start).count();

@@ -147,6 +147,7 @@ double CameraRenderer::PixelRadiance(const RayHit& hit, const Ray& ray, const Sc
   }
   const double sky_light = kSkyLight + 0.1 * hit.normal.z();
   const double radiance = albedo * (sky_light + sun);
+  if (hit.t <= options_.fog_start_m) return radiance;  // no fog (Smoothstep 0), no sky term to mix in
   const double fog = Smoothstep(options_.fog_start_m, options_.max_range_m, hit.t);
   return radiance + (SkyRadiance(ray.dir) - radiance) * fog;
 }

@@ -33,6 +33,9 @@ void LidarScanner::ScanRing(int ring, const std::vector<Eigen::Isometry3d>& pose
   Rng rng(Rng::DeriveSeed(noise_seed, 5000 + ring));
   const double ce = std::cos(elevations_rad_[ring]), se = std::sin(elevations_rad_[ring]);
   const int n = options_.azimuth_steps;
+  out->points.reserve(n);  // at most one point per firing: no reallocation while the ring fills
+  out->labels.reserve(n);
+  out->rings.reserve(n);
   for (int a = 0; a < n; ++a) {
     const Eigen::Isometry3d& T = poses[options_.skew ? a : 0];
     const SceneSnapshot& snap = snapshots[options_.skew ? (a * snapshots.size()) / n : 0];
@@ -68,6 +71,7 @@ LidarSweep LidarScanner::Scan(const EgoMotion& motion, double t_s, std::uint64_t
   // Firing a happens at t + (a + 0.5) / n - 1/2 of the period: forward (a = n/2) at t.
   auto firing_time = [&](double a) { return t_s + ((a + 0.5) / n - 0.5) * options_.period_s; };
   if (options_.skew) {
+    poses.reserve(n);
     for (int a = 0; a < n; ++a) poses.push_back(motion.T_world_velo(firing_time(a)));
     for (int k = 0; k < options_.snapshots; ++k) {
       const double t = firing_time((k + 0.5) * n / options_.snapshots - 0.5);
@@ -82,6 +86,11 @@ LidarSweep LidarScanner::Scan(const EgoMotion& motion, double t_s, std::uint64_t
     ScanRing(ring, poses, snapshots, noise_seed, &rings[ring]);
   });
   LidarSweep sweep;
+  size_t total = 0;
+  for (const LidarSweep& r : rings) total += r.points.size();
+  sweep.points.reserve(total);
+  sweep.labels.reserve(total);
+  sweep.rings.reserve(total);
   for (const LidarSweep& r : rings) {
     sweep.points.insert(sweep.points.end(), r.points.begin(), r.points.end());
     sweep.labels.insert(sweep.labels.end(), r.labels.begin(), r.labels.end());
