@@ -56,60 +56,108 @@ bool ImageRect(const Aabb& box, const Eigen::Isometry3d& T_cam_world, const Pinh
 
 }  // namespace
 
-// Static primitives by image tile, nearest first (compressed rows: tile k holds
-// items[begin[k], begin[k + 1])).
+// Static primitives by image tile, nearest first, and the vehicles of the snapshot by image tile
+// (compressed rows: tile k holds items[begin[k], begin[k + 1]) and
+// vehicles[vehicle_begin[k], vehicle_begin[k + 1])).
 struct CameraRenderer::ImageTiles {
   int tiles_x = 0;
   std::vector<std::uint32_t> begin;
   std::vector<RayCandidate> items;
+  std::vector<std::uint32_t> vehicle_begin;
+  std::vector<std::uint32_t> vehicles;
 
-  std::span<const RayCandidate> At(int u, int v) const {
-    const int k = (v / kTilePx) * tiles_x + u / kTilePx;
-    return {items.data() + begin[k], items.data() + begin[k + 1]};
+  int Tile(int u, int v) const { return (v / kTilePx) * tiles_x + u / kTilePx; }
+  std::span<const RayCandidate> At(int k) const { return {items.data() + begin[k], items.data() + begin[k + 1]}; }
+  std::span<const std::uint32_t> VehiclesAt(int k) const {
+    return {vehicles.data() + vehicle_begin[k], vehicles.data() + vehicle_begin[k + 1]};
   }
 };
 
-CameraRenderer::ImageTiles CameraRenderer::BinStatics(const Eigen::Isometry3d& T_world_cam) const {
+namespace {
+
+// Tile range of a box on the image (inclusive), or false if no pixel ray can meet it; a one-pixel
+// margin covers rounding.
+struct TileRange {
+  int x0, x1, y0, y1;
+};
+
+bool BoxTiles(const Aabb& box, const Eigen::Isometry3d& T_cam_world, const PinholeCamera& camera, int tiles_x,
+              int tiles_y, TileRange* range) {
+  Eigen::AlignedBox2d rect;
+  if (!ImageRect(box, T_cam_world, camera, &rect)) return false;
+  const Eigen::Vector2d lo = rect.min().array() - 1.0, hi = rect.max().array() + 1.0;
+  if (hi.x() < 0.0 || hi.y() < 0.0 || lo.x() > camera.width - 1 || lo.y() > camera.height - 1) return false;
+  auto tile = [](double px, int count) { return std::clamp(static_cast<int>(px) / kTilePx, 0, count - 1); };
+  *range = {tile(std::max(lo.x(), 0.0), tiles_x), tile(std::min(hi.x(), camera.width - 1.0), tiles_x),
+            tile(std::max(lo.y(), 0.0), tiles_y), tile(std::min(hi.y(), camera.height - 1.0), tiles_y)};
+  return true;
+}
+
+// Fills a compressed-row list: items[i] goes to every tile of ranges[i], in the order given.
+template <class Item>
+void FillTiles(const std::vector<Item>& items, const std::vector<TileRange>& ranges, int tiles_x, int num_tiles,
+               std::vector<std::uint32_t>* begin, std::vector<Item>* out) {
+  auto for_each_tile = [&](const TileRange& r, auto&& fn) {
+    for (int y = r.y0; y <= r.y1; ++y) {
+      for (int x = r.x0; x <= r.x1; ++x) fn(y * tiles_x + x);
+    }
+  };
+  // Two passes: count per tile, then fill in order (so every tile's list keeps the given order).
+  begin->assign(static_cast<size_t>(num_tiles) + 1, 0);
+  for (const TileRange& r : ranges) for_each_tile(r, [&](int k) { ++(*begin)[k + 1]; });
+  for (size_t k = 1; k < begin->size(); ++k) (*begin)[k] += (*begin)[k - 1];
+  out->resize(begin->back());
+  std::vector<std::uint32_t> fill(begin->begin(), begin->end() - 1);
+  for (size_t i = 0; i < items.size(); ++i) for_each_tile(ranges[i], [&](int k) { (*out)[fill[k]++] = items[i]; });
+}
+
+}  // namespace
+
+CameraRenderer::ImageTiles CameraRenderer::BinPrimitives(const Eigen::Isometry3d& T_world_cam,
+                                                          const SceneSnapshot& snapshot) const {
   ImageTiles tiles;
   tiles.tiles_x = (camera_.width + kTilePx - 1) / kTilePx;
   const int tiles_y = (camera_.height + kTilePx - 1) / kTilePx;
+  const int num_tiles = tiles.tiles_x * tiles_y;
   const Eigen::Isometry3d T_cam_world = T_world_cam.inverse();
   const Eigen::Vector3d origin = T_world_cam.translation();
-  // Candidates nearest first, each with its tile range; a one-pixel margin covers rounding.
+  // Static candidates nearest first, each with its tile range.
   struct Binned {
     RayCandidate candidate;
-    int x0, x1, y0, y1;
+    TileRange range;
   };
   std::vector<Binned> binned;
   const std::vector<Aabb>& bounds = world_->static_bounds();
   for (std::uint32_t id = 0; id < bounds.size(); ++id) {
     const Aabb& box = bounds[id];
     const double near_m = (origin - origin.cwiseMax(box.lo).cwiseMin(box.hi)).norm();
-    Eigen::AlignedBox2d rect;
-    if (near_m >= options_.max_range_m || !ImageRect(box, T_cam_world, camera_, &rect)) continue;
-    const Eigen::Vector2d lo = rect.min().array() - 1.0, hi = rect.max().array() + 1.0;
-    if (hi.x() < 0.0 || hi.y() < 0.0 || lo.x() > camera_.width - 1 || lo.y() > camera_.height - 1) continue;
-    auto tile = [](double px, int count) { return std::clamp(static_cast<int>(px) / kTilePx, 0, count - 1); };
-    binned.push_back({{id, static_cast<float>(near_m)}, tile(std::max(lo.x(), 0.0), tiles.tiles_x),
-                      tile(std::min(hi.x(), camera_.width - 1.0), tiles.tiles_x), tile(std::max(lo.y(), 0.0), tiles_y),
-                      tile(std::min(hi.y(), camera_.height - 1.0), tiles_y)});
+    TileRange range;
+    if (near_m >= options_.max_range_m || !BoxTiles(box, T_cam_world, camera_, tiles.tiles_x, tiles_y, &range)) continue;
+    binned.push_back({{id, static_cast<float>(near_m)}, range});
   }
   std::sort(binned.begin(), binned.end(), [](const Binned& a, const Binned& b) {
     return a.candidate.near_m != b.candidate.near_m ? a.candidate.near_m < b.candidate.near_m
                                                     : a.candidate.id < b.candidate.id;
   });
-  // Two passes: count per tile, then fill in order (so every tile's list stays sorted).
-  tiles.begin.assign(static_cast<size_t>(tiles.tiles_x) * tiles_y + 1, 0);
-  auto for_each_tile = [&](const Binned& b, auto&& fn) {
-    for (int y = b.y0; y <= b.y1; ++y) {
-      for (int x = b.x0; x <= b.x1; ++x) fn(y * tiles.tiles_x + x);
-    }
-  };
-  for (const Binned& b : binned) for_each_tile(b, [&](int k) { ++tiles.begin[k + 1]; });
-  for (size_t k = 1; k < tiles.begin.size(); ++k) tiles.begin[k] += tiles.begin[k - 1];
-  tiles.items.resize(tiles.begin.back());
-  std::vector<std::uint32_t> fill(tiles.begin.begin(), tiles.begin.end() - 1);
-  for (const Binned& b : binned) for_each_tile(b, [&](int k) { tiles.items[fill[k]++] = b.candidate; });
+  std::vector<RayCandidate> candidates;
+  std::vector<TileRange> ranges;
+  for (const Binned& b : binned) candidates.push_back(b.candidate), ranges.push_back(b.range);
+  FillTiles(candidates, ranges, tiles.tiles_x, num_tiles, &tiles.begin, &tiles.items);
+  // Vehicles by the box around their bounding sphere, in snapshot order (every part of a vehicle
+  // lies inside its sphere, so a ray outside the box cannot hit it).
+  std::vector<std::uint32_t> vehicles;
+  ranges.clear();
+  for (std::uint32_t k = 0; k < snapshot.vehicle_bounds.size(); ++k) {
+    const Eigen::Vector4d& sphere = snapshot.vehicle_bounds[k];
+    Aabb box;
+    box.lo = sphere.head<3>().array() - sphere.w();
+    box.hi = sphere.head<3>().array() + sphere.w();
+    TileRange range;
+    if (!BoxTiles(box, T_cam_world, camera_, tiles.tiles_x, tiles_y, &range)) continue;
+    vehicles.push_back(k);
+    ranges.push_back(range);
+  }
+  FillTiles(vehicles, ranges, tiles.tiles_x, num_tiles, &tiles.vehicle_begin, &tiles.vehicles);
   return tiles;
 }
 
@@ -162,7 +210,8 @@ void CameraRenderer::RenderRow(int row, const Eigen::Isometry3d& T_world_cam, co
     const size_t i = static_cast<size_t>(row) * camera_.width + u;
     const Eigen::Vector3d dir_cam = PixelRay(u, row);
     ray.dir = (R * dir_cam).normalized();
-    const RayHit hit = world_->Raycast(ray, options_.max_range_m, snapshot, tiles.At(u, row));
+    const int tile = tiles.Tile(u, row);
+    const RayHit hit = world_->Raycast(ray, options_.max_range_m, snapshot, tiles.At(tile), tiles.VehiclesAt(tile));
     if (hit.sky() || hit.t >= options_.max_range_m) {
       frame->labels[i] = kLabelSky;
       frame->depth[i] = 0;
@@ -186,7 +235,7 @@ CameraFrame CameraRenderer::Render(const Eigen::Isometry3d& T_world_cam, const S
   frame.labels.resize(n);
   frame.depth.resize(n);
   std::vector<float> radiance(n);
-  const ImageTiles tiles = BinStatics(T_world_cam);
+  const ImageTiles tiles = BinPrimitives(T_world_cam, snapshot);
   ParallelFor(camera_.height, threads, 4, [&](int row) {
     RenderRow(row, T_world_cam, snapshot, tiles, &radiance, &frame);
   });

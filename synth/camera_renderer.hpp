@@ -1,9 +1,9 @@
 #pragma once
 // Ray-cast rendering of the left grey camera with its label and depth images (pure).
 //
-// Each pixel centre casts one ray; the static primitives it can hit are those whose image rectangle
-// covers its 8 x 8 pixel tile (binned once per frame, nearest first), so primary rays need no BVH
-// traversal. The first hit gives the label (Cityscapes id), the depth
+// Each pixel centre casts one ray; the static primitives and the vehicles it can hit are those
+// whose image rectangle covers its 8 x 8 pixel tile (binned once per frame, statics nearest first),
+// so primary rays need no BVH traversal and skip the vehicles out of their tile. The first hit gives the label (Cityscapes id), the depth
 // (camera z, the KITTI depth-benchmark convention) and the radiance: albedo from the filtered
 // surface texture x (sky light + sun x cos x shadow), aerial fog towards the far range. Beyond
 // max_range_m the pixel counts as sky (label 23, depth 0). The radiance image then goes through
@@ -76,7 +76,7 @@ class CameraRenderer {
                        RayHints* hints) const;
   double SkyRadiance(const Eigen::Vector3d& dir_world) const;
   struct ImageTiles;
-  ImageTiles BinStatics(const Eigen::Isometry3d& T_world_cam) const;
+  ImageTiles BinPrimitives(const Eigen::Isometry3d& T_world_cam, const SceneSnapshot& snapshot) const;
   void RenderRow(int row, const Eigen::Isometry3d& T_world_cam, const SceneSnapshot& snapshot,
                  const ImageTiles& tiles, std::vector<float>* radiance, CameraFrame* frame) const;
 

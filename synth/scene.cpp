@@ -140,16 +140,15 @@ bool IntersectPrimitive(const Primitive& primitive, const Eigen::Vector3d& offse
                         double t_max, SurfaceHit* hit) {
   const Eigen::Vector3d o = ToLocal(primitive, ray.origin - primitive.center - offset);
   const Eigen::Vector3d d = ToLocal(primitive, ray.dir);
-  SurfaceHit local_hit;
+  // Each shape writes every field of `hit`, and none before it knows it has a hit.
   bool found = false;
   switch (primitive.shape) {
-    case Shape::kBox: found = IntersectBox(primitive, o, d, t_max, &local_hit); break;
-    case Shape::kCylinder: found = IntersectCylinder(primitive, o, d, t_max, &local_hit); break;
-    case Shape::kEllipsoid: found = IntersectEllipsoid(primitive, o, d, t_max, &local_hit); break;
+    case Shape::kBox: found = IntersectBox(primitive, o, d, t_max, hit); break;
+    case Shape::kCylinder: found = IntersectCylinder(primitive, o, d, t_max, hit); break;
+    case Shape::kEllipsoid: found = IntersectEllipsoid(primitive, o, d, t_max, hit); break;
   }
   if (!found) return false;
-  local_hit.normal = ToWorld(primitive, local_hit.normal);
-  *hit = local_hit;
+  hit->normal = ToWorld(primitive, hit->normal);
   return true;
 }
 

@@ -141,18 +141,27 @@ void World::SetHit(const Primitive& p, const SurfaceHit& hit, RayHit* best) cons
   best->point.local = hit.local;
 }
 
-bool World::TestDynamic(const Ray& ray, const SceneSnapshot& snap, bool any_hit, RayHit* best) const {
+bool World::TestVehicle(const Ray& ray, const SceneSnapshot& snap, size_t k, bool any_hit, RayHit* best) const {
+  if (MissesSphere(ray, snap.vehicle_bounds[k], best->t)) return false;
   bool found = false;
   SurfaceHit hit;
+  for (size_t i = snap.part_begin[k]; i < snap.part_begin[k + 1]; ++i) {
+    if (MissesSphere(ray, snap.bounds[i], best->t)) continue;
+    if (IntersectPrimitive(snap.dynamic[i], Eigen::Vector3d::Zero(), ray, best->t, &hit)) {
+      SetHit(snap.dynamic[i], hit, best);
+      found = true;
+      if (any_hit) return true;
+    }
+  }
+  return found;
+}
+
+bool World::TestDynamic(const Ray& ray, const SceneSnapshot& snap, bool any_hit, RayHit* best) const {
+  bool found = false;
   for (size_t k = 0; k < snap.vehicle_bounds.size(); ++k) {
-    if (MissesSphere(ray, snap.vehicle_bounds[k], best->t)) continue;
-    for (size_t i = snap.part_begin[k]; i < snap.part_begin[k + 1]; ++i) {
-      if (MissesSphere(ray, snap.bounds[i], best->t)) continue;
-      if (IntersectPrimitive(snap.dynamic[i], Eigen::Vector3d::Zero(), ray, best->t, &hit)) {
-        SetHit(snap.dynamic[i], hit, best);
-        found = true;
-        if (any_hit) return true;
-      }
+    if (TestVehicle(ray, snap, k, any_hit, best)) {
+      found = true;
+      if (any_hit) return true;
     }
   }
   return found;
@@ -196,11 +205,12 @@ RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap, R
 }
 
 RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap,
-                      std::span<const RayCandidate> candidates) const {
+                      std::span<const RayCandidate> candidates, std::span<const std::uint32_t> vehicles) const {
   RayHit best;
   const double t_road = ground_.RayDistance(ray, 0.0);
   best.t = std::min(t_max, t_road);
-  bool found = TestDynamic(ray, snap, false, &best);
+  bool found = false;
+  for (std::uint32_t k : vehicles) found = TestVehicle(ray, snap, k, false, &best) || found;
   SurfaceHit hit;
   const Eigen::Vector3d inv_dir = ray.dir.cwiseInverse();
   for (const RayCandidate& c : candidates) {

@@ -111,9 +111,10 @@ class World {
   // Nearest hit for t in (0, t_max); the ground (z = 0) is hit if nothing is nearer.
   RayHit Raycast(const Ray& ray, double t_max, const SceneSnapshot& snapshot, RayHints* hints) const;
   // The same for a ray that can only hit the static primitives in `candidates`, which are sorted by
-  // near_m (the caller culled the others, e.g. by their image rectangles); no BVH traversal.
+  // near_m, and the vehicles in `vehicles` (indices into snapshot.vehicle_bounds, ascending): the
+  // caller culled the others, e.g. by their image rectangles; no BVH traversal.
   RayHit Raycast(const Ray& ray, double t_max, const SceneSnapshot& snapshot,
-                 std::span<const RayCandidate> candidates) const;
+                 std::span<const RayCandidate> candidates, std::span<const std::uint32_t> vehicles) const;
   const std::vector<Primitive>& statics() const { return statics_; }  // by id
   // Bounding box of each static primitive (sway included), by id.
   const std::vector<Aabb>& static_bounds() const { return static_bounds_; }
@@ -134,6 +135,8 @@ class World {
 
  private:
   bool TestDynamic(const Ray& ray, const SceneSnapshot& snapshot, bool any_hit, RayHit* best) const;
+  // Tests the parts of vehicle k (an index into snapshot.vehicle_bounds).
+  bool TestVehicle(const Ray& ray, const SceneSnapshot& snapshot, size_t k, bool any_hit, RayHit* best) const;
   // Tests `hint` (a static primitive or RayHints::kNone) first; returns the nearest primitive hit
   // or kNone.
   std::uint32_t TestStatic(const Ray& ray, const SceneSnapshot& snapshot, std::uint32_t hint,
