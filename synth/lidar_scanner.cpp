@@ -46,6 +46,8 @@ void LidarScanner::ScanRing(int ring, const std::vector<Eigen::Isometry3d>& pose
     const RayHit hit = world_->Raycast(ray, options_.max_range_m, snap, &hints);
     const double noise = rng.Normal(), lost = rng.Uniform();
     if (hit.sky() || hit.t < options_.min_range_m || hit.t >= options_.max_range_m) continue;
+    // p_lost below is at least the dropout: such a return is lost whatever its shade.
+    if (lost < options_.dropout) continue;
     const double cos_incidence = std::max(std::abs(hit.normal.dot(ray.dir)), 0.05);
     // Reflectance needs no fine texture detail: shade with a footprint of at least 5 cm.
     const double footprint = std::max(0.05, 0.002 * hit.t / std::sqrt(cos_incidence));
