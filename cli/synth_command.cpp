@@ -64,8 +64,9 @@ class StopOnSignals {
 
 // A frame allocates and frees some 10 MB (radiance, images, scans, PNG buffers), each block above
 // glibc's 128 KiB mmap threshold or trimmed off the top of its arena at once, so every frame
-// faulted its memory back in page by page (about 15 % of the CPU time of `bench synth`). Freed
-// memory now stays in the process for the next frame (peak RSS about 11 MiB more).
+// faulted its memory back in page by page (6 % of the samples of `bench synth` in the kernel's
+// page-fault path; CPU per frame 0.26 -> 0.22 s in two runs each). Freed memory now stays in the
+// process for the next frame (peak RSS about 6 MiB more).
 void KeepFreedMemory() {
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 64 << 20);
