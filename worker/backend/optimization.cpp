@@ -169,6 +169,7 @@ Eigen::Isometry3d RefineMotion(const std::vector<PriorCorrespondence>& correspon
   ceres::Problem::Options problem_options;
   problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;  // residuals owns them
   problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  problem_options.disable_all_safety_checks = true;  // two distinct blocks, sizes fixed by type
   ceres::Problem problem(problem_options);
   for (PriorReprojectionCost& cost : residuals.reprojection) {
     problem.AddResidualBlock(&cost, &residuals.reprojection_loss, aa, t);
@@ -275,6 +276,9 @@ class WindowProblem {
     problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     problem_options.enable_fast_removal = true;  // trimming removes landmarks from this problem
+    // The checks (parameter sizes, duplicate or overlapping blocks) cannot fail: every block is a
+    // distinct slice of WindowParameters' buffer and every cost's sizes are fixed by its type.
+    problem_options.disable_all_safety_checks = true;
     problem_ = std::make_unique<ceres::Problem>(problem_options);
     for (std::uint64_t id : input_.selected) AddLandmark(landmarks_.at(id));
     AddScaleTerm();
