@@ -442,18 +442,11 @@ class Builder {
     }
   }
 
-  // An object's primitives: added at once, or (with a placement grid) held until Commit().
-  void Add(const Primitive& p) {
-    if (grid_ == nullptr) {
-      w_->AddStatic(p);
-    } else {
-      pending_.push_back(p);
-    }
-  }
-  // With a grid: adds the held object if its footprint is free, standing on the ground at the
-  // lowest height under the parts it stands on.
+  // An object's primitives, held until Commit().
+  void Add(const Primitive& p) { pending_.push_back(p); }
+  // Adds the held object if its footprint is free in the placement grid, standing on the ground
+  // at the lowest height under the parts it stands on.
   void Commit() {
-    if (grid_ == nullptr) return;
     if (grid_->Free(pending_)) {
       grid_->Occupy(pending_);
       const double base = BaseHeight(pending_);
@@ -486,7 +479,7 @@ class Builder {
   World* w_;
   Rng* rng_;
   RoadProfile profile_;
-  OccupancyGrid* grid_ = nullptr;  // null: scenario worlds, every object is added as made
+  OccupancyGrid* grid_ = nullptr;  // where objects stand; set before the first Commit()
   std::vector<Primitive> pending_;
 };
 
@@ -789,6 +782,25 @@ RouteDraft RouteFor(Scenario scenario, Rng& rng, double needed) {
 RoadProfile ScenarioProfile(Scenario scenario) { return ProfileFor(scenario); }
 MotionOptions ScenarioMotion(Scenario scenario) { return MotionFor(scenario); }
 
+namespace {
+
+// Objects keep off each other and off the ego's track (the car's half width and a margin), in
+// a grid over `extent` and the reach of the objects around it.
+OccupancyGrid EgoKeepOutGrid(const std::vector<Eigen::Vector2d>& track,
+                             const std::vector<Eigen::Vector2d>& extent) {
+  Eigen::Vector2d lo(1e18, 1e18), hi(-1e18, -1e18);
+  for (const Eigen::Vector2d& p : extent) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const Eigen::Vector2d margin = Eigen::Vector2d::Constant(kRouteObjectReachM);
+  OccupancyGrid grid(lo - margin, hi + margin, 0.5);
+  grid.KeepOut(track, kEgoKeepOutM);
+  return grid;
+}
+
+}  // namespace
+
 std::unique_ptr<World> World::Build(Scenario scenario, std::uint64_t seed, double route_length_m) {
   Rng rng(Rng::DeriveSeed(seed, 0x5717));
   // Route: the drive plus the world behind the start and what the camera sees ahead at the end.
@@ -800,7 +812,21 @@ std::unique_ptr<World> World::Build(Scenario scenario, std::uint64_t seed, doubl
   const double sun_azimuth = rng.Uniform(0.0, 2.0 * M_PI), sun_elevation = rng.Uniform(30.0, 55.0) * kDeg;
   world->sun_dir_ = Eigen::Vector3d(std::cos(sun_elevation) * std::cos(sun_azimuth),
                                     std::cos(sun_elevation) * std::sin(sun_azimuth), std::sin(sun_elevation));
+  // The ego drives its lane of the route from the start to the end of the drive (docs/design.md,
+  // "Scene content": nothing stands in it, as in a world laid out around given poses).
+  std::vector<Eigen::Vector2d> track;
+  for (double s = motion.start_s_m; s <= kEgoStartS + route_length_m + 300.0; s += 0.5) {
+    const RoadPose pose = world->roads().RoutePose(s);
+    track.push_back(pose.position + motion.lane_offset_m * LeftOf(pose.heading_rad));
+  }
+  std::vector<Eigen::Vector2d> extent = track;
+  for (const RoadSegment& seg : world->roads().segments()) {
+    extent.push_back(seg.start);
+    extent.push_back(SegmentPointAt(seg, seg.length_m).position);
+  }
+  OccupancyGrid grid = EgoKeepOutGrid(track, extent);
   Builder builder(world.get(), &rng);
+  builder.grid_ = &grid;
   Populate(scenario, builder, rng, world->roads().segments());
   AddTraffic(builder, rng, scenario, route_length_m);
   world->Finalize();
@@ -819,17 +845,9 @@ std::unique_ptr<World> World::BuildAlongRoute(const RouteLayout& layout, std::ui
   const double sun_azimuth = rng.Uniform(0.0, 2.0 * M_PI), sun_elevation = rng.Uniform(30.0, 55.0) * kDeg;
   world->sun_dir_ = Eigen::Vector3d(std::cos(sun_elevation) * std::cos(sun_azimuth),
                                     std::cos(sun_elevation) * std::sin(sun_azimuth), std::sin(sun_elevation));
-  // Objects keep off each other and off the ego's track (the car's half width and a margin).
   std::vector<Eigen::Vector2d> track;
-  Eigen::Vector2d lo(1e18, 1e18), hi(-1e18, -1e18);
-  for (const Eigen::Vector3d& p : layout.frame_ground) {
-    track.push_back(p.head<2>());
-    lo = lo.cwiseMin(p.head<2>());
-    hi = hi.cwiseMax(p.head<2>());
-  }
-  const Eigen::Vector2d margin = Eigen::Vector2d::Constant(kRouteObjectReachM);
-  OccupancyGrid grid(lo - margin, hi + margin, 0.5);
-  grid.KeepOut(track, kEgoKeepOutM);
+  for (const Eigen::Vector3d& p : layout.frame_ground) track.push_back(p.head<2>());
+  OccupancyGrid grid = EgoKeepOutGrid(track, track);
   Builder builder(world.get(), &rng);
   builder.grid_ = &grid;
   world->traffic_profile_ = static_cast<int>(main);

@@ -191,15 +191,11 @@ TEST_F(FrontendSynth, TracksFollowTheTrueProjectionOfStaticPoints) {
     std::printf("age 10, label %2d: %4zu tracks, median drift %.3f px\n", label, drifts.size(),
                 Quantile(drifts, 0.5));
   }
-  // The figure: median drift under 0.5 px over 10 frames; 0.6 px since the facades have
-  // balconies (docs/design.md, "Scene content"): a parapet sliding over the facade behind it
-  // enters the LK window of a track that started on one plane and pulls it (0.45 px before them
-  // with 132 tracks of age 10, 0.55 px with 212; 0.44 px with 284 when only the balconies are
-  // left out, which also redraws the rest of the street).
+  // The figure: median drift under 0.5 px over 10 frames.
   ASSERT_GE(drift_by_age[10].size(), 50u);
   EXPECT_LT(Quantile(drift_by_age[1], 0.5), 0.5);
   EXPECT_LT(Quantile(drift_by_age[5], 0.5), 0.5);
-  EXPECT_LT(Quantile(drift_by_age[10], 0.5), 0.6);
+  EXPECT_LT(Quantile(drift_by_age[10], 0.5), 0.5);
 }
 
 }  // namespace
