@@ -131,6 +131,15 @@ void Primitive::SetYaw(double yaw_rad) {
   sin_yaw = std::sin(yaw_rad);
 }
 
+Primitive Primitive::Placed(const Eigen::Vector2d& xy, double heading) const {
+  Primitive p = *this;
+  const double c = std::cos(heading), s = std::sin(heading);
+  p.center = Eigen::Vector3d(xy.x() + c * center.x() - s * center.y(),
+                             xy.y() + s * center.x() + c * center.y(), center.z());
+  p.SetYaw(heading + std::atan2(sin_yaw, cos_yaw));
+  return p;
+}
+
 double Primitive::BoundingRadiusXY() const {
   if (shape == Shape::kBox) return std::hypot(half.x(), half.y());
   return std::max(half.x(), half.y());

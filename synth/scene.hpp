@@ -71,6 +71,9 @@ struct Primitive {
   float tone = 0.5f;                                    // base albedo of the object, [0, 1]
 
   void SetYaw(double yaw_rad);
+  // This part of an object given in the object's frame, placed with the object's origin at `xy`
+  // (z unchanged) and its x axis at `heading` [rad] (a vehicle's parts, parked or moving).
+  Primitive Placed(const Eigen::Vector2d& xy, double heading) const;
   // Horizontal radius that bounds the primitive around its centre [m].
   double BoundingRadiusXY() const;
 };

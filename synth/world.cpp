@@ -75,16 +75,6 @@ Eigen::Vector3d World::Sway(const Primitive& p, double t) const {
   return {amp * std::sin(6.2832 * f * t + phase), amp * std::sin(6.2832 * 1.37 * f * t + 2.0 * phase), 0.0};
 }
 
-Primitive World::PoseMoverPart(const Primitive& part, const Eigen::Vector2d& xy, double heading) const {
-  Primitive p = part;
-  const double c = std::cos(heading), s = std::sin(heading);
-  p.center = Eigen::Vector3d(xy.x() + c * part.center.x() - s * part.center.y(),
-                             xy.y() + s * part.center.x() + c * part.center.y(),
-                             part.center.z() + ground_.Height(xy));
-  p.SetYaw(heading + std::atan2(part.sin_yaw, part.cos_yaw));
-  return p;
-}
-
 SceneSnapshot World::Snapshot(double t_s, double ego_s_m, const Eigen::Vector3d& center,
                               double radius_m) const {
   SceneSnapshot snap;
@@ -111,9 +101,11 @@ SceneSnapshot World::Snapshot(double t_s, double ego_s_m, const Eigen::Vector3d&
 
 void World::AddVehicle(const Mover& m, const Eigen::Vector2d& xy, double heading, SceneSnapshot* snap) const {
   const size_t first = snap->dynamic.size();
+  const double ground = ground_.Height(xy);
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (const Primitive& part : m.parts) {
-    snap->dynamic.push_back(PoseMoverPart(part, xy, heading));
+    snap->dynamic.push_back(part.Placed(xy, heading));
+    snap->dynamic.back().center.z() += ground;
     const Primitive& p = snap->dynamic.back();
     snap->bounds.emplace_back(p.center.x(), p.center.y(), p.center.z(), p.half.norm());
     sum += p.center;

@@ -153,7 +153,6 @@ class World {
   RayHit GroundSurface(const Eigen::Vector3d& p, const RoadProjection& projection, double t) const;
   RayHit CurbFace(const Ray& ray, double t_top, double t_road, const RoadProjection& road) const;
   Eigen::Vector3d Sway(const Primitive& p, double time_s) const;
-  Primitive PoseMoverPart(const Primitive& part, const Eigen::Vector2d& xy, double heading) const;
   // Appends the parts of one vehicle posed at (xy, heading) to the snapshot.
   void AddVehicle(const Mover& mover, const Eigen::Vector2d& xy, double heading, SceneSnapshot* snap) const;
 

@@ -146,7 +146,8 @@ MotionOptions MotionFor(Scenario scenario) {
 // Places objects of one world with the shared random stream.
 class Builder {
  public:
-  Builder(World* world, Rng* rng) : w_(world), rng_(rng), profile_(world->profile()) {}
+  Builder(World* world, Rng* rng, OccupancyGrid* grid)
+      : w_(world), rng_(rng), profile_(world->profile()), grid_(grid) {}
 
   std::uint32_t NextSeed() { return static_cast<std::uint32_t>(rng_->NextU64()); }
 
@@ -370,13 +371,7 @@ class Builder {
   }
 
   void ParkedVehicle(const std::vector<Primitive>& parts, const Eigen::Vector2d& c, double heading) {
-    const double co = std::cos(heading), si = std::sin(heading);
-    for (Primitive part : parts) {
-      part.center = {c.x() + co * part.center.x() - si * part.center.y(),
-                     c.y() + si * part.center.x() + co * part.center.y(), part.center.z()};
-      part.SetYaw(heading + std::atan2(part.sin_yaw, part.cos_yaw));
-      Add(part);
-    }
+    for (const Primitive& part : parts) Add(part.Placed(c, heading));
     Commit();
   }
 
@@ -479,7 +474,7 @@ class Builder {
   World* w_;
   Rng* rng_;
   RoadProfile profile_;
-  OccupancyGrid* grid_ = nullptr;  // where objects stand; set before the first Commit()
+  OccupancyGrid* grid_;  // where objects stand
   std::vector<Primitive> pending_;
 };
 
@@ -825,8 +820,7 @@ std::unique_ptr<World> World::Build(Scenario scenario, std::uint64_t seed, doubl
     extent.push_back(SegmentPointAt(seg, seg.length_m).position);
   }
   OccupancyGrid grid = EgoKeepOutGrid(track, extent);
-  Builder builder(world.get(), &rng);
-  builder.grid_ = &grid;
+  Builder builder(world.get(), &rng, &grid);
   Populate(scenario, builder, rng, world->roads().segments());
   AddTraffic(builder, rng, scenario, route_length_m);
   world->Finalize();
@@ -848,8 +842,7 @@ std::unique_ptr<World> World::BuildAlongRoute(const RouteLayout& layout, std::ui
   std::vector<Eigen::Vector2d> track;
   for (const Eigen::Vector3d& p : layout.frame_ground) track.push_back(p.head<2>());
   OccupancyGrid grid = EgoKeepOutGrid(track, track);
-  Builder builder(world.get(), &rng);
-  builder.grid_ = &grid;
+  Builder builder(world.get(), &rng, &grid);
   world->traffic_profile_ = static_cast<int>(main);
   PopulateStretches(layout, builder, rng);
   AddTraffic(builder, rng, main, layout.frame_s_m.back() - layout.frame_s_m.front());

@@ -380,7 +380,7 @@ std::vector<bool> RefineAffineWarps(const cv::Mat& image, const std::vector<cons
                                     int max_iterations, double epsilon_px,
                                     std::vector<AffineWarp>* warps) {
   std::vector<bool> plausible(patches.size(), true);
-  if (patches.empty()) return plausible;
+  if (patches.empty() || max_iterations < 1) return plausible;  // no iteration: warps as given
   const int half = patches.front()->half_px;
   LaneTemplates templates(half);
   std::array<int, kLanes> job, iteration;  // job -1: the lane is idle
