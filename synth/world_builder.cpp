@@ -118,7 +118,7 @@ RoadProfile ProfileFor(Scenario scenario) {
                {-4.6, 0.15, 6.0, 18.0}, {8.1, 0.15, 6.0, 18.0}, {-8.1, 0.15, 6.0, 18.0},
                {11.6, 0.25, 0.0, 1.0}, {-11.6, 0.25, 0.0, 1.0}};
   } else {
-    p.road_half_width_m = 3.6;
+    p.road_half_width_m = 5.6;  // two lanes of 3.6 m plus a 2 m parking strip each side
     p.curb_height_m = 0.12;
     p.sidewalk_width_m = 2.2;
     p.lines = {{0.0, 0.1, 3.0, 9.0}};
@@ -239,11 +239,9 @@ class Builder {
   // Adds a building part given in the frame of `house`'s box (z from its bottom).
   void AddOnFacade(const Primitive& house, Shape shape, Material material, const Eigen::Vector3d& local,
                    const Eigen::Vector3d& half, double tone) {
-    const double bottom = house.center.z() - house.half.z();
-    const Eigen::Vector3d center(house.center.x() + house.cos_yaw * local.x() - house.sin_yaw * local.y(),
-                                 house.center.y() + house.sin_yaw * local.x() + house.cos_yaw * local.y(),
-                                 bottom + local.z());
-    Add(Make(shape, material, kLabelBuilding, center, half, std::atan2(house.sin_yaw, house.cos_yaw), tone));
+    const Eigen::Vector3d from_bottom(local.x(), local.y(), house.center.z() - house.half.z() + local.z());
+    const Primitive part = Make(shape, material, kLabelBuilding, from_bottom, half, 0.0, tone);
+    Add(part.Placed(house.center.head<2>(), std::atan2(house.sin_yaw, house.cos_yaw)));
   }
 
   // A trunk under a crown of 5-9 leafy lobes packed inside the crown's ellipsoid: an irregular
@@ -374,8 +372,6 @@ class Builder {
     for (const Primitive& part : parts) Add(part.Placed(c, heading));
     Commit();
   }
-
-  void ParkedCar(const Eigen::Vector2d& c, double heading) { ParkedVehicle(VehicleParts(), c, heading); }
 
   void StreetLight(const Eigen::Vector2d& c, double toward_road) {
     const double h = rng_->Uniform(6.0, 8.0);
@@ -584,7 +580,8 @@ void PopulateUrban(Builder& b, Rng& rng, const std::vector<RoadSegment>& segment
   }
 }
 
-// Houses behind front gardens with hedges, fences or walls; trees and bushes; a few parked cars.
+// Houses behind front gardens with hedges, fences or walls; trees and bushes; parked cars and vans
+// along the parking strips.
 void PopulateSuburban(Builder& b, Rng& rng, const std::vector<RoadSegment>& segments) {
   const RoadProfile& prof = b.profile_;
   const double lot_d = prof.road_half_width_m + prof.sidewalk_width_m;
@@ -623,12 +620,6 @@ void PopulateSuburban(Builder& b, Rng& rng, const std::vector<RoadSegment>& segm
         if (!rng.Bernoulli(0.8) || b.NearOtherRoad(c, seg.road, prof.road_half_width_m + 1.0)) continue;
         b.Tree(c, rng.Uniform(1.2, 1.6));
       }
-      for (double s = rng.Uniform(0.0, 10.0); s < seg.length_m; s += rng.Uniform(6.0, 30.0)) {
-        const RoadPose pose = SegmentPointAt(seg, s);
-        const Eigen::Vector2d c = pose.position + side * (prof.road_half_width_m - 0.9) * LeftOf(pose.heading_rad);
-        if (!rng.Bernoulli(0.5) || b.NearOtherRoad(c, seg.road, prof.road_half_width_m + 6.0)) continue;
-        b.ParkedCar(c, pose.heading_rad + (side > 0 ? M_PI : 0.0));
-      }
       for (double s = rng.Uniform(0.0, 30.0); s < seg.length_m; s += rng.Uniform(30.0, 50.0)) {
         const RoadPose pose = SegmentPointAt(seg, s);
         const Eigen::Vector2d c = pose.position + side * (prof.road_half_width_m + 0.5) * LeftOf(pose.heading_rad);
@@ -637,6 +628,7 @@ void PopulateSuburban(Builder& b, Rng& rng, const std::vector<RoadSegment>& segm
         else b.TrafficSign(c, SignFacing(pose.heading_rad, side));
       }
       KerbFurniture(b, rng, seg, side, prof.road_half_width_m + 0.35, prof.road_half_width_m + 0.3, 120.0, 240.0);
+      ParkedRow(b, rng, seg, side, prof.road_half_width_m - 1.05);
     }
   }
 }
@@ -682,14 +674,23 @@ void PopulateHighway(Builder& b, Rng& rng, const std::vector<RoadSegment>& segme
   }
 }
 
+// The lanes other traffic drives along the route, by their offset to its left [m].
+struct TrafficLanes {
+  std::vector<double> oncoming = {1.75};
+  std::vector<double> same;  // beside the ego's lane, in its direction
+};
+
+TrafficLanes LanesFor(Scenario scenario) {
+  TrafficLanes lanes;
+  if (scenario == Scenario::kHighway) lanes = {{2.85, 6.35, 9.85}, {-2.85, -9.85}};
+  return lanes;
+}
+
 void AddTraffic(Builder& b, Rng& rng, Scenario scenario, double route_length) {
   const MotionOptions& m = b.w_->motion();
-  std::vector<double> lanes = {1.75};
-  std::vector<double> same = {};
+  const TrafficLanes lanes = LanesFor(scenario);
   int count = static_cast<int>(route_length / 60.0);
   if (scenario == Scenario::kHighway) {
-    lanes = {2.85, 6.35, 9.85};
-    same = {-2.85, -9.85};
     count = static_cast<int>(route_length / 80.0);
   } else if (scenario == Scenario::kSuburban) {
     count = static_cast<int>(route_length / 120.0);
@@ -698,16 +699,16 @@ void AddTraffic(Builder& b, Rng& rng, Scenario scenario, double route_length) {
   for (int i = 0; i < count; ++i) {
     Mover car;
     car.parts = b.VehicleParts();
-    car.lane_offset_m = lanes[rng.UniformIndex(lanes.size())];
+    car.lane_offset_m = lanes.oncoming[rng.UniformIndex(lanes.oncoming.size())];
     car.speed_mps = -rng.Uniform(0.8, 1.1) * v;
     car.s0_m = m.start_s_m + rng.Uniform(0.0, 2.0 * route_length);
     b.w_->AddMover(car);
   }
-  for (size_t k = 0; k < same.size(); ++k) {
+  for (double offset : lanes.same) {
     for (int i = 0; i < count / 2; ++i) {
       Mover car;
       car.parts = b.VehicleParts();
-      car.lane_offset_m = same[k];
+      car.lane_offset_m = offset;
       car.speed_mps = rng.Uniform(0.8, 1.25) * v;
       car.s0_m = m.start_s_m + rng.Uniform(-0.5, 1.0) * route_length;
       b.w_->AddMover(car);
@@ -779,10 +780,21 @@ MotionOptions ScenarioMotion(Scenario scenario) { return MotionFor(scenario); }
 
 namespace {
 
-// Objects keep off each other and off the ego's track (the car's half width and a margin), in
-// a grid over `extent` and the reach of the objects around it.
-OccupancyGrid EgoKeepOutGrid(const std::vector<Eigen::Vector2d>& track,
-                             const std::vector<Eigen::Vector2d>& extent) {
+// Points every 0.5 m from s0 to s1 along the route, `offset` to its left [m].
+std::vector<Eigen::Vector2d> LaneTrack(const RoadNetwork& roads, double offset, double s0, double s1) {
+  std::vector<Eigen::Vector2d> track;
+  for (double s = s0; s <= s1; s += 0.5) {
+    const RoadPose pose = roads.RoutePose(s);
+    track.push_back(pose.position + offset * LeftOf(pose.heading_rad));
+  }
+  return track;
+}
+
+// Objects keep off each other, off the ego's track and off the lanes other traffic drives along
+// the route from s0 to s1 (each by a car's half width and a margin), in a grid over `extent` and
+// the reach of the objects around it.
+OccupancyGrid KeepOutGrid(const std::vector<Eigen::Vector2d>& ego_track, const std::vector<Eigen::Vector2d>& extent,
+                          const RoadNetwork& roads, const TrafficLanes& lanes, double s0, double s1) {
   Eigen::Vector2d lo(1e18, 1e18), hi(-1e18, -1e18);
   for (const Eigen::Vector2d& p : extent) {
     lo = lo.cwiseMin(p);
@@ -790,7 +802,10 @@ OccupancyGrid EgoKeepOutGrid(const std::vector<Eigen::Vector2d>& track,
   }
   const Eigen::Vector2d margin = Eigen::Vector2d::Constant(kRouteObjectReachM);
   OccupancyGrid grid(lo - margin, hi + margin, 0.5);
-  grid.KeepOut(track, kEgoKeepOutM);
+  grid.KeepOut(ego_track, kEgoKeepOutM);
+  for (const std::vector<double>* group : {&lanes.oncoming, &lanes.same}) {
+    for (double offset : *group) grid.KeepOut(LaneTrack(roads, offset, s0, s1), kEgoKeepOutM);
+  }
   return grid;
 }
 
@@ -809,17 +824,14 @@ std::unique_ptr<World> World::Build(Scenario scenario, std::uint64_t seed, doubl
                                     std::cos(sun_elevation) * std::sin(sun_azimuth), std::sin(sun_elevation));
   // The ego drives its lane of the route from the start to the end of the drive (docs/design.md,
   // "Scene content": nothing stands in it, as in a world laid out around given poses).
-  std::vector<Eigen::Vector2d> track;
-  for (double s = motion.start_s_m; s <= kEgoStartS + route_length_m + 300.0; s += 0.5) {
-    const RoadPose pose = world->roads().RoutePose(s);
-    track.push_back(pose.position + motion.lane_offset_m * LeftOf(pose.heading_rad));
-  }
+  const double end_s = kEgoStartS + route_length_m + 300.0;
+  const std::vector<Eigen::Vector2d> track = LaneTrack(world->roads(), motion.lane_offset_m, motion.start_s_m, end_s);
   std::vector<Eigen::Vector2d> extent = track;
   for (const RoadSegment& seg : world->roads().segments()) {
     extent.push_back(seg.start);
     extent.push_back(SegmentPointAt(seg, seg.length_m).position);
   }
-  OccupancyGrid grid = EgoKeepOutGrid(track, extent);
+  OccupancyGrid grid = KeepOutGrid(track, extent, world->roads(), LanesFor(scenario), 0.0, end_s);
   Builder builder(world.get(), &rng, &grid);
   Populate(scenario, builder, rng, world->roads().segments());
   AddTraffic(builder, rng, scenario, route_length_m);
@@ -841,7 +853,7 @@ std::unique_ptr<World> World::BuildAlongRoute(const RouteLayout& layout, std::ui
                                     std::cos(sun_elevation) * std::sin(sun_azimuth), std::sin(sun_elevation));
   std::vector<Eigen::Vector2d> track;
   for (const Eigen::Vector3d& p : layout.frame_ground) track.push_back(p.head<2>());
-  OccupancyGrid grid = EgoKeepOutGrid(track, track);
+  OccupancyGrid grid = KeepOutGrid(track, track, world->roads(), LanesFor(main), 0.0, layout.frame_s_m.back());
   Builder builder(world.get(), &rng, &grid);
   world->traffic_profile_ = static_cast<int>(main);
   PopulateStretches(layout, builder, rng);

@@ -15,6 +15,7 @@
 #include "synth/textures.hpp"
 #include "synth/trajectory.hpp"
 #include "synth/world.hpp"
+#include "tests/synth/footprint.hpp"
 
 namespace galimo::synth {
 namespace {
@@ -407,6 +408,38 @@ TEST(World, UrbanFacadesHaveSetbacksBalconiesShopFrontsAndSignsStandOnPoles) {
   EXPECT_GT(shops, 10);
   EXPECT_GT(signs, 10);
   EXPECT_GT(bollards, 20);
+}
+
+// Oncoming and overtaking cars, and the car ahead, drive clear of what stands along the street:
+// no part of a moving vehicle has its centre inside the footprint of a static primitive lower than
+// a car (parked cars, poles, trunks, hedges), at any second of a 60 s drive.
+TEST(World, TrafficDrivesClearOfParkedCarsAndStreetFurniture) {
+  for (Scenario scenario : {Scenario::kUrban, Scenario::kSuburban, Scenario::kHighway}) {
+    const auto world = World::Build(scenario, 1, 600.0);
+    ASSERT_GT(world->num_movers(), 3u);
+    std::vector<Primitive> low;
+    for (const Primitive& q : world->statics()) {
+      if (q.center.z() - q.half.z() < 1.5) low.push_back(q);
+    }
+    int vehicles = 0, collisions = 0;
+    for (double t = 0.0; t <= 60.0; t += 1.0) {
+      const double ego_s = world->motion().start_s_m + 8.0 * t;
+      const SceneSnapshot snap = world->Snapshot(t, ego_s, Eigen::Vector3d::Zero(), 1e6);
+      vehicles += static_cast<int>(snap.vehicle_bounds.size());
+      for (const Primitive& part : snap.dynamic) {
+        const Eigen::Vector2d c = part.center.head<2>();
+        for (const Primitive& q : low) {
+          if ((q.center.head<2>() - c).norm() > q.BoundingRadiusXY() || FootprintDistance(q, c) > 0.0) continue;
+          if (collisions++ < 5) {
+            ADD_FAILURE() << "scenario " << int(scenario) << ", t " << t << " s: a vehicle part at " << c.transpose()
+                          << " inside a static primitive of label " << int(q.label) << " at " << q.center.transpose();
+          }
+        }
+      }
+    }
+    EXPECT_GT(vehicles, 61 * 3) << int(scenario);
+    EXPECT_EQ(collisions, 0) << int(scenario);
+  }
 }
 
 TEST(World, VegetationSwaysByCentimetresBetweenFrames) {

@@ -21,6 +21,7 @@
 #include "synth/occupancy_grid.hpp"
 #include "synth/route_layout.hpp"
 #include "synth/synth_sequence.hpp"
+#include "tests/synth/footprint.hpp"
 #include "tests/common/run_command.hpp"
 
 namespace galimo::synth {
@@ -242,16 +243,6 @@ TEST(Route, AStreetPassedTwiceHasOneSetOfObjects) {
   }
 }
 
-// Horizontal distance from p to the footprint of a primitive (a box's rectangle, an ellipsoid's
-// bounding rectangle, a cylinder's circle) [m].
-double FootprintDistance(const Primitive& q, const Eigen::Vector2d& p) {
-  const Eigen::Vector2d d = p - q.center.head<2>();
-  if (q.shape == Shape::kCylinder) return std::max(0.0, d.norm() - q.BoundingRadiusXY());
-  const double u = std::abs(d.dot(Eigen::Vector2d(q.cos_yaw, q.sin_yaw))) - q.half.x();
-  const double v = std::abs(d.dot(Eigen::Vector2d(-q.sin_yaw, q.cos_yaw))) - q.half.y();
-  return std::hypot(std::max(u, 0.0), std::max(v, 0.0));
-}
-
 TEST(Route, NothingStandsOrDrivesInTheEgosWay) {
   for (const std::string sequence : {"00", "01"}) {
     const SequenceGenerator& g = Clone(sequence);
@@ -281,6 +272,48 @@ TEST(Route, NothingStandsOrDrivesInTheEgosWay) {
     }
     EXPECT_EQ(blocked_frames, 0) << sequence;
   }
+}
+
+// The clone's traffic drives clear of what stands along its streets: no part of a moving vehicle
+// near the ego has its centre inside the footprint of a static primitive lower than a car, at
+// every 10th frame.
+TEST(Route, TrafficDrivesClearOfWhatStandsAlongTheRoute) {
+  const SequenceGenerator& g = Clone("00");
+  // Low statics by every 10 m cell their footprint's bounding circle touches.
+  std::map<std::pair<int, int>, std::vector<const Primitive*>> cells;
+  auto cell = [](double x, double y) {
+    return std::make_pair(static_cast<int>(std::floor(x / 10.0)), static_cast<int>(std::floor(y / 10.0)));
+  };
+  for (const Primitive& q : g.world().statics()) {
+    if (q.center.z() - q.half.z() - g.world().ground().Height(q.center.head<2>()) >= 1.5) continue;
+    const double r = q.BoundingRadiusXY();
+    const auto [x0, y0] = cell(q.center.x() - r, q.center.y() - r);
+    const auto [x1, y1] = cell(q.center.x() + r, q.center.y() + r);
+    for (int x = x0; x <= x1; ++x) {
+      for (int y = y0; y <= y1; ++y) cells[{x, y}].push_back(&q);
+    }
+  }
+  int parts = 0, collisions = 0;
+  for (int i = 0; i < g.num_frames(); i += 10) {
+    const double t = g.times_s()[i];
+    const Eigen::Vector3d c = g.motion().T_world_velo(t).translation();
+    const SceneSnapshot snap = g.world().Snapshot(t, g.motion().RouteS(t), c, 80.0);
+    for (const Primitive& part : snap.dynamic) {
+      ++parts;
+      const Eigen::Vector2d p = part.center.head<2>();
+      const auto it = cells.find(cell(p.x(), p.y()));
+      if (it == cells.end()) continue;
+      for (const Primitive* q : it->second) {
+        if (FootprintDistance(*q, p) > 0.0) continue;
+        if (collisions++ < 5) {
+          ADD_FAILURE() << "frame " << i << ": a vehicle part at " << p.transpose() << " inside a static primitive of label "
+                        << int(q->label) << " at " << q->center.transpose();
+        }
+      }
+    }
+  }
+  EXPECT_GT(parts, 1000);
+  EXPECT_EQ(collisions, 0);
 }
 
 TEST(Route, SceneKindFollowsSpeedAndCurvature) {
