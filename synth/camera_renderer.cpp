@@ -16,12 +16,12 @@ double Smoothstep(double a, double b, double x) {
 
 // Light on a surface facing it, relative to white at nominal exposure: the sun, the sky's diffuse
 // light, and the sky's own radiance (times its shape in SkyRadiance). Sunlit surfaces get up to 4x
-// the light of shaded ones and the sky is nearly as bright as sunlit white, so with the auto-exposure
-// metering the road (camera_sensor.hpp) the sky near the horizon and sunlit bright facades saturate
-// and shadows are deep, as in KITTI (docs/design.md, "Camera model").
+// the light of shaded ones and the sky near the horizon is brighter than sunlit white, so with the
+// auto-exposure metering the road (camera_sensor.hpp) the sky there and sunlit bright facades
+// saturate and shadows are deep, as in KITTI (docs/design.md, "Camera model").
 constexpr double kSunIrradiance = 1.0;
 constexpr double kSkyLight = 0.3;
-constexpr double kSkyGain = 1.08;
+constexpr double kSkyGain = 1.7;
 
 constexpr int kTilePx = 8;
 // Near clipping plane of the binning [m]: a surface nearer than 1 cm to the lens is not rendered.

@@ -17,7 +17,7 @@
 namespace galimo::synth {
 
 struct CameraSensorOptions {
-  double target_mean_dn = 82.0;   // auto-exposure target: mean grey level of the metered rows, (0, 255)
+  double target_mean_dn = 92.0;   // auto-exposure target: mean grey level of the metered rows, (0, 255)
   double meter_top = 0.5;         // the metered rows start this far down the image (the sky above
                                   // is left to saturate), share of the height, [0, 1)
   double exposure_range = 16.0;   // the exposure stays in [1/range, range] x nominal, >= 1

@@ -116,7 +116,7 @@ double BrickWall(const SurfacePoint& p, double fp) {
   const double shift = (row & 1) ? 0.5 * brick_w : 0.0;
   const std::int64_t col = static_cast<std::int64_t>(FastFloor((u + shift) / brick_w));
   const double detail = Clamp01(2.0 - 4.0 * fp / brick_h);  // per-brick tones fade out
-  const double brick = p.tone * (1.0 + detail * 0.35 * (Hash01(col, row, p.seed) - 0.5));
+  const double brick = p.tone * (1.0 + detail * 0.15 * (Hash01(col, row, p.seed) - 0.5));
   const double joints_h = FilteredPulse(v, brick_h, mortar / brick_h, fp);
   const double joints_v = detail * FilteredPulse(u + shift, brick_w, mortar / brick_w, fp) +
                           (1.0 - detail) * mortar / brick_w;
@@ -127,11 +127,10 @@ double BrickWall(const SurfacePoint& p, double fp) {
 // Plaster with weathering stains (soft-thresholded noise) and a cornice band at every floor.
 double Plaster(const SurfacePoint& p, double floor_h, double fp) {
   const double u = p.uv.x(), v = p.uv.y();
-  double wall = p.tone * (1.0 + 0.35 * Fbm2(u, v, p.seed, 0.4, 5, fp));
-  for (double f : {2.5, 9.0}) {
-    const double stains = Threshold(ValueNoise2(u * f, v * f * 0.6, p.seed + 3 + static_cast<std::uint32_t>(f)), 0.74, f, fp);
-    wall *= 1.0 - 0.5 * (OctaveFade(f, fp) * stains + (1.0 - OctaveFade(f, fp)) * 0.2);
-  }
+  double wall = p.tone * (1.0 + 0.12 * Fbm2(u, v, p.seed, 0.4, 5, fp));
+  const double f = 2.5, fade = OctaveFade(f, fp);  // stains of about 40 cm
+  const double stains = Threshold(ValueNoise2(u * f, v * f * 0.6, p.seed + 5), 0.74, f, fp);
+  wall *= 1.0 - 0.2 * (fade * stains + (1.0 - fade) * 0.2);
   const double cornice = FilteredPulse(v + 0.1, floor_h, 0.18 / floor_h, fp) * FilteredBox(v, 1.0, p.extent.y() - 0.5, fp);
   return Mix(wall, p.tone > 0.6 ? 0.45 : 0.9, 0.6 * cornice);
 }
@@ -163,33 +162,39 @@ double PaintCoverage(const SurfacePoint& p, const RoadProfile& profile, double f
   return paint;
 }
 
+// Coverage by dark tar-filled cracks: the iso-lines n = 0.5 of noise at three frequencies [1/m]
+// under one shared warp, a network of lines 7 cm wide; KITTI 00's grey road draws most of its
+// corners from such.
 double Cracks(const SurfacePoint& p, double fp) {
   const double x = p.local.x(), y = p.local.y();
-  const double gate = Smooth(Clamp01((ValueNoise2(x * 0.06, y * 0.06, p.seed + 3) - 0.35) * 5.0));
-  if (gate <= 0.0) return 0.0;
-  const double f = 0.3;
-  const double warp = 0.6 * (ValueNoise2(x * 1.3, y * 1.3, p.seed + 4) - 0.5);
-  const double n = ValueNoise2(x * f + warp, y * f - warp, p.seed + 5);
-  const double dist = std::abs(n - 0.5) / (1.2 * f);
-  return gate * LineCoverage(dist, 0.03, fp);
+  const double warp = 0.6 * (ValueNoise2(x * 3.6, y * 3.6, p.seed + 4) - 0.5);
+  double cover = 0.0;
+  for (double f : {0.3, 0.9, 2.2}) {
+    const double n = ValueNoise2(x * f + warp, y * f - warp, p.seed + 5 + static_cast<std::uint32_t>(10 * f));
+    cover = std::max(cover, LineCoverage(std::abs(n - 0.5) / (1.2 * f), 0.035, fp));
+  }
+  return cover;
 }
 
+// Low-contrast asphalt (broad tone, faint grain, few dark stones), darker repair patches, dark
+// cracks and paint: KITTI's road is smooth grey whose corners lie on cracks, tar and shadows.
 double Asphalt(const SurfacePoint& p, const RoadProfile& profile, double fp) {
   const double x = p.local.x(), y = p.local.y();
-  double a = p.tone * (1.0 + 0.3 * Fbm2(x, y, p.seed, 0.08, 2, fp) + 1.2 * Fbm2(x, y, p.seed + 1, 3.0, 4, fp));
+  double a = p.tone * (1.0 + 0.3 * Fbm2(x, y, p.seed, 0.08, 2, fp) + 0.4 * Fbm2(x, y, p.seed + 1, 0.7, 4, fp) +
+                      0.35 * Fbm2(x, y, p.seed + 7, 3.0, 3, fp));
   // Repair patches: darker rectangles of fresh asphalt.
   const double px = FastFloor(x / 7.0), py = FastFloor(y / 5.0);
   if (Hash01(static_cast<std::int64_t>(px), static_cast<std::int64_t>(py), p.seed + 6) < 0.12) {
     a *= 1.0 - 0.3 * FilteredBox(x - 7.0 * px, 1.0, 5.5, fp) * FilteredBox(y - 5.0 * py, 1.0, 3.5, fp);
   }
-  // Aggregate: sparse dark and bright stones of a few centimetres.
+  // Aggregate: sparse dark stones of a few centimetres.
   for (double f : {5.0, 16.0, 40.0}) {
-    const double stones = ValueNoise2(x * f, y * f, p.seed + 2 + static_cast<std::uint32_t>(f));
     const double fade = OctaveFade(f, fp);
     if (fade <= 0.0) break;
-    a *= 1.0 - 0.7 * fade * Threshold(stones, 0.7, f, fp) + 1.0 * fade * Threshold(1.0 - stones, 0.72, f, fp);
+    const double stones = ValueNoise2(x * f, y * f, p.seed + 2 + static_cast<std::uint32_t>(f));
+    a *= 1.0 - 0.5 * fade * Threshold(stones, 0.75, f, fp);
   }
-  a = Mix(a, 0.06, 0.85 * Cracks(p, fp));
+  a = Mix(a, 0.05, 0.85 * Cracks(p, fp));
   return Mix(a, 0.75, PaintCoverage(p, profile, fp));
 }
 
@@ -199,10 +204,10 @@ double Sidewalk(const SurfacePoint& p, double fp) {
   const std::int64_t i = static_cast<std::int64_t>(FastFloor(s / slab));
   const std::int64_t j = static_cast<std::int64_t>(FastFloor(d / slab));
   const double detail = Clamp01(2.0 - 4.0 * fp / slab);
-  double tone = p.tone * (1.0 + detail * 0.8 * (Hash01(i, j, p.seed) - 0.5));
-  tone *= 1.0 + 0.3 * Fbm2(p.local.x(), p.local.y(), p.seed + 2, 1.0, 4, fp);
+  double tone = p.tone * (1.0 + detail * 0.25 * (Hash01(i, j, p.seed) - 0.5));
+  tone *= 1.0 + 0.25 * Fbm2(p.local.x(), p.local.y(), p.seed + 2, 1.0, 4, fp);
   const double joints = Clamp01(FilteredPulse(s, slab, 0.02 / slab, fp) + FilteredPulse(d, slab, 0.02 / slab, fp));
-  return Mix(tone, 0.08, 0.9 * joints);
+  return Mix(tone, 0.08, 0.6 * joints);
 }
 
 // Granite curb stones 1 m long, on the curb's top band (uv = (s, d)) and down its face
