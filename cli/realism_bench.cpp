@@ -93,11 +93,22 @@ std::vector<Figure> FrontendFigures(const FrontendStats& real, const FrontendSta
   };
 }
 
-nlohmann::json DatasetJson(const std::string& root, const std::string& sequence, const DatasetFigures& d) {
+nlohmann::json CellRows(const std::vector<double>& cells, int cols) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (std::size_t i = 0; i < cells.size(); i += cols) {
+    rows.push_back(std::vector<double>(cells.begin() + i, cells.begin() + std::min(cells.size(), i + cols)));
+  }
+  return rows;
+}
+
+nlohmann::json DatasetJson(const std::string& root, const std::string& sequence, const DatasetFigures& d,
+                           const realism::RealismOptions& options) {
   return {{"dataset", std::filesystem::path(root).lexically_normal().string()},
           {"sequence", sequence},
           {"frames_in_dataset", d.frames_in_dataset},
-          {"frames_used", d.frames_used}};
+          {"frames_used", d.frames_used},
+          // Mean corners of each cell of the grid, by rows top to bottom: where the corners lie.
+          {"corners_per_cell", CellRows(d.images.corners_per_cell, options.grid_cols)}};
 }
 
 nlohmann::json FigureJson(const Figure& f) {
@@ -144,12 +155,12 @@ std::vector<std::string> Notes(const DatasetFigures& real, int frontend_frames) 
   return notes;
 }
 
-nlohmann::json ReportJson(const RealismBenchOptions& opt, const DatasetFigures& real,
-                          const DatasetFigures& generated, int frontend_frames,
+nlohmann::json ReportJson(const RealismBenchOptions& opt, const realism::RealismOptions& options,
+                          const DatasetFigures& real, const DatasetFigures& generated, int frontend_frames,
                           const std::vector<Figure>& figures) {
   nlohmann::json out;
-  out["real"] = DatasetJson(opt.real, opt.real_sequence, real);
-  out["generated"] = DatasetJson(opt.generated, opt.generated_sequence, generated);
+  out["real"] = DatasetJson(opt.real, opt.real_sequence, real, options);
+  out["generated"] = DatasetJson(opt.generated, opt.generated_sequence, generated, options);
   out["frontend_frames"] = frontend_frames;
   out["notes"] = Notes(real, frontend_frames);
   out["figures"] = nlohmann::json::array();
@@ -181,7 +192,7 @@ int RunRealismBench(const RealismBenchOptions& opt) {
                                    FrontendFigures(*real_tracks, *generated_tracks)}) {
     figures.insert(figures.end(), more.begin(), more.end());
   }
-  const nlohmann::json out = ReportJson(opt, *real_figures, *generated_figures, frontend_frames, figures);
+  const nlohmann::json out = ReportJson(opt, options, *real_figures, *generated_figures, frontend_frames, figures);
   if (opt.json) {
     PrintJson(out);
   } else {
@@ -267,8 +278,9 @@ void AddRealismBench(CLI::App& bench, int& exit_code) {
                   "frames of each dataset for the image and LIDAR figures, from frame 0 (0 = all)")
       ->capture_default_str();
   cmd->add_flag("--json", opt->json,
-                "print JSON (real, generated, frontend_frames, notes, figures: name with real, "
-                "generated, relative_difference or with distance)");
+                "print JSON (real and generated: dataset, frames, corners_per_cell as rows of the "
+                "grid; frontend_frames, notes, figures: name with real, generated, "
+                "relative_difference or with distance)");
   cmd->footer(FigureHelp());
   cmd->callback([opt, &exit_code] { exit_code = RunRealismBench(*opt); });
 }

@@ -61,6 +61,18 @@ TEST(BenchRealism, TheFixtureAgainstItselfDiffersByNothing) {
   }
   EXPECT_EQ(out["real"]["frames_used"], 5);
   EXPECT_EQ(out["frontend_frames"], 5);
+  // The corner grid: 4 rows of 8 cells, whose mean is the figure's.
+  const json& grid = out["real"]["corners_per_cell"];
+  ASSERT_EQ(grid.size(), 4u) << grid.dump();
+  double sum = 0;
+  for (const json& row : grid) {
+    ASSERT_EQ(row.size(), 8u) << grid.dump();
+    for (const json& cell : row) sum += cell.get<double>();
+  }
+  EXPECT_EQ(grid, out["generated"]["corners_per_cell"]);
+  for (const json& f : out["figures"]) {
+    if (f["name"] == "image.corners_per_cell_mean") EXPECT_NEAR(f["real"].get<double>(), sum / 32, 1e-9);
+  }
   // The fixture holds 5 frames, not the 16 the issue asked for, and the bench says so.
   ASSERT_GE(out["notes"].size(), 2u);
   EXPECT_NE(out["notes"][0].get<std::string>().find("16"), std::string::npos) << out["notes"].dump();
