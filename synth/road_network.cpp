@@ -27,10 +27,11 @@ RoadProjection EndProjection(const RoadSegment& seg, const SegmentGeometry& g, c
 }
 
 // Lower bound of ProjectOntoSegment(seg, g, p).distance_m: the distance to the segment's line or
-// circle, on which its end points lie too.
+// circle, on which its end points lie too, and to the circle of half its length around its middle.
 double DistanceLowerBound(const RoadSegment& seg, const SegmentGeometry& g, const Eigen::Vector2d& p) {
-  if (std::abs(seg.curvature_per_m) < 1e-9) return std::abs((p - seg.start).dot(g.left));
-  return std::abs(1.0 / std::abs(seg.curvature_per_m) - (p - g.center).norm());
+  const double to_middle = (p - g.middle).norm() - 0.5 * seg.length_m;
+  if (std::abs(seg.curvature_per_m) < 1e-9) return std::max(to_middle, std::abs((p - seg.start).dot(g.left)));
+  return std::max(to_middle, std::abs(1.0 / std::abs(seg.curvature_per_m) - (p - g.center).norm()));
 }
 
 // Rounding allowance of that bound [m] (both distances are computed in double precision).
@@ -60,7 +61,8 @@ SegmentGeometry::SegmentGeometry(const RoadSegment& seg)
       left(Left(seg.heading_rad)),
       center(Eigen::Vector2d::Zero()),
       start(SegmentPointAt(seg, 0.0).position),
-      end(SegmentPointAt(seg, seg.length_m).position) {
+      end(SegmentPointAt(seg, seg.length_m).position),
+      middle(SegmentPointAt(seg, 0.5 * seg.length_m).position) {
   const double k = seg.curvature_per_m;
   if (std::abs(k) >= 1e-9) {
     center = seg.start + left / k;
@@ -130,10 +132,12 @@ int RoadNetwork::RouteSegmentAt(double s) const {
 }
 
 void RoadNetwork::BuildGrid() {
+  // Points every 2 m along each segment: every point of it lies within 1 m of one.
+  constexpr double kSampleM = 2.0;
   Eigen::Vector2d lo(1e18, 1e18), hi(-1e18, -1e18);
   std::vector<std::vector<Eigen::Vector2d>> samples(segments_.size());
   for (size_t i = 0; i < segments_.size(); ++i) {
-    for (double s = 0.0;; s += 2.0) {
+    for (double s = 0.0;; s += kSampleM) {
       samples[i].push_back(SegmentPointAt(segments_[i], std::min(s, segments_[i].length_m)).position);
       lo = lo.cwiseMin(samples[i].back());
       hi = hi.cwiseMax(samples[i].back());
@@ -144,7 +148,8 @@ void RoadNetwork::BuildGrid() {
   grid_min_ = lo - Eigen::Vector2d::Constant(margin);
   nx_ = static_cast<int>((hi.x() - lo.x() + 2 * margin) / kCellM) + 1;
   ny_ = static_cast<int>((hi.y() - lo.y() + 2 * margin) / kCellM) + 1;
-  std::vector<std::vector<int>> cells(static_cast<size_t>(nx_) * ny_);
+  // Per cell, its candidates with the distance from the cell's centre to their nearest sample.
+  std::vector<std::vector<std::pair<double, int>>> cells(static_cast<size_t>(nx_) * ny_);
   const int span = static_cast<int>(std::ceil((reach_m_ + kCellM) / kCellM));
   for (size_t i = 0; i < segments_.size(); ++i) {
     for (const Eigen::Vector2d& q : samples[i]) {
@@ -152,15 +157,28 @@ void RoadNetwork::BuildGrid() {
       const int cy = static_cast<int>((q.y() - grid_min_.y()) / kCellM);
       for (int y = std::max(0, cy - span); y <= std::min(ny_ - 1, cy + span); ++y) {
         for (int x = std::max(0, cx - span); x <= std::min(nx_ - 1, cx + span); ++x) {
-          std::vector<int>& cell = cells[static_cast<size_t>(y) * nx_ + x];
-          if (cell.empty() || cell.back() != static_cast<int>(i)) cell.push_back(static_cast<int>(i));
+          const Eigen::Vector2d centre = grid_min_ + kCellM * Eigen::Vector2d(x + 0.5, y + 0.5);
+          const double d = (q - centre).norm();
+          std::vector<std::pair<double, int>>& cell = cells[static_cast<size_t>(y) * nx_ + x];
+          if (cell.empty() || cell.back().second != static_cast<int>(i)) {
+            cell.emplace_back(d, static_cast<int>(i));
+          } else {
+            cell.back().first = std::min(cell.back().first, d);
+          }
         }
       }
     }
   }
+  // A point of the cell lies within half its diagonal of the centre, a point of the segment
+  // within half the sample spacing of a sample; a centimetre more covers the rounding.
+  const double allowance = 0.5 * std::sqrt(2.0) * kCellM + 0.5 * kSampleM + 0.01;
   cell_begin_.assign(1, 0);
-  for (const auto& cell : cells) {
-    cell_items_.insert(cell_items_.end(), cell.begin(), cell.end());
+  for (auto& cell : cells) {
+    std::sort(cell.begin(), cell.end());
+    for (const auto& [d, i] : cell) {
+      cell_items_.push_back(i);
+      cell_bound_.push_back(d - allowance);
+    }
     cell_begin_.push_back(static_cast<int>(cell_items_.size()));
   }
 }
@@ -178,11 +196,15 @@ RoadProjection RoadNetwork::Nearest(const Eigen::Vector2d& p) const {
   const int cell = CellIndex(p);
   if (cell < 0) return best;
   for (int k = cell_begin_[cell]; k < cell_begin_[cell + 1]; ++k) {
+    // The candidates come nearest first: none from here on can be nearer.
+    if (cell_bound_[k] > best.distance_m) break;
     const int i = cell_items_[k];
     // A segment that cannot be nearer is not projected (which costs an atan2 on arcs).
     if (DistanceLowerBound(segments_[i], geometry_[i], p) - kBoundSlackM >= best.distance_m) continue;
     const RoadProjection proj = ProjectOntoSegment(segments_[i], geometry_[i], p);
-    if (proj.distance_m < best.distance_m) {
+    // Of equally near segments the first one counts (where chained segments meet), whatever
+    // their order in the cell.
+    if (proj.distance_m < best.distance_m || (proj.distance_m == best.distance_m && i < best.segment)) {
       best = proj;
       best.segment = i;
     }

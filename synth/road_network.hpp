@@ -43,6 +43,8 @@ struct SegmentGeometry {
   Eigen::Vector2d center;            // arcs: centre of the circle
   double angle_start_rad = 0.0;      // arcs: direction from the centre to the start
   Eigen::Vector2d start, end;        // end points
+  Eigen::Vector2d middle;            // the point half way along: every point of the segment lies
+                                     // within half its length of it
 };
 
 // Projection of p onto one segment (clamped to its ends).
@@ -78,8 +80,12 @@ class RoadNetwork {
   static constexpr double kCellM = 8.0;
   Eigen::Vector2d grid_min_ = Eigen::Vector2d::Zero();
   int nx_ = 0, ny_ = 0;
-  std::vector<int> cell_begin_;  // CSR: candidates of cell c are cell_items_[begin[c], begin[c+1])
+  // CSR: the candidates of cell c are cell_items_[begin[c], begin[c+1]), nearest first:
+  // cell_bound_ holds a lower bound of each one's distance from any point of the cell [m],
+  // ascending, so a search stops at the first bound beyond the nearest distance found.
+  std::vector<int> cell_begin_;
   std::vector<int> cell_items_;
+  std::vector<double> cell_bound_;
 };
 
 }  // namespace galimo::synth

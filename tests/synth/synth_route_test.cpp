@@ -243,6 +243,45 @@ TEST(Route, AStreetPassedTwiceHasOneSetOfObjects) {
   }
 }
 
+// The road network's grid search (candidates nearest first, stopping at the first bound beyond
+// the best) finds what projecting onto every segment finds, bit for bit, on the 00 clone's
+// hundreds of segments: points every 1.3 m across the streets and beyond, at every 25th frame.
+TEST(Route, NearestRoadEqualsTheSearchOverEverySegment) {
+  const SequenceGenerator& g = Clone("00");
+  const RoadNetwork& roads = g.world().roads();
+  const std::vector<RoadSegment>& segments = roads.segments();
+  ASSERT_GT(segments.size(), 100u);
+  std::vector<SegmentGeometry> geometry;
+  for (const RoadSegment& seg : segments) geometry.emplace_back(seg);
+  const RouteLayout& layout = *g.route_layout();
+  int points = 0, on_road = 0;
+  for (size_t f = 0; f < layout.frame_ground.size(); f += 25) {
+    for (double dx = -40.0; dx <= 40.0; dx += 1.3) {
+      for (double dy : {-31.7, -12.1, -5.3, -0.4, 3.9, 8.8, 19.5}) {
+        const Eigen::Vector2d p = layout.frame_ground[f].head<2>() + Eigen::Vector2d(dx, dy);
+        RoadProjection want;
+        want.distance_m = 60.0;  // the reach of route worlds
+        for (size_t i = 0; i < segments.size(); ++i) {
+          const RoadProjection proj = ProjectOntoSegment(segments[i], geometry[i], p);
+          if (proj.distance_m < want.distance_m) {
+            want = proj;
+            want.segment = static_cast<int>(i);
+          }
+        }
+        const RoadProjection got = roads.Nearest(p);
+        ++points;
+        on_road += want.segment >= 0 && want.distance_m < 6.0;
+        ASSERT_EQ(got.segment, want.segment) << "frame " << f << " point " << p.transpose();
+        ASSERT_EQ(got.distance_m, want.distance_m) << "frame " << f << " point " << p.transpose();
+        ASSERT_EQ(got.s_m, want.s_m) << "frame " << f;
+        ASSERT_EQ(got.d_m, want.d_m) << "frame " << f;
+      }
+    }
+  }
+  EXPECT_GT(points, 50000);
+  EXPECT_GT(on_road, points / 20);
+}
+
 TEST(Route, NothingStandsOrDrivesInTheEgosWay) {
   for (const std::string sequence : {"00", "01"}) {
     const SequenceGenerator& g = Clone(sequence);
