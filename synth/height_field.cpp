@@ -114,10 +114,10 @@ Eigen::Vector3d HeightField::Normal(const Eigen::Vector2d& xy) const {
   return Eigen::Vector3d(-g.x(), -g.y(), 1.0).normalized();
 }
 
-double HeightField::FieldDistance(const Ray& ray, double offset_m) const {
-  Eigen::Vector2d g;
+double HeightField::FieldDistance(const Ray& ray, double offset_m, const Point& under) const {
+  Eigen::Vector2d g = under.gradient;
   double t = 0.0;
-  double above = ray.origin.z() - Height(ray.origin.head<2>(), &g) - offset_m;
+  double above = ray.origin.z() - under.height - offset_m;
   if (above <= 0.0) return kNoHit;
   for (int i = 0; i < 12; ++i) {
     const double rate = ray.dir.z() - g.dot(ray.dir.head<2>());  // d(above)/dt

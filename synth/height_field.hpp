@@ -48,15 +48,26 @@ class HeightField {
   double Height(const Eigen::Vector2d& xy, Eigen::Vector2d* gradient) const;
   // Upward unit normal of the ground at xy.
   Eigen::Vector3d Normal(const Eigen::Vector2d& xy) const;
-  // Ray distance to the surface z = H + offset_m, or kNoHit. Flat: PlaneDistance(ray, offset_m).
+  // The field at one point: its height and gradient.
+  struct Point {
+    double height = 0.0;
+    Eigen::Vector2d gradient = Eigen::Vector2d::Zero();
+  };
+  Point At(const Eigen::Vector2d& xy) const {
+    Point p;
+    p.height = Height(xy, &p.gradient);
+    return p;
+  }
+  // Ray distance to the surface z = H + offset_m, or kNoHit, given under = At(the ray's origin),
+  // which a caller solving for several offsets computes once. Flat: PlaneDistance(ray, offset_m).
   // Otherwise Newton steps on z_ray(t) - H(xy(t)) - offset from the tangent plane below the
   // origin (the field is smooth); a ray that does not converge in front counts as a miss.
-  double RayDistance(const Ray& ray, double offset_m) const {
-    return flat() ? PlaneDistance(ray, offset_m) : FieldDistance(ray, offset_m);
+  double RayDistance(const Ray& ray, double offset_m, const Point& under) const {
+    return flat() ? PlaneDistance(ray, offset_m) : FieldDistance(ray, offset_m, under);
   }
 
  private:
-  double FieldDistance(const Ray& ray, double offset_m) const;
+  double FieldDistance(const Ray& ray, double offset_m, const Point& under) const;
   float& At(int x, int y) { return heights_[static_cast<size_t>(y) * nx_ + x]; }
   float At(int x, int y) const { return heights_[static_cast<size_t>(y) * nx_ + x]; }
   std::vector<float> Rasterize(const std::vector<Eigen::Vector3d>& samples,

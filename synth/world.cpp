@@ -187,19 +187,21 @@ bool World::StaticBlocks(std::uint32_t id, const Ray& ray, double t_max, const S
 
 RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap, RayHints* hints) const {
   RayHit best;
-  const double t_road = ground_.RayDistance(ray, 0.0);
+  const HeightField::Point under = ground_.At(ray.origin.head<2>());
+  const double t_road = ground_.RayDistance(ray, 0.0, under);
   best.t = std::min(t_max, t_road);
   bool found = TestDynamic(ray, snap, false, &best);
   const std::uint32_t nearest = TestStatic(ray, snap, hints->nearest, &best);
   if (nearest != RayHints::kNone) hints->nearest = nearest;
   found = found || nearest != RayHints::kNone;
-  return ObjectOrGround(ray, t_max, t_road, found, best);
+  return ObjectOrGround(ray, t_max, under, t_road, found, best);
 }
 
 RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap,
                       std::span<const RayCandidate> candidates, std::span<const std::uint32_t> vehicles) const {
   RayHit best;
-  const double t_road = ground_.RayDistance(ray, 0.0);
+  const HeightField::Point under = ground_.At(ray.origin.head<2>());
+  const double t_road = ground_.RayDistance(ray, 0.0, under);
   best.t = std::min(t_max, t_road);
   bool found = false;
   for (std::uint32_t k : vehicles) found = TestVehicle(ray, snap, k, false, &best) || found;
@@ -215,7 +217,7 @@ RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap,
       found = true;
     }
   }
-  return ObjectOrGround(ray, t_max, t_road, found, best);
+  return ObjectOrGround(ray, t_max, under, t_road, found, best);
 }
 
 bool World::SunOccluded(const Eigen::Vector3d& origin, double t_max, const SceneSnapshot& snap,

@@ -145,11 +145,14 @@ class World {
   bool StaticBlocks(std::uint32_t id, const Ray& ray, double t_max, const SceneSnapshot& snapshot) const;
   void SetHit(const Primitive& p, const SurfaceHit& hit, RayHit* best) const;
   // The object hit `best` (if found) or the ground, whichever is nearer (world_ground.cpp).
-  // t_road: ground_.RayDistance(ray, 0), which the caller has at hand.
-  RayHit ObjectOrGround(const Ray& ray, double t_max, double t_road, bool found, const RayHit& best) const;
+  // under: ground_.At(the ray's origin); t_road: ground_.RayDistance(ray, 0, under), which the
+  // caller has at hand.
+  RayHit ObjectOrGround(const Ray& ray, double t_max, const HeightField::Point& under, double t_road, bool found,
+                        const RayHit& best) const;
   // The first ground surface the ray meets before t_max (road, curb face, sidewalk or beyond), or
-  // a sky hit if none. t_top: ground_.RayDistance(ray, curb height) if the caller has it, else NaN.
-  RayHit GroundHit(const Ray& ray, double t_max, double t_road, double t_top) const;
+  // a sky hit if none. t_top: ground_.RayDistance(ray, curb height, under) if the caller has it,
+  // else NaN.
+  RayHit GroundHit(const Ray& ray, double t_max, const HeightField::Point& under, double t_road, double t_top) const;
   RayHit GroundSurface(const Eigen::Vector3d& p, const RoadProjection& projection, double t) const;
   RayHit CurbFace(const Ray& ray, double t_top, double t_road, const RoadProjection& road) const;
   Eigen::Vector3d Sway(const Primitive& p, double time_s) const;

@@ -13,15 +13,16 @@
 
 namespace galimo::synth {
 
-RayHit World::ObjectOrGround(const Ray& ray, double t_max, double t_road, bool found, const RayHit& best) const {
+RayHit World::ObjectOrGround(const Ray& ray, double t_max, const HeightField::Point& under, double t_road, bool found,
+                             const RayHit& best) const {
   // No ground lies above the raised height: an object hit before it is the answer as it stands.
   // The distance to that height is solved once per ray (a Newton solve on a height field).
   double t_top = std::numeric_limits<double>::quiet_NaN();
   if (found) {
-    t_top = ground_.RayDistance(ray, profile().curb_height_m);
+    t_top = ground_.RayDistance(ray, profile().curb_height_m, under);
     if (best.t <= t_top) return best;
   }
-  const RayHit ground = GroundHit(ray, found ? best.t : t_max, t_road, t_top);
+  const RayHit ground = GroundHit(ray, found ? best.t : t_max, under, t_road, t_top);
   return found && ground.sky() ? best : ground;
 }
 
@@ -56,17 +57,18 @@ RayHit World::GroundSurface(const Eigen::Vector3d& p, const RoadProjection& proj
   return g;
 }
 
-RayHit World::GroundHit(const Ray& ray, double t_max, double t_road, double t_top) const {
+RayHit World::GroundHit(const Ray& ray, double t_max, const HeightField::Point& under, double t_road,
+                        double t_top) const {
   const double h = profile().curb_height_m;
   if (t_road == kNoHit) return RayHit{};
   auto at = [&](double t) { return Eigen::Vector3d(ray.origin + t * ray.dir); };
   auto road_surface = [&](const RoadProjection& proj) {
     return t_road < t_max ? GroundSurface(at(t_road), proj, t_road) : RayHit{};
   };
-  if (h <= 0.0 || ray.origin.z() - ground_.Height(ray.origin.head<2>()) <= h) {
+  if (h <= 0.0 || ray.origin.z() - under.height <= h) {
     return road_surface(roads_.Nearest(at(t_road).head<2>()));
   }
-  if (std::isnan(t_top)) t_top = ground_.RayDistance(ray, h);
+  if (std::isnan(t_top)) t_top = ground_.RayDistance(ray, h, under);
   if (t_top >= t_max) return RayHit{};
   const RoadProjection road = roads_.Nearest(at(t_road).head<2>());
   // Between the two heights the ray moves `run` metres horizontally; no nearer edge, no curb.
