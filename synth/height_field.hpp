@@ -53,12 +53,12 @@ class HeightField {
     double height = 0.0;
     Eigen::Vector2d gradient = Eigen::Vector2d::Zero();
   };
-  Point At(const Eigen::Vector2d& xy) const {
+  Point PointAt(const Eigen::Vector2d& xy) const {
     Point p;
     p.height = Height(xy, &p.gradient);
     return p;
   }
-  // Ray distance to the surface z = H + offset_m, or kNoHit, given under = At(the ray's origin),
+  // Ray distance to the surface z = H + offset_m, or kNoHit, given under = PointAt(the ray's origin),
   // which a caller solving for several offsets computes once. Flat: PlaneDistance(ray, offset_m).
   // Otherwise Newton steps on z_ray(t) - H(xy(t)) - offset from the tangent plane below the
   // origin (the field is smooth); a ray that does not converge in front counts as a miss.

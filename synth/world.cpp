@@ -187,7 +187,7 @@ bool World::StaticBlocks(std::uint32_t id, const Ray& ray, double t_max, const S
 
 RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap, RayHints* hints) const {
   RayHit best;
-  const HeightField::Point under = ground_.At(ray.origin.head<2>());
+  const HeightField::Point under = ground_.PointAt(ray.origin.head<2>());
   const double t_road = ground_.RayDistance(ray, 0.0, under);
   best.t = std::min(t_max, t_road);
   bool found = TestDynamic(ray, snap, false, &best);
@@ -200,7 +200,7 @@ RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap, R
 RayHit World::Raycast(const Ray& ray, double t_max, const SceneSnapshot& snap,
                       std::span<const RayCandidate> candidates, std::span<const std::uint32_t> vehicles) const {
   RayHit best;
-  const HeightField::Point under = ground_.At(ray.origin.head<2>());
+  const HeightField::Point under = ground_.PointAt(ray.origin.head<2>());
   const double t_road = ground_.RayDistance(ray, 0.0, under);
   best.t = std::min(t_max, t_road);
   bool found = false;

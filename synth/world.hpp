@@ -145,7 +145,7 @@ class World {
   bool StaticBlocks(std::uint32_t id, const Ray& ray, double t_max, const SceneSnapshot& snapshot) const;
   void SetHit(const Primitive& p, const SurfaceHit& hit, RayHit* best) const;
   // The object hit `best` (if found) or the ground, whichever is nearer (world_ground.cpp).
-  // under: ground_.At(the ray's origin); t_road: ground_.RayDistance(ray, 0, under), which the
+  // under: ground_.PointAt(the ray's origin); t_road: ground_.RayDistance(ray, 0, under), which the
   // caller has at hand.
   RayHit ObjectOrGround(const Ray& ray, double t_max, const HeightField::Point& under, double t_road, bool found,
                         const RayHit& best) const;
