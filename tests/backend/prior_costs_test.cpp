@@ -3,10 +3,12 @@
 // threshold and a clamped camera z), and the residuals against their definitions.
 
 #include <array>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <ceres/rotation.h>
 
 #include "common/random.hpp"
 #include "tests/backend/jacobian_check.hpp"
@@ -128,6 +130,58 @@ TEST(PriorCosts, EpipolarResidualIsTheSampsonDistanceInPixels) {
   const double expected = 0.5 * line.head<2>().norm() /
                           std::hypot(line.head<2>().norm(), line_prev.head<2>().norm());
   EXPECT_NEAR(std::abs(residual), expected, 1e-3);
+}
+
+// Residuals, then d/d aa and d/d t (n x 3 each, row-major), of a cost (parameters aa, t).
+std::vector<double> EvaluateAll(const ceres::CostFunction& cost, const Motion& m) {
+  const int n = cost.num_residuals();
+  std::vector<double> out(7 * n);
+  const double* parameters[2] = {m.aa.data(), m.t.data()};
+  double* jacobians[2] = {out.data() + n, out.data() + 4 * n};
+  EXPECT_TRUE(cost.Evaluate(parameters, out.data(), jacobians));
+  return out;
+}
+
+// AngleAxisRotation rotates as ceres::AngleAxisRotatePoint and builds Ceres's matrix, bit for bit.
+TEST(PriorCosts, RotationIsCeressBitForBit) {
+  Rng rng(26);
+  for (int i = 0; i < 200; ++i) {
+    const Motion m = RandomMotion(rng, i % 3 == 0 ? 1e-9 : (i % 2 ? 0.1 : 3.0));
+    const Eigen::Vector3d p = RandomPoint(rng);
+    const AngleAxisRotation rotation(m.aa.data());
+    Eigen::Vector3d expected;
+    ceres::AngleAxisRotatePoint(m.aa.data(), p.data(), expected.data());
+    const Eigen::Vector3d rotated = rotation.Rotate(p);
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(rotated[k], expected[k]) << i;
+    Eigen::Matrix3d R;
+    ceres::AngleAxisToRotationMatrix(m.aa.data(), R.data());
+    EXPECT_EQ(rotation.Matrix(), R) << i;
+  }
+}
+
+// The rotation shared by the refinement's residuals (an evaluation callback) gives the values a
+// residual computes alone bit for bit, at small and large angles; prepared for other parameters,
+// a residual computes its own.
+TEST(PriorCosts, SharedRotationsGiveTheSameBits) {
+  Rng rng(25);
+  for (int i = 0; i < 100; ++i) {
+    const Motion m = RandomMotion(rng, i % 3 == 0 ? 1e-9 : (i % 2 ? 0.1 : 3.0));
+    Motion stale = m;
+    stale.aa[1] += 1e-3;
+    PriorRotations shared(m.aa.data()), other(stale.aa.data());
+    shared.PrepareForEvaluation(true, true);
+    other.PrepareForEvaluation(true, true);
+    const Eigen::Vector3d p = RandomPoint(rng);
+    const Eigen::Vector2d uv(rng.Uniform(0, 1241), rng.Uniform(0, 376));
+    const Eigen::Vector3d x_prev = kCamera.Ray(rng.Uniform(0, 1241), rng.Uniform(0, 376));
+    const Eigen::Vector3d x_cur = kCamera.Ray(rng.Uniform(0, 1241), rng.Uniform(0, 376));
+    for (const PriorRotations* rotations : {&shared, &other}) {
+      EXPECT_EQ(EvaluateAll(PriorReprojectionCost(p, uv, kCamera, rotations), m),
+                EvaluateAll(PriorReprojectionCost(p, uv, kCamera), m));
+      EXPECT_EQ(EvaluateAll(PriorEpipolarCost(x_prev, x_cur, kCamera.fx, rotations), m),
+                EvaluateAll(PriorEpipolarCost(x_prev, x_cur, kCamera.fx), m));
+    }
+  }
 }
 
 }  // namespace

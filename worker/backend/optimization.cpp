@@ -122,10 +122,11 @@ struct PriorResiduals {
 
 void AddPriorResiduals(const std::vector<PriorCorrespondence>& correspondences,
                        const std::vector<int>& pnp_inliers, const CameraIntrinsics& k,
-                       const MotionPriorOptions& options, PriorResiduals& residuals) {
+                       const MotionPriorOptions& options, const PriorRotations& rotations,
+                       PriorResiduals& residuals) {
   auto add_reprojection = [&](const PriorCorrespondence& c) {
     const Eigen::Vector3d p_prev = k.BackProject(c.uv_prev.x(), c.uv_prev.y(), c.depth_prev_m);
-    residuals.reprojection.emplace_back(p_prev, c.uv_cur, k);
+    residuals.reprojection.emplace_back(p_prev, c.uv_cur, k, &rotations);
   };
   if (pnp_inliers.empty()) {
     for (const PriorCorrespondence& c : correspondences) {
@@ -145,7 +146,7 @@ void AddPriorResiduals(const std::vector<PriorCorrespondence>& correspondences,
   for (const PriorCorrespondence& c : correspondences) {
     if (c.depth_prev_m > 0.0 || (index++ % stride) != 0) continue;
     residuals.epipolar.emplace_back(k.Ray(c.uv_prev.x(), c.uv_prev.y()),
-                                    k.Ray(c.uv_cur.x(), c.uv_cur.y()), focal_px);
+                                    k.Ray(c.uv_cur.x(), c.uv_cur.y()), focal_px, &rotations);
   }
 }
 
@@ -163,10 +164,12 @@ Eigen::Isometry3d RefineMotion(const std::vector<PriorCorrespondence>& correspon
     aa[i] = aa_init[i];
     t[i] = T_cur_prev_init.translation()[i];
   }
+  PriorRotations rotations(aa);  // R(aa) and R(-aa), shared by every residual
   PriorResiduals residuals(options);
-  AddPriorResiduals(correspondences, pnp_inliers, intrinsics, options, residuals);
+  AddPriorResiduals(correspondences, pnp_inliers, intrinsics, options, rotations, residuals);
   if (residuals.reprojection.empty() && residuals.epipolar.empty()) return T_cur_prev_init;
   ceres::Problem::Options problem_options;
+  problem_options.evaluation_callback = &rotations;
   problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;  // residuals owns them
   problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   problem_options.disable_all_safety_checks = true;  // two distinct blocks, sizes fixed by type
@@ -275,7 +278,9 @@ class WindowProblem {
     // then take one allocation per deque chunk, not one each.
     problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    problem_options.enable_fast_removal = true;  // trimming removes landmarks from this problem
+    // No fast removal: its per-block sets of residuals cost more to build and free (about 3 % of
+    // an evaluation) than the linear searches of a trimming round's few hundred removals.
+    problem_options.enable_fast_removal = false;
     // The checks (parameter sizes, duplicate or overlapping blocks) cannot fail: every block is a
     // distinct slice of WindowParameters' buffer and every cost's sizes are fixed by its type.
     problem_options.disable_all_safety_checks = true;
@@ -288,11 +293,12 @@ class WindowProblem {
   }
 
   // Original solveTrimmed step 3: all residual blocks of a trimmed landmark go (the scale term
-  // keeps the weight computed before trimming, as in the original).
+  // keeps the weight computed before trimming, as in the original). Its parameter block stays,
+  // without residuals: Ceres leaves such blocks out of the program it solves, and removing it would
+  // scan every residual block.
   void Remove(const std::set<std::uint64_t>& trimmed) {
-    // Residual blocks first, in our order: RemoveParameterBlock would walk an unordered set keyed
-    // by heap addresses, and Ceres' swap-with-last removal would make the residual order (and so
-    // the floating-point sums) differ from run to run.
+    // In our order: Ceres' swap-with-last removal makes the residual order (and so the
+    // floating-point sums) depend on the order of removal.
     auto gone = [&](const Block& b) { return trimmed.count(b.landmark) > 0; };
     for (auto& blocks : blocks_) {
       for (const Block& b : blocks) {
@@ -300,13 +306,6 @@ class WindowProblem {
       }
       blocks.erase(std::remove_if(blocks.begin(), blocks.end(), gone), blocks.end());
     }
-    for (std::uint64_t id : trimmed) {
-      double* p = x_.landmark(id);
-      if (problem_->HasParameterBlock(p)) problem_->RemoveParameterBlock(p);
-    }
-    landmark_blocks_.erase(std::remove_if(landmark_blocks_.begin(), landmark_blocks_.end(),
-                                          [&](double* p) { return !problem_->HasParameterBlock(p); }),
-                           landmark_blocks_.end());
   }
 
   // Solves with at most `iterations` (no time limit: determinism).

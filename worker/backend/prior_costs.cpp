@@ -1,7 +1,9 @@
 #include "worker/backend/prior_costs.hpp"
 
 #include <cmath>
+#include <array>
 #include <limits>
+#include <optional>
 
 #include <ceres/rotation.h>
 
@@ -28,20 +30,69 @@ Eigen::Matrix3d LeftJacobian(const Eigen::Vector3d& aa) {
 
 }  // namespace
 
-// Above Ceres's small-angle threshold d(R p) / d aa = -[R p]x J_l(aa) (R(aa + d) = Exp(J_l d) R);
-// below it Ceres evaluates p + aa x p, whose derivative is -[p]x.
+AngleAxisRotation::AngleAxisRotation(const double* aa) : aa_{aa[0], aa[1], aa[2]} {
+  const double theta2 = ceres::DotProduct(aa, aa);
+  small_ = !(theta2 > std::numeric_limits<double>::epsilon());
+  if (!small_) {
+    const double theta = std::sqrt(theta2);
+    cos_ = std::cos(theta);
+    sin_ = std::sin(theta);
+    const double theta_inverse = 1.0 / theta;
+    for (int i = 0; i < 3; ++i) w_[i] = aa[i] * theta_inverse;
+  }
+  // Above the threshold d(R p) / d aa = -[R p]x J_l(aa) (R(aa + d) = Exp(J_l d) R); below it Ceres
+  // evaluates p + aa x p, whose derivative is -[p]x.
+  const Eigen::Vector3d w(aa[0], aa[1], aa[2]);
+  first_order_jacobian_ = !(w.squaredNorm() > std::numeric_limits<double>::epsilon());
+  if (!first_order_jacobian_) left_jacobian_ = LeftJacobian(w);
+  ceres::AngleAxisToRotationMatrix(aa, matrix_.data());
+}
+
+// ceres::AngleAxisRotatePoint with the angle's sine, cosine and axis computed once.
+Eigen::Vector3d AngleAxisRotation::Rotate(const Eigen::Vector3d& p, Eigen::Matrix3d* d_aa) const {
+  Eigen::Vector3d rotated;
+  if (small_) {
+    const double cross[3] = {aa_[1] * p[2] - aa_[2] * p[1], aa_[2] * p[0] - aa_[0] * p[2],
+                             aa_[0] * p[1] - aa_[1] * p[0]};
+    for (int i = 0; i < 3; ++i) rotated[i] = p[i] + cross[i];
+  } else {
+    const double cross[3] = {w_[1] * p[2] - w_[2] * p[1], w_[2] * p[0] - w_[0] * p[2],
+                             w_[0] * p[1] - w_[1] * p[0]};
+    const double tmp = (w_[0] * p[0] + w_[1] * p[1] + w_[2] * p[2]) * (1.0 - cos_);
+    for (int i = 0; i < 3; ++i) rotated[i] = p[i] * cos_ + cross[i] * sin_ + w_[i] * tmp;
+  }
+  if (!d_aa) return rotated;
+  *d_aa = first_order_jacobian_ ? Eigen::Matrix3d(-Skew(p))
+                                : Eigen::Matrix3d(-Skew(rotated) * left_jacobian_);
+  return rotated;
+}
+
 Eigen::Vector3d AngleAxisRotatePointWithJacobian(const double* aa, const Eigen::Vector3d& p,
                                                  Eigen::Matrix3d* d_aa) {
-  Eigen::Vector3d rotated;
-  ceres::AngleAxisRotatePoint(aa, p.data(), rotated.data());
-  if (!d_aa) return rotated;
-  const Eigen::Vector3d w(aa[0], aa[1], aa[2]);
-  if (w.squaredNorm() > std::numeric_limits<double>::epsilon()) {
-    *d_aa = -Skew(rotated) * LeftJacobian(w);
-  } else {
-    *d_aa = -Skew(p);
-  }
-  return rotated;
+  return AngleAxisRotation(aa).Rotate(p, d_aa);
+}
+
+namespace {
+
+std::array<double, 3> Negated(const double* aa) { return {-aa[0], -aa[1], -aa[2]}; }
+
+// The shared rotation when it was prepared for exactly these parameters, else one made here.
+const AngleAxisRotation& RotationFor(const AngleAxisRotation* shared, const double* aa,
+                                     std::optional<AngleAxisRotation>& local) {
+  if (shared && shared->Is(aa)) return *shared;
+  return local.emplace(aa);
+}
+
+}  // namespace
+
+PriorRotations::PriorRotations(const double* aa)
+    : aa_(aa), forward_(aa), inverse_(Negated(aa).data()) {}
+
+void PriorRotations::PrepareForEvaluation(bool /*evaluate_jacobians*/,
+                                          bool /*new_evaluation_point*/) {
+  if (forward_.Is(aa_)) return;
+  forward_ = AngleAxisRotation(aa_);
+  inverse_ = AngleAxisRotation(Negated(aa_).data());
 }
 
 bool PriorReprojectionCost::Evaluate(double const* const* parameters, double* residuals,
@@ -50,8 +101,10 @@ bool PriorReprojectionCost::Evaluate(double const* const* parameters, double* re
   const double* t = parameters[1];
   const bool want_aa = jacobians && jacobians[0];
   Eigen::Matrix3d d_rotated_d_aa;
-  Eigen::Vector3d p =
-      AngleAxisRotatePointWithJacobian(aa, p_prev_, want_aa ? &d_rotated_d_aa : nullptr);
+  std::optional<AngleAxisRotation> local;
+  const AngleAxisRotation& rotation =
+      RotationFor(rotations_ ? &rotations_->forward() : nullptr, aa, local);
+  Eigen::Vector3d p = rotation.Rotate(p_prev_, want_aa ? &d_rotated_d_aa : nullptr);
   for (int i = 0; i < 3; ++i) p[i] += t[i];
   const bool clamped = p.z() < 0.01;
   const double z = clamped ? 0.01 : p.z();
@@ -84,22 +137,26 @@ bool PriorEpipolarCost::Evaluate(double const* const* parameters, double* residu
   const double minus_aa[3] = {-aa[0], -aa[1], -aa[2]};
   Eigen::Matrix3d d_a_d_aa, d_g_d_minus_aa;
   const bool want = jacobians != nullptr;
-  const Eigen::Vector3d a = AngleAxisRotatePointWithJacobian(
-      aa, Eigen::Vector3d(x1[0], x1[1], x1[2]), want ? &d_a_d_aa : nullptr);
+  std::optional<AngleAxisRotation> local_forward, local_inverse;
+  const AngleAxisRotation& forward =
+      RotationFor(rotations_ ? &rotations_->forward() : nullptr, aa, local_forward);
+  const AngleAxisRotation& inverse =
+      RotationFor(rotations_ ? &rotations_->inverse() : nullptr, minus_aa, local_inverse);
+  const Eigen::Vector3d a =
+      forward.Rotate(Eigen::Vector3d(x1[0], x1[1], x1[2]), want ? &d_a_d_aa : nullptr);
   double e[3], x2_cross_t[3];
   ceres::CrossProduct(t, a.data(), e);
   ceres::CrossProduct(x2, t, x2_cross_t);
-  const Eigen::Vector3d g = AngleAxisRotatePointWithJacobian(
-      minus_aa, Eigen::Vector3d(x2_cross_t[0], x2_cross_t[1], x2_cross_t[2]),
-      want ? &d_g_d_minus_aa : nullptr);
+  const Eigen::Vector3d g =
+      inverse.Rotate(Eigen::Vector3d(x2_cross_t[0], x2_cross_t[1], x2_cross_t[2]),
+                     want ? &d_g_d_minus_aa : nullptr);
   const double numerator = ceres::DotProduct(x2, e);
   const double denominator = e[0] * e[0] + e[1] * e[1] + g[0] * g[0] + g[1] * g[1] + 1e-12;
   const double root = std::sqrt(denominator);
   residuals[0] = focal_px_ * numerator / root;
   if (!want) return true;
   const Eigen::Vector3d t_vec(t[0], t[1], t[2]), x2_vec(x2[0], x2[1], x2[2]);
-  Eigen::Matrix3d R_transpose;  // R(-aa) = R(aa)^T, column-major as Eigen's default
-  ceres::AngleAxisToRotationMatrix(minus_aa, R_transpose.data());
+  const Eigen::Matrix3d& R_transpose = inverse.Matrix();  // R(-aa) = R(aa)^T
   // Jacobians of e and g by parameter block (0: aa, 1: t).
   const Eigen::Matrix3d d_e[2] = {Skew(t_vec) * d_a_d_aa, -Skew(a)};
   const Eigen::Matrix3d d_g[2] = {-d_g_d_minus_aa, R_transpose * Skew(x2_vec)};

@@ -10,24 +10,65 @@
 // camera frame to the current one).
 
 #include <Eigen/Core>
+#include <ceres/evaluation_callback.h>
 #include <ceres/sized_cost_function.h>
 
 #include "common/sensors.hpp"
 
 namespace galimo::backend {
 
+// R(aa), with what every point it rotates shares: the angle's sine and cosine, the unit axis, the
+// left Jacobian and the matrix. Rotate(p) is ceres::AngleAxisRotatePoint's formula, operation for
+// operation, so its values are Ceres's bit for bit.
+class AngleAxisRotation {
+ public:
+  explicit AngleAxisRotation(const double* aa);
+
+  // R(aa) p, and optionally d(R(aa) p) / d aa.
+  Eigen::Vector3d Rotate(const Eigen::Vector3d& p, Eigen::Matrix3d* d_aa = nullptr) const;
+  // R(aa), as ceres::AngleAxisToRotationMatrix computes it.
+  const Eigen::Matrix3d& Matrix() const { return matrix_; }
+  // Whether this is R(aa) for exactly these three values.
+  bool Is(const double* aa) const { return aa[0] == aa_[0] && aa[1] == aa_[1] && aa[2] == aa_[2]; }
+
+ private:
+  double aa_[3];
+  bool small_;                 // below Ceres's small-angle threshold: R p = p + aa x p
+  bool first_order_jacobian_;  // the same threshold (Eigen's squared norm): d(R p)/d aa = -[p]x
+  double cos_ = 1.0, sin_ = 0.0;
+  double w_[3] = {0.0, 0.0, 0.0};
+  Eigen::Matrix3d left_jacobian_ = Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d matrix_;
+};
+
 // R(aa) p as ceres::AngleAxisRotatePoint computes it, and optionally d(R(aa) p) / d aa.
 Eigen::Vector3d AngleAxisRotatePointWithJacobian(const double* aa, const Eigen::Vector3d& p,
                                                  Eigen::Matrix3d* d_aa = nullptr);
+
+// R(aa) and R(-aa) at the point Ceres is about to evaluate, computed once for all of the
+// refinement's residuals (thousands per frame) instead of once in each. Ceres calls it before every
+// evaluation, with the parameter `aa` written back (Problem::Options::evaluation_callback).
+class PriorRotations final : public ceres::EvaluationCallback {
+ public:
+  explicit PriorRotations(const double* aa);
+  void PrepareForEvaluation(bool evaluate_jacobians, bool new_evaluation_point) override;
+  const AngleAxisRotation& forward() const { return forward_; }
+  const AngleAxisRotation& inverse() const { return inverse_; }
+
+ private:
+  const double* aa_;
+  AngleAxisRotation forward_, inverse_;
+};
 
 // Paper eq. 1-2: a point with LIDAR depth in the previous frame, reprojected into the current one
 // [px]. The camera z is clamped at 0.01 m instead of failing: a failed evaluation at the initial
 // point would abort the solve.
 class PriorReprojectionCost final : public ceres::SizedCostFunction<2, 3, 3> {
  public:
+  // `rotations`, when given, is used wherever it holds the parameters evaluated.
   PriorReprojectionCost(const Eigen::Vector3d& p_prev, const Eigen::Vector2d& uv_cur,
-                        const CameraIntrinsics& k)
-      : p_prev_(p_prev), uv_cur_(uv_cur), k_(k) {}
+                        const CameraIntrinsics& k, const PriorRotations* rotations = nullptr)
+      : p_prev_(p_prev), uv_cur_(uv_cur), k_(k), rotations_(rotations) {}
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 
@@ -35,6 +76,7 @@ class PriorReprojectionCost final : public ceres::SizedCostFunction<2, 3, 3> {
   Eigen::Vector3d p_prev_;
   Eigen::Vector2d uv_cur_;
   CameraIntrinsics k_;
+  const PriorRotations* rotations_;
 };
 
 // Paper eq. 3, as the Sampson distance of x_cur^T E x_prev = 0 with E = [t]x R, in pixels (scaled
@@ -43,8 +85,9 @@ class PriorReprojectionCost final : public ceres::SizedCostFunction<2, 3, 3> {
 // x_prev, x_cur: normalised rays (z = 1).
 class PriorEpipolarCost final : public ceres::SizedCostFunction<1, 3, 3> {
  public:
-  PriorEpipolarCost(const Eigen::Vector3d& x_prev, const Eigen::Vector3d& x_cur, double focal_px)
-      : x_prev_(x_prev), x_cur_(x_cur), focal_px_(focal_px) {}
+  PriorEpipolarCost(const Eigen::Vector3d& x_prev, const Eigen::Vector3d& x_cur, double focal_px,
+                    const PriorRotations* rotations = nullptr)
+      : x_prev_(x_prev), x_cur_(x_cur), focal_px_(focal_px), rotations_(rotations) {}
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 
@@ -52,6 +95,7 @@ class PriorEpipolarCost final : public ceres::SizedCostFunction<1, 3, 3> {
   Eigen::Vector3d x_prev_;
   Eigen::Vector3d x_cur_;
   double focal_px_;
+  const PriorRotations* rotations_;
 };
 
 }  // namespace galimo::backend
