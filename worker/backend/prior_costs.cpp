@@ -1,7 +1,7 @@
 #include "worker/backend/prior_costs.hpp"
 
-#include <cmath>
 #include <array>
+#include <cmath>
 #include <limits>
 #include <optional>
 
