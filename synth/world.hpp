@@ -13,6 +13,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -150,9 +151,10 @@ class World {
   RayHit ObjectOrGround(const Ray& ray, double t_max, const HeightField::Point& under, double t_road, bool found,
                         const RayHit& best) const;
   // The first ground surface the ray meets before t_max (road, curb face, sidewalk or beyond), or
-  // a sky hit if none. t_top: ground_.RayDistance(ray, curb height, under) if the caller has it,
-  // else NaN.
-  RayHit GroundHit(const Ray& ray, double t_max, const HeightField::Point& under, double t_road, double t_top) const;
+  // a sky hit if none. known_t_top: ground_.RayDistance(ray, curb height, under) if the caller has
+  // it.
+  RayHit GroundHit(const Ray& ray, double t_max, const HeightField::Point& under, double t_road,
+                   std::optional<double> known_t_top) const;
   RayHit GroundSurface(const Eigen::Vector3d& p, const RoadProjection& projection, double t) const;
   RayHit CurbFace(const Ray& ray, double t_top, double t_road, const RoadProjection& road) const;
   Eigen::Vector3d Sway(const Primitive& p, double time_s) const;

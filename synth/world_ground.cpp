@@ -7,7 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
+#include <optional>
 
 #include "synth/world.hpp"
 
@@ -17,10 +17,10 @@ RayHit World::ObjectOrGround(const Ray& ray, double t_max, const HeightField::Po
                              const RayHit& best) const {
   // No ground lies above the raised height: an object hit before it is the answer as it stands.
   // The distance to that height is solved once per ray (a Newton solve on a height field).
-  double t_top = std::numeric_limits<double>::quiet_NaN();
+  std::optional<double> t_top;
   if (found) {
     t_top = ground_.RayDistance(ray, profile().curb_height_m, under);
-    if (best.t <= t_top) return best;
+    if (best.t <= *t_top) return best;
   }
   const RayHit ground = GroundHit(ray, found ? best.t : t_max, under, t_road, t_top);
   return found && ground.sky() ? best : ground;
@@ -58,7 +58,7 @@ RayHit World::GroundSurface(const Eigen::Vector3d& p, const RoadProjection& proj
 }
 
 RayHit World::GroundHit(const Ray& ray, double t_max, const HeightField::Point& under, double t_road,
-                        double t_top) const {
+                        std::optional<double> known_t_top) const {
   const double h = profile().curb_height_m;
   if (t_road == kNoHit) return RayHit{};
   auto at = [&](double t) { return Eigen::Vector3d(ray.origin + t * ray.dir); };
@@ -68,7 +68,7 @@ RayHit World::GroundHit(const Ray& ray, double t_max, const HeightField::Point& 
   if (h <= 0.0 || ray.origin.z() - under.height <= h) {
     return road_surface(roads_.Nearest(at(t_road).head<2>()));
   }
-  if (std::isnan(t_top)) t_top = ground_.RayDistance(ray, h, under);
+  const double t_top = known_t_top ? *known_t_top : ground_.RayDistance(ray, h, under);
   if (t_top >= t_max) return RayHit{};
   const RoadProjection road = roads_.Nearest(at(t_road).head<2>());
   // Between the two heights the ray moves `run` metres horizontally; no nearer edge, no curb.

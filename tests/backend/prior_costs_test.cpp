@@ -47,13 +47,13 @@ TEST(PriorCosts, RotationJacobianMatchesCentralDifferences) {
     const Motion m = RandomMotion(rng, i % 2 ? 3.0 : 0.05);
     const Eigen::Vector3d p = RandomPoint(rng);
     Eigen::Matrix3d analytic;
-    AngleAxisRotatePointWithJacobian(m.aa.data(), p, &analytic);
+    AngleAxisRotation(m.aa.data()).Rotate(p, &analytic);
     for (int column = 0; column < 3; ++column) {
       std::array<double, 3> plus = m.aa, minus = m.aa;
       plus[column] += 1e-6;
       minus[column] -= 1e-6;
-      const Eigen::Vector3d numeric = (AngleAxisRotatePointWithJacobian(plus.data(), p) -
-                                       AngleAxisRotatePointWithJacobian(minus.data(), p)) / 2e-6;
+      const Eigen::Vector3d numeric = (AngleAxisRotation(plus.data()).Rotate(p) -
+                                       AngleAxisRotation(minus.data()).Rotate(p)) / 2e-6;
       EXPECT_LT((analytic.col(column) - numeric).norm(), 1e-6 * p.norm()) << "column " << column;
     }
   }
@@ -63,7 +63,7 @@ TEST(PriorCosts, SmallAngleRotationJacobianIsTheCrossProductMatrix) {
   const std::array<double, 3> aa{1e-9, -2e-9, 0.5e-9};  // below Ceres's threshold
   const Eigen::Vector3d p(3.0, -1.0, 12.0);
   Eigen::Matrix3d analytic;
-  AngleAxisRotatePointWithJacobian(aa.data(), p, &analytic);
+  AngleAxisRotation(aa.data()).Rotate(p, &analytic);
   Eigen::Matrix3d minus_skew_p;
   minus_skew_p << 0.0, p.z(), -p.y(), -p.z(), 0.0, p.x(), p.y(), -p.x(), 0.0;
   EXPECT_LT((analytic - minus_skew_p).norm(), 1e-12);

@@ -39,12 +39,8 @@ AngleAxisRotation::AngleAxisRotation(const double* aa) : aa_{aa[0], aa[1], aa[2]
     sin_ = std::sin(theta);
     const double theta_inverse = 1.0 / theta;
     for (int i = 0; i < 3; ++i) w_[i] = aa[i] * theta_inverse;
+    left_jacobian_ = LeftJacobian(Eigen::Vector3d(aa[0], aa[1], aa[2]));
   }
-  // Above the threshold d(R p) / d aa = -[R p]x J_l(aa) (R(aa + d) = Exp(J_l d) R); below it Ceres
-  // evaluates p + aa x p, whose derivative is -[p]x.
-  const Eigen::Vector3d w(aa[0], aa[1], aa[2]);
-  first_order_jacobian_ = !(w.squaredNorm() > std::numeric_limits<double>::epsilon());
-  if (!first_order_jacobian_) left_jacobian_ = LeftJacobian(w);
   ceres::AngleAxisToRotationMatrix(aa, matrix_.data());
 }
 
@@ -62,14 +58,10 @@ Eigen::Vector3d AngleAxisRotation::Rotate(const Eigen::Vector3d& p, Eigen::Matri
     for (int i = 0; i < 3; ++i) rotated[i] = p[i] * cos_ + cross[i] * sin_ + w_[i] * tmp;
   }
   if (!d_aa) return rotated;
-  *d_aa = first_order_jacobian_ ? Eigen::Matrix3d(-Skew(p))
-                                : Eigen::Matrix3d(-Skew(rotated) * left_jacobian_);
+  // Above the threshold d(R p) / d aa = -[R p]x J_l(aa) (R(aa + d) = Exp(J_l d) R); below it the
+  // rotation is p + aa x p, whose derivative is -[p]x.
+  *d_aa = small_ ? Eigen::Matrix3d(-Skew(p)) : Eigen::Matrix3d(-Skew(rotated) * left_jacobian_);
   return rotated;
-}
-
-Eigen::Vector3d AngleAxisRotatePointWithJacobian(const double* aa, const Eigen::Vector3d& p,
-                                                 Eigen::Matrix3d* d_aa) {
-  return AngleAxisRotation(aa).Rotate(p, d_aa);
 }
 
 namespace {

@@ -33,17 +33,12 @@ class AngleAxisRotation {
 
  private:
   double aa_[3];
-  bool small_;                 // below Ceres's small-angle threshold: R p = p + aa x p
-  bool first_order_jacobian_;  // the same threshold (Eigen's squared norm): d(R p)/d aa = -[p]x
+  bool small_;  // below Ceres's small-angle threshold: R p = p + aa x p
   double cos_ = 1.0, sin_ = 0.0;
   double w_[3] = {0.0, 0.0, 0.0};
   Eigen::Matrix3d left_jacobian_ = Eigen::Matrix3d::Identity();
   Eigen::Matrix3d matrix_;
 };
-
-// R(aa) p as ceres::AngleAxisRotatePoint computes it, and optionally d(R(aa) p) / d aa.
-Eigen::Vector3d AngleAxisRotatePointWithJacobian(const double* aa, const Eigen::Vector3d& p,
-                                                 Eigen::Matrix3d* d_aa = nullptr);
 
 // R(aa) and R(-aa) at the point Ceres is about to evaluate, computed once for all of the
 // refinement's residuals (thousands per frame) instead of once in each. Ceres calls it before every
