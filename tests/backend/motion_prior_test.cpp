@@ -2,8 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <ceres/ceres.h>
+
 #include "common/random.hpp"
 #include "worker/backend/motion_prior.hpp"
+#include "worker/backend/optimization.hpp"
+#include "worker/backend/prior_costs.hpp"
 
 namespace galimo::backend {
 namespace {
@@ -117,6 +121,63 @@ TEST(MotionPriorTest, RepeatedCallsAreBitIdentical) {
   const MotionPriorResult a = EstimateMotionPrior(c, kCamera, {}, {});
   const MotionPriorResult b = EstimateMotionPrior(c, kCamera, {}, {});
   EXPECT_EQ(0, std::memcmp(a.T_cur_prev.matrix().data(), b.T_cur_prev.matrix().data(), 16 * sizeof(double)));
+}
+
+// The refinement as Ceres solves it with its default options: every feature with depth a
+// Cauchy reprojection residual, every depthless one (fewer than max_epipolar_points) a scaled
+// Cauchy Sampson residual.
+Eigen::Isometry3d CeresRefinement(const std::vector<PriorCorrespondence>& correspondences,
+                                  const MotionPriorOptions& options, const Eigen::Isometry3d& init) {
+  const Eigen::AngleAxisd angle_axis(init.linear());
+  Eigen::Vector3d aa = angle_axis.angle() * angle_axis.axis();
+  Eigen::Vector3d t = init.translation();
+  ceres::Problem problem;
+  for (const PriorCorrespondence& c : correspondences) {
+    if (c.depth_prev_m > 0.0) {
+      problem.AddResidualBlock(
+          new PriorReprojectionCost(kCamera.BackProject(c.uv_prev.x(), c.uv_prev.y(), c.depth_prev_m),
+                                    c.uv_cur, kCamera),
+          new ceres::CauchyLoss(options.reprojection_loss_px), aa.data(), t.data());
+    } else {
+      problem.AddResidualBlock(
+          new PriorEpipolarCost(kCamera.Ray(c.uv_prev.x(), c.uv_prev.y()),
+                                kCamera.Ray(c.uv_cur.x(), c.uv_cur.y()), 0.5 * (kCamera.fx + kCamera.fy)),
+          new ceres::ScaledLoss(new ceres::CauchyLoss(options.epipolar_loss_px),
+                                options.epipolar_weight, ceres::TAKE_OWNERSHIP),
+          aa.data(), t.data());
+    }
+  }
+  ceres::Solver::Options solver;
+  solver.max_num_iterations = options.max_iterations;
+  solver.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver, &problem, &summary);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(aa.norm(), aa.normalized()).toRotationMatrix();
+  T.translation() = t;
+  return T;
+}
+
+// Our Levenberg-Marquardt takes Ceres's steps: after 1, 2 and 4 iterations and at convergence its
+// motion is Ceres's to rounding (the linear solves differ: Cholesky of J^T J, Ceres a QR of J), from
+// a start 0.3 m and 0.01 rad off, on noisy data with outliers.
+TEST(MotionPriorTest, TheRefinementTakesCeressSteps) {
+  const auto c = Correspondences(300, 0.5, 0.5, 30);
+  Eigen::Isometry3d init = TrueMotion();
+  init.translation() += Eigen::Vector3d(0.2, -0.1, 0.2);
+  init.linear() = init.linear() * Eigen::AngleAxisd(0.01, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  for (int iterations : {1, 2, 4, 50}) {
+    MotionPriorOptions options;
+    options.max_iterations = iterations;
+    const Eigen::Isometry3d ours = RefineMotion(c, {}, kCamera, options, init);
+    const Eigen::Isometry3d ceres = CeresRefinement(c, options, init);
+    EXPECT_LT((ours.translation() - ceres.translation()).norm(), 1e-9) << iterations;
+    EXPECT_LT(Eigen::AngleAxisd(ours.linear() * ceres.linear().transpose()).angle(), 1e-9)
+        << iterations;
+    if (iterations == 1) {
+      EXPECT_GT((ours.translation() - init.translation()).norm(), 0.01);
+    }
+  }
 }
 
 }  // namespace

@@ -159,7 +159,7 @@ TEST(PriorCosts, RotationIsCeressBitForBit) {
   }
 }
 
-// The rotation shared by the refinement's residuals (an evaluation callback) gives the values a
+// The rotation shared by the refinement's residuals (PriorRotations) gives the values a
 // residual computes alone bit for bit, at small and large angles; prepared for other parameters,
 // a residual computes its own.
 TEST(PriorCosts, SharedRotationsGiveTheSameBits) {
@@ -169,8 +169,8 @@ TEST(PriorCosts, SharedRotationsGiveTheSameBits) {
     Motion stale = m;
     stale.aa[1] += 1e-3;
     PriorRotations shared(m.aa.data()), other(stale.aa.data());
-    shared.PrepareForEvaluation(true, true);
-    other.PrepareForEvaluation(true, true);
+    shared.Prepare();
+    other.Prepare();
     const Eigen::Vector3d p = RandomPoint(rng);
     const Eigen::Vector2d uv(rng.Uniform(0, 1241), rng.Uniform(0, 376));
     const Eigen::Vector3d x_prev = kCamera.Ray(rng.Uniform(0, 1241), rng.Uniform(0, 376));

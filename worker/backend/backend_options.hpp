@@ -29,7 +29,7 @@ struct MotionPriorOptions {
   double epipolar_loss_px = 1.6;       // Cauchy scale of Sampson epipolar errors [px] (paper eq. 3)
   double epipolar_weight = 1.0;        // loss weight of each epipolar residual, [0, inf)
   int max_epipolar_points = 1000;      // cap on epipolar residuals per frame (evenly strided), [0, inf)
-  int max_iterations = 20;             // Ceres iterations of the refinement, [1, inf)
+  int max_iterations = 20;             // LM iterations of the refinement (Ceres counts), [1, inf)
   int min_refine_depth_points = 3;     // 5-point fallback: length from, and refinement with, this many depth features, [1, inf)
   int min_essential_points = 8;        // correspondences needed for the 5-point fallback, [5, inf)
   // Below this mean flow the 5-point fallback gives zero motion, as the original (docs/design.md,

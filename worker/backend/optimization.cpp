@@ -1,19 +1,22 @@
-// The per-frame motion refinement (analytic residuals, prior_costs.hpp) and the trimmed window
-// bundle adjustment with its autodiff functors (the reprojection, depth and ground residuals,
-// almost every block, are analytic, window_costs.hpp). The autodiff functors are kept in one
-// translation unit: their instantiation is the slowest part of the build.
+// The per-frame motion refinement (analytic residuals, prior_costs.hpp, and a Levenberg-Marquardt
+// of our own) and the trimmed window bundle adjustment in Ceres with its autodiff functors (the
+// reprojection, depth and ground residuals, almost every block, are analytic, window_costs.hpp).
+// The autodiff functors are kept in one translation unit: their instantiation is the slowest part
+// of the build.
 
 #include "worker/backend/optimization.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <deque>
+#include <limits>
 #include <memory>
 #include <set>
 #include <utility>
 
+#include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 #include <ceres/ceres.h>
-#include <ceres/product_manifold.h>
 #include <ceres/rotation.h>
 
 #include "worker/backend/prior_costs.hpp"
@@ -23,32 +26,47 @@ namespace galimo::backend {
 namespace {
 
 // ---------------------------------------------------------------------------------------------
-// Window BA functors. A KF pose is one block pose[7] = (q_w, q_x, q_y, q_z, t_x, t_y, t_z) of
-// T_cam_world (Ceres quaternion order): one block per KF halves the Schur complement's blocks.
+// Window BA functors. A KF pose is one block pose[6] = (omega, t) of T_cam_world = (Exp(omega)
+// R_ref, t) with R_ref the KF's rotation when the window was built (window_costs.hpp): one block
+// per KF halves the Schur complement's blocks.
 
+// R p = Exp(omega) (R_ref p).
 template <class T>
-void WorldToCamera(const T* pose, const T* p_world, T* p_cam) {
-  ceres::UnitQuaternionRotatePoint(pose, p_world, p_cam);
-  for (int i = 0; i < 3; ++i) p_cam[i] += pose[4 + i];
+void Rotate(const T* omega, const Eigen::Matrix3d& reference, const T* p, T* rotated) {
+  T p_ref[3];
+  for (int i = 0; i < 3; ++i) {
+    p_ref[i] = reference(i, 0) * p[0] + reference(i, 1) * p[1] + reference(i, 2) * p[2];
+  }
+  ceres::AngleAxisRotatePoint(omega, p_ref, rotated);
 }
 
-// Camera centre in the world: -R^T t.
 template <class T>
-void CameraCenter(const T* pose, T* center) {
-  const T q_inverse[4] = {pose[0], -pose[1], -pose[2], -pose[3]};
-  ceres::UnitQuaternionRotatePoint(q_inverse, pose + 4, center);
-  for (int i = 0; i < 3; ++i) center[i] = -center[i];
+void WorldToCamera(const T* pose, const Eigen::Matrix3d& reference, const T* p_world, T* p_cam) {
+  Rotate(pose, reference, p_world, p_cam);
+  for (int i = 0; i < 3; ++i) p_cam[i] += pose[3 + i];
+}
+
+// Camera centre in the world: -R^T t = -R_ref^T Exp(-omega) t.
+template <class T>
+void CameraCenter(const T* pose, const Eigen::Matrix3d& reference, T* center) {
+  const T minus_omega[3] = {-pose[0], -pose[1], -pose[2]};
+  T r_t[3];
+  ceres::AngleAxisRotatePoint(minus_omega, pose + 3, r_t);
+  for (int i = 0; i < 3; ++i) {
+    center[i] = -(reference(0, i) * r_t[0] + reference(1, i) * r_t[1] + reference(2, i) * r_t[2]);
+  }
 }
 
 // Scale term (the paper's w0): the distance between the two oldest active KFs keeps its value.
 struct ScaleCost {
-  explicit ScaleCost(double distance_m) : distance_m_(distance_m) {}
+  ScaleCost(double distance_m, const Eigen::Matrix3d& reference0, const Eigen::Matrix3d& reference1)
+      : distance_m_(distance_m), reference0_(reference0), reference1_(reference1) {}
 
   template <class T>
   bool operator()(const T* pose0, const T* pose1, T* residual) const {
     T c0[3], c1[3];
-    CameraCenter(pose0, c0);
-    CameraCenter(pose1, c1);
+    CameraCenter(pose0, reference0_, c0);
+    CameraCenter(pose1, reference1_, c1);
     T d[3];
     for (int i = 0; i < 3; ++i) d[i] = c1[i] - c0[i];
     residual[0] = sqrt(ceres::DotProduct(d, d) + T(1e-18)) - T(distance_m_);
@@ -56,6 +74,7 @@ struct ScaleCost {
   }
 
   double distance_m_;
+  Eigen::Matrix3d reference0_, reference1_;
 };
 
 // Plane regularisers (original addGroundplaneRegularization; the normals of consecutive KFs are
@@ -78,15 +97,20 @@ struct DistanceDifferenceCost {
 
 // The motion from KF a to KF b, seen from a, lies in a's ground plane.
 struct MotionInPlaneCost {
+  MotionInPlaneCost(const Eigen::Matrix3d& reference_a, const Eigen::Matrix3d& reference_b)
+      : reference_a_(reference_a), reference_b_(reference_b) {}
+
   template <class T>
   bool operator()(const T* pose_a, const T* pose_b, const T* normal_a, T* residual) const {
     T c_b[3], p[3];
-    CameraCenter(pose_b, c_b);
-    WorldToCamera(pose_a, c_b, p);
+    CameraCenter(pose_b, reference_b_, c_b);
+    WorldToCamera(pose_a, reference_a_, c_b, p);
     const T norm = sqrt(ceres::DotProduct(p, p) + T(1e-12));
     residual[0] = ceres::DotProduct(normal_a, p) / norm;
     return true;
   }
+
+  Eigen::Matrix3d reference_a_, reference_b_;
 };
 
 struct NormalUpCost {
@@ -150,6 +174,152 @@ void AddPriorResiduals(const std::vector<PriorCorrespondence>& correspondences,
   }
 }
 
+// Levenberg-Marquardt over the refinement's six parameters x = (aa, t), the trust-region
+// algorithm of Ceres's default solver options run on the 6 x 6 normal equations (docs/design.md,
+// "Motion prior"). Ceres spent more on its per-residual bookkeeping (scratch Jacobians copied into
+// a dense N x 6 matrix, validity checks, a QR of that matrix) than on the residuals themselves.
+class MotionLeastSquares {
+ public:
+  using Vector6d = Eigen::Matrix<double, 6, 1>;
+  using Matrix6d = Eigen::Matrix<double, 6, 6>;
+
+  // Ceres's defaults (Solver::Options) for what it would use here.
+  static constexpr double kInitialRadius = 1e4, kMaxRadius = 1e16, kMinRadius = 1e-32;
+  static constexpr double kMinDiagonal = 1e-6, kMaxDiagonal = 1e32;
+  static constexpr double kMinRelativeDecrease = 1e-3;
+  static constexpr double kFunctionTolerance = 1e-6, kGradientTolerance = 1e-10;
+  static constexpr double kParameterTolerance = 1e-8;
+  static constexpr int kMaxConsecutiveInvalidSteps = 5;
+
+  MotionLeastSquares(const PriorResiduals& residuals, PriorRotations& rotations, double* aa,
+                     double* t)
+      : residuals_(residuals), rotations_(rotations), aa_(aa), t_(t) {}
+
+  // Minimises from the point in aa and t and leaves the result there. False when the solve
+  // failed (an evaluation failed, or too many numerically invalid steps): Ceres's unusable.
+  bool Solve(int max_iterations) {
+    Vector6d x;
+    x << aa_[0], aa_[1], aa_[2], t_[0], t_[1], t_[2];
+    double cost = 0.0;
+    Matrix6d jtj;
+    Vector6d jtf;
+    if (!Evaluate(x, &cost, &jtj, &jtf)) return false;
+    if (jtf.lpNorm<Eigen::Infinity>() <= kGradientTolerance) return Keep(x);
+    // Ceres's Jacobi scaling, fixed at the first point: the LM diagonal is clamped in the
+    // scaled columns.
+    Vector6d scale;
+    for (int i = 0; i < 6; ++i) scale[i] = 1.0 / (1.0 + std::sqrt(jtj(i, i)));
+    double radius = kInitialRadius, decrease_factor = 2.0;
+    int invalid_steps = 0;
+    for (int iteration = 1; iteration <= max_iterations; ++iteration) {
+      Matrix6d lhs = jtj;
+      for (int i = 0; i < 6; ++i) {
+        const double scaled = std::clamp(jtj(i, i) * scale[i] * scale[i], kMinDiagonal, kMaxDiagonal);
+        lhs(i, i) += scaled / (scale[i] * scale[i]) / radius;
+      }
+      const Vector6d step = lhs.ldlt().solve(-jtf);
+      const double model_cost_change = -(jtf.dot(step) + 0.5 * step.dot(jtj * step));
+      bool accepted = false;
+      double quality = 0.0;
+      if (!step.allFinite() || !(model_cost_change > 0.0)) {
+        if (++invalid_steps >= kMaxConsecutiveInvalidSteps) return false;
+      } else {
+        invalid_steps = 0;
+        if (step.norm() <= kParameterTolerance * (x.norm() + kParameterTolerance)) return Keep(x);
+        const Vector6d candidate = x + step;
+        double candidate_cost = 0.0;
+        if (!Evaluate(candidate, &candidate_cost, nullptr, nullptr)) {
+          candidate_cost = std::numeric_limits<double>::max();
+        }
+        const double cost_change = cost - candidate_cost;
+        if (std::abs(cost_change) <= kFunctionTolerance * cost) return Keep(x);
+        quality = cost_change / model_cost_change;
+        accepted = quality > kMinRelativeDecrease;
+        if (accepted) {
+          x = candidate;
+          if (!Evaluate(x, &cost, &jtj, &jtf)) return false;
+        }
+      }
+      if (accepted) {
+        radius = std::min(kMaxRadius,
+                          radius / std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * quality - 1.0, 3)));
+        decrease_factor = 2.0;
+        if (jtf.lpNorm<Eigen::Infinity>() <= kGradientTolerance) break;
+      } else {
+        radius /= decrease_factor;
+        decrease_factor *= 2.0;
+        if (radius < kMinRadius) break;
+      }
+    }
+    return Keep(x);
+  }
+
+ private:
+  bool Keep(const Vector6d& x) {
+    for (int i = 0; i < 3; ++i) aa_[i] = x[i], t_[i] = x[3 + i];
+    return true;
+  }
+
+  // cost = 1/2 sum rho(|f_i|^2) at x, and J^T J and J^T f of the residuals and Jacobians as
+  // Ceres's Corrector rescales them for the loss (Triggs et al.; for Cauchy, rho'' < 0, a plain
+  // weight sqrt(rho')).
+  bool Evaluate(const Vector6d& x, double* cost, Matrix6d* jtj, Vector6d* jtf) {
+    for (int i = 0; i < 3; ++i) aa_[i] = x[i], t_[i] = x[3 + i];
+    rotations_.Prepare();
+    *cost = 0.0;
+    if (jtj) jtj->setZero(), jtf->setZero();
+    const double* parameters[2] = {aa_, t_};
+    auto add = [&](const ceres::CostFunction& residual, const ceres::LossFunction& loss) {
+      const int rows = residual.num_residuals();  // 1 or 2
+      double f[2], d_aa[6], d_t[6];
+      double* jacobians[2] = {d_aa, d_t};
+      if (!residual.Evaluate(parameters, f, jtj ? jacobians : nullptr)) return false;
+      double s = 0.0;
+      for (int r = 0; r < rows; ++r) s += f[r] * f[r];
+      double rho[3];
+      loss.Evaluate(s, rho);
+      *cost += 0.5 * rho[0];
+      if (!jtj) return true;
+      const double sqrt_rho1 = std::sqrt(rho[1]);
+      double residual_scaling = sqrt_rho1, alpha_sq_norm = 0.0;
+      if (s > 0.0 && rho[2] > 0.0) {
+        const double alpha = 1.0 - std::sqrt(1.0 + 2.0 * s * rho[2] / rho[1]);
+        residual_scaling = sqrt_rho1 / (1.0 - alpha);
+        alpha_sq_norm = alpha / s;
+      }
+      Eigen::Matrix<double, 2, 6> J;
+      for (int r = 0; r < rows; ++r) {
+        for (int c = 0; c < 3; ++c) J(r, c) = d_aa[3 * r + c], J(r, 3 + c) = d_t[3 * r + c];
+      }
+      const Eigen::Map<const Eigen::Vector2d> f_map(f);
+      if (rows == 1) {
+        const Vector6d j = sqrt_rho1 * (1.0 - alpha_sq_norm * f[0] * f[0]) * J.row(0).transpose();
+        jtj->selfadjointView<Eigen::Lower>().rankUpdate(j);
+        *jtf += j * (residual_scaling * f[0]);
+      } else {
+        const Eigen::Matrix<double, 2, 6> Jc =
+            sqrt_rho1 * (J - alpha_sq_norm * f_map * (f_map.transpose() * J));
+        jtj->selfadjointView<Eigen::Lower>().rankUpdate(Jc.transpose());
+        *jtf += Jc.transpose() * (residual_scaling * f_map);
+      }
+      return true;
+    };
+    for (const PriorReprojectionCost& r : residuals_.reprojection) {
+      if (!add(r, residuals_.reprojection_loss)) return false;
+    }
+    for (const PriorEpipolarCost& r : residuals_.epipolar) {
+      if (!add(r, residuals_.epipolar_loss)) return false;
+    }
+    if (jtj) *jtj = jtj->selfadjointView<Eigen::Lower>();
+    return std::isfinite(*cost);
+  }
+
+  const PriorResiduals& residuals_;
+  PriorRotations& rotations_;
+  double* aa_;
+  double* t_;
+};
+
 }  // namespace
 
 Eigen::Isometry3d RefineMotion(const std::vector<PriorCorrespondence>& correspondences,
@@ -168,26 +338,9 @@ Eigen::Isometry3d RefineMotion(const std::vector<PriorCorrespondence>& correspon
   PriorResiduals residuals(options);
   AddPriorResiduals(correspondences, pnp_inliers, intrinsics, options, rotations, residuals);
   if (residuals.reprojection.empty() && residuals.epipolar.empty()) return T_cur_prev_init;
-  ceres::Problem::Options problem_options;
-  problem_options.evaluation_callback = &rotations;
-  problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;  // residuals owns them
-  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  problem_options.disable_all_safety_checks = true;  // two distinct blocks, sizes fixed by type
-  ceres::Problem problem(problem_options);
-  for (PriorReprojectionCost& cost : residuals.reprojection) {
-    problem.AddResidualBlock(&cost, &residuals.reprojection_loss, aa, t);
+  if (!MotionLeastSquares(residuals, rotations, aa, t).Solve(options.max_iterations)) {
+    return T_cur_prev_init;
   }
-  for (PriorEpipolarCost& cost : residuals.epipolar) {
-    problem.AddResidualBlock(&cost, &residuals.epipolar_loss, aa, t);
-  }
-  ceres::Solver::Options solver;
-  solver.linear_solver_type = ceres::DENSE_QR;
-  solver.max_num_iterations = options.max_iterations;
-  solver.num_threads = 1;
-  solver.logging_type = ceres::SILENT;
-  ceres::Solver::Summary summary;
-  ceres::Solve(solver, &problem, &summary);
-  if (!summary.IsSolutionUsable()) return T_cur_prev_init;
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   const Eigen::Vector3d aa_out(aa[0], aa[1], aa[2]);
   if (aa_out.norm() > 0.0) T.linear() = Eigen::AngleAxisd(aa_out.norm(), aa_out.normalized()).toRotationMatrix();
@@ -201,15 +354,14 @@ namespace {
 
 enum ResidualType { kReprojection = 0, kDepth = 1, kGround = 2 };
 
-using PoseManifold = ceres::ProductManifold<ceres::QuaternionManifold, ceres::EuclideanManifold<3>>;
-
 // The window's parameters copied into one buffer with a fixed layout (landmarks by id, then per
-// active KF oldest first: pose[7], normal[3], distance). Ceres orders the blocks of an
-// elimination group by address, so a fixed layout makes the elimination order, and with it every
-// bit of the result, independent of where the heap put the landmarks.
+// active KF oldest first: pose[6] = (omega, t), normal[3], distance), and each KF's reference
+// rotation (window_costs.hpp). Ceres orders the blocks of an elimination group by address, so a
+// fixed layout makes the elimination order, and with it every bit of the result, independent of
+// where the heap put the landmarks.
 class WindowParameters {
  public:
-  static constexpr int kKeyframeSize = 11;
+  static constexpr int kKeyframeSize = 10;
 
   WindowParameters(const WindowInput& input, const std::vector<Keyframe>& keyframes,
                    const LandmarkMap& landmarks)
@@ -222,7 +374,9 @@ class WindowParameters {
     for (std::size_t slot = 0; slot < input.active.size(); ++slot) {
       const Keyframe& kf = keyframes[input.active[slot]];
       slots_[input.active[slot]] = static_cast<int>(slot);
-      values_.insert(values_.end(), kf.q_cam_world.begin(), kf.q_cam_world.end());
+      const auto& q = kf.q_cam_world;
+      references_.emplace_back(q[0], q[1], q[2], q[3]);
+      values_.insert(values_.end(), {0.0, 0.0, 0.0});
       values_.insert(values_.end(), kf.t_cam_world.begin(), kf.t_cam_world.end());
       values_.insert(values_.end(), kf.plane_normal.begin(), kf.plane_normal.end());
       values_.push_back(kf.plane_distance);
@@ -235,8 +389,10 @@ class WindowParameters {
     return values_.data() + 3 * (it - input_.selected.begin());
   }
   double* pose(int slot) { return keyframe(slot); }
-  double* normal(int slot) { return keyframe(slot) + 7; }
-  double* distance(int slot) { return keyframe(slot) + 10; }
+  double* normal(int slot) { return keyframe(slot) + 6; }
+  double* distance(int slot) { return keyframe(slot) + 9; }
+  // R_ref of the KF in `slot`: its rotation when the window was built.
+  Eigen::Matrix3d reference(int slot) const { return references_[slot].toRotationMatrix(); }
 
   void WriteBack(std::vector<Keyframe>& keyframes, LandmarkMap& landmarks) {
     for (std::uint64_t id : input_.selected) {
@@ -246,10 +402,17 @@ class WindowParameters {
     for (std::size_t slot = 0; slot < input_.active.size(); ++slot) {
       Keyframe& kf = keyframes[input_.active[slot]];
       const double* x = keyframe(static_cast<int>(slot));
-      std::copy(x, x + 4, kf.q_cam_world.begin());
-      std::copy(x + 4, x + 7, kf.t_cam_world.begin());
-      std::copy(x + 7, x + 10, kf.plane_normal.begin());
-      kf.plane_distance = x[10];
+      const Eigen::Vector3d omega(x[0], x[1], x[2]);
+      if (omega != Eigen::Vector3d::Zero()) {  // R = Exp(omega) R_ref
+        const Eigen::Quaterniond q =
+            (Eigen::Quaterniond(Eigen::AngleAxisd(omega.norm(), omega.normalized())) *
+             references_[slot])
+                .normalized();
+        kf.q_cam_world = {q.w(), q.x(), q.y(), q.z()};
+      }
+      std::copy(x + 3, x + 6, kf.t_cam_world.begin());
+      std::copy(x + 6, x + 9, kf.plane_normal.begin());
+      kf.plane_distance = x[9];
     }
   }
 
@@ -261,6 +424,7 @@ class WindowParameters {
   const WindowInput& input_;
   std::vector<int> slots_;
   std::vector<double> values_;
+  std::vector<Eigen::Quaterniond> references_;
 };
 
 // One Ceres problem over the window, built without the excluded (trimmed) landmarks.
@@ -284,7 +448,11 @@ class WindowProblem {
     // The checks (parameter sizes, duplicate or overlapping blocks) cannot fail: every block is a
     // distinct slice of WindowParameters' buffer and every cost's sizes are fixed by its type.
     problem_options.disable_all_safety_checks = true;
+    problem_options.evaluation_callback = &rotations_;  // Exp(omega) once per KF and point
     problem_ = std::make_unique<ceres::Problem>(problem_options);
+    for (int slot = 0; slot < static_cast<int>(input_.active.size()); ++slot) {
+      slot_rotations_.push_back(&rotations_.Add(x_.pose(slot), x_.reference(slot)));
+    }
     for (std::uint64_t id : input_.selected) AddLandmark(landmarks_.at(id));
     AddScaleTerm();
     if (!blocks_[kGround].empty()) AddPlaneRegularization();
@@ -315,6 +483,10 @@ class WindowProblem {
     solver.max_num_iterations = iterations;
     solver.num_threads = options_.num_threads;
     solver.function_tolerance = options_.function_tolerance;
+    // Without Jacobi scaling: its column scaling took 3.5 % of an evaluation's instructions and
+    // moved no t_err of the demo's by more than 2e-6 relative (docs/design.md, "Bundle adjustment
+    // and trimming").
+    solver.jacobi_scaling = false;
     solver.logging_type = ceres::SILENT;
     auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
     for (double* p : landmark_blocks_) ordering->AddElementToGroup(p, 0);
@@ -393,13 +565,14 @@ class WindowProblem {
     double* pose = x_.pose(x_.slot(kf));
     blocks_[kReprojection].push_back(
         {problem_->AddResidualBlock(
-             &reprojection_costs_.emplace_back(obs.u, obs.v, input_.intrinsics),
+             &reprojection_costs_.emplace_back(obs.u, obs.v, input_.intrinsics,
+                                               slot_rotations_[x_.slot(kf)]),
              SharedLoss(kReprojection, weight), pose, p),
          id});
     if (obs.depth_kind == DepthKind::kNone || obs.depth_m <= 0.0f) return;
     blocks_[kDepth].push_back(
         {problem_->AddResidualBlock(
-             &depth_costs_.emplace_back(obs.depth_m),
+             &depth_costs_.emplace_back(obs.depth_m, slot_rotations_[x_.slot(kf)]),
              SharedLoss(kDepth, weight), pose, p),
          id});
   }
@@ -417,7 +590,7 @@ class WindowProblem {
     const double weight = options_.ground_weight * (1.0 - nearest_m / options_.ground_range_m);
     blocks_[kGround].push_back(
         {problem_->AddResidualBlock(
-             &ground_costs_.emplace_back(),
+             &ground_costs_.emplace_back(slot_rotations_[nearest]),
              Owned(Weighted(new ceres::HuberLoss(options_.ground_huber_m), weight)), x_.pose(nearest),
              x_.normal(nearest), x_.distance(nearest), p),
          landmark.id});
@@ -438,7 +611,8 @@ class WindowProblem {
     const Keyframe& k1 = keyframes_[input_.active[1]];
     const double distance_m = (k1.position_world() - k0.position_world()).norm();
     problem_->AddResidualBlock(
-        Owned(new ceres::AutoDiffCostFunction<ScaleCost, 1, 7, 7>(new ScaleCost(distance_m))),
+        Owned(new ceres::AutoDiffCostFunction<ScaleCost, 1, 6, 6>(
+            new ScaleCost(distance_m, x_.reference(0), x_.reference(1)))),
         Owned(Weighted(nullptr, weight)), x_.pose(0), x_.pose(1));
     scale_term_ = true;
   }
@@ -461,18 +635,15 @@ class WindowProblem {
               new DistanceDifferenceCost)),
           Owned(Weighted(nullptr, w)), x_.distance(a), x_.distance(b));
       problem_->AddResidualBlock(
-          Owned(new ceres::AutoDiffCostFunction<MotionInPlaneCost, 1, 7, 7, 3>(
-              new MotionInPlaneCost)),
+          Owned(new ceres::AutoDiffCostFunction<MotionInPlaneCost, 1, 6, 6, 3>(
+              new MotionInPlaneCost(x_.reference(a), x_.reference(b)))),
           Owned(Weighted(nullptr, 2 * w)), x_.pose(a), x_.pose(b), x_.normal(a));
     }
   }
 
-  // Unit quaternions and unit plane normals.
+  // Unit plane normals (the poses are plain 6-vectors).
   void SetManifolds() {
     for (int slot = 0; slot < static_cast<int>(input_.active.size()); ++slot) {
-      if (problem_->HasParameterBlock(x_.pose(slot))) {
-        problem_->SetManifold(x_.pose(slot), new PoseManifold);
-      }
       if (problem_->HasParameterBlock(x_.normal(slot))) {
         problem_->SetManifold(x_.normal(slot), new ceres::SphereManifold<3>);
       }
@@ -519,6 +690,8 @@ class WindowProblem {
   // Declared before problem_: they outlive it.
   std::vector<std::unique_ptr<ceres::LossFunction>> losses_;
   std::vector<std::unique_ptr<ceres::CostFunction>> costs_;
+  WindowRotations rotations_;
+  std::vector<const KeyframeRotation*> slot_rotations_;
   std::deque<ReprojectionCost> reprojection_costs_;  // deques: Ceres cost functions do not move
   std::deque<DepthCost> depth_costs_;
   std::deque<GroundPlaneCost> ground_costs_;

@@ -1,9 +1,9 @@
 #pragma once
-// The two Ceres problems of the backend (pure, internal): the per-frame motion refinement of the
-// paper's estimator and the trimmed window bundle adjustment. The refinement's residuals are
-// analytic (prior_costs.hpp), as are the reprojection, depth and ground residuals of the
-// window (window_costs.hpp: they are almost every residual block); the window's other functors are
-// autodiff in optimization.cpp (compile time).
+// The two least-squares problems of the backend (pure, internal): the per-frame motion refinement
+// of the paper's estimator (our own Levenberg-Marquardt on six parameters) and the trimmed window
+// bundle adjustment (Ceres). The refinement's residuals are analytic (prior_costs.hpp), as are the
+// reprojection, depth and ground residuals of the window (window_costs.hpp: they are almost every
+// residual block); the window's other functors are autodiff in optimization.cpp (compile time).
 
 #include <cstdint>
 #include <vector>

@@ -80,8 +80,7 @@ const AngleAxisRotation& RotationFor(const AngleAxisRotation* shared, const doub
 PriorRotations::PriorRotations(const double* aa)
     : aa_(aa), forward_(aa), inverse_(Negated(aa).data()) {}
 
-void PriorRotations::PrepareForEvaluation(bool /*evaluate_jacobians*/,
-                                          bool /*new_evaluation_point*/) {
+void PriorRotations::Prepare() {
   if (forward_.Is(aa_)) return;
   forward_ = AngleAxisRotation(aa_);
   inverse_ = AngleAxisRotation(Negated(aa_).data());

@@ -10,7 +10,6 @@
 // camera frame to the current one).
 
 #include <Eigen/Core>
-#include <ceres/evaluation_callback.h>
 #include <ceres/sized_cost_function.h>
 
 #include "common/sensors.hpp"
@@ -28,6 +27,9 @@ class AngleAxisRotation {
   Eigen::Vector3d Rotate(const Eigen::Vector3d& p, Eigen::Matrix3d* d_aa = nullptr) const;
   // R(aa), as ceres::AngleAxisToRotationMatrix computes it.
   const Eigen::Matrix3d& Matrix() const { return matrix_; }
+  // d(R(aa) y) / d aa = -[R(aa) y]x left_jacobian() (the identity below the small-angle threshold,
+  // where R(aa) y = y + aa x y).
+  const Eigen::Matrix3d& left_jacobian() const { return left_jacobian_; }
   // Whether this is R(aa) for exactly these three values.
   bool Is(const double* aa) const { return aa[0] == aa_[0] && aa[1] == aa_[1] && aa[2] == aa_[2]; }
 
@@ -40,13 +42,13 @@ class AngleAxisRotation {
   Eigen::Matrix3d matrix_;
 };
 
-// R(aa) and R(-aa) at the point Ceres is about to evaluate, computed once for all of the
-// refinement's residuals (thousands per frame) instead of once in each. Ceres calls it before every
-// evaluation, with the parameter `aa` written back (Problem::Options::evaluation_callback).
-class PriorRotations final : public ceres::EvaluationCallback {
+// R(aa) and R(-aa) at the refinement's current point, computed once for all of its residuals
+// (thousands per frame) instead of once in each. The solver calls Prepare() after writing a new
+// point to `aa`.
+class PriorRotations {
  public:
   explicit PriorRotations(const double* aa);
-  void PrepareForEvaluation(bool evaluate_jacobians, bool new_evaluation_point) override;
+  void Prepare();
   const AngleAxisRotation& forward() const { return forward_; }
   const AngleAxisRotation& inverse() const { return inverse_; }
 
