@@ -72,18 +72,50 @@ TEST(WindowCosts, DepthJacobiansMatchCentralDifferences) {
 
 TEST(WindowCosts, GroundPlaneJacobiansMatchCentralDifferences) {
   Rng rng(14);
+  const bool distance_free = true;
   for (int i = 0; i < 200; ++i) {
     Case c = RandomCase(rng, i);
     const KeyframeRotation rotation(c.pose.data(), c.reference);
-    const GroundPlaneCost cost(&rotation);
-    std::array<double, 3> normal{rng.Uniform(-0.1, 0.1), -1.0, rng.Uniform(-0.1, 0.1)};
-    std::array<double, 1> distance{rng.Uniform(1.0, 2.0)};
-    double* parameters[4] = {c.pose.data(), normal.data(), distance.data(), c.point.data()};
+    const NormalReference normal(
+        Eigen::Vector3d(rng.Uniform(-0.1, 0.1), -1.0, rng.Uniform(-0.1, 0.1)).normalized());
+    const GroundPlaneCost cost(&rotation, &normal, &distance_free);
+    // a = 0 (the start of a solve) in every third case, else up to 0.1.
+    const double a_scale = i % 3 == 0 ? 0.0 : 0.1;
+    std::array<double, kPlaneSize> plane{a_scale * rng.Uniform(-1, 1), a_scale * rng.Uniform(-1, 1),
+                                         rng.Uniform(1.0, 2.0), 0.0, 0.0, 0.0};
+    double* parameters[3] = {c.pose.data(), plane.data(), c.point.data()};
     double residuals[2];
     ASSERT_TRUE(cost.Evaluate(parameters, residuals, nullptr));
     EXPECT_EQ(residuals[1], 0.0);
-    testing::ExpectJacobiansMatchCentralDifferences(cost, {parameters, parameters + 4});
+    testing::ExpectJacobiansMatchCentralDifferences(cost, {parameters, parameters + 3});
   }
+}
+
+// The plane block's normal is a unit vector, n_ref at a = 0; a held distance has a zero Jacobian
+// column, and so have the block's three padding values.
+TEST(WindowCosts, PlaneBlockNormalIsUnitAndHeldValuesHaveZeroColumns) {
+  Rng rng(16);
+  Case c = RandomCase(rng, 2);
+  const KeyframeRotation rotation(c.pose.data(), c.reference);
+  const Eigen::Vector3d n_ref = Eigen::Vector3d(0.05, -1.0, -0.02).normalized();
+  const NormalReference normal(n_ref);
+  const double zero[2] = {0.0, 0.0}, a[2] = {0.3, -0.2};
+  EXPECT_EQ(normal.Normal(zero, nullptr), n_ref);
+  EXPECT_NEAR(normal.Normal(a, nullptr).norm(), 1.0, 1e-15);
+  EXPECT_NEAR(normal.basis.col(0).dot(n_ref), 0.0, 1e-15);
+  EXPECT_NEAR(normal.basis.col(1).dot(n_ref), 0.0, 1e-15);
+  EXPECT_NEAR(normal.basis.col(0).dot(normal.basis.col(1)), 0.0, 1e-15);
+  const bool distance_free = false;
+  const GroundPlaneCost cost(&rotation, &normal, &distance_free);
+  std::array<double, kPlaneSize> plane{0.1, 0.05, 1.6, 0.0, 0.0, 0.0};
+  const double* parameters[3] = {c.pose.data(), plane.data(), c.point.data()};
+  double residuals[2], d_pose[12], d_plane[2 * kPlaneSize], d_point[6];
+  double* jacobians[3] = {d_pose, d_plane, d_point};
+  ASSERT_TRUE(cost.Evaluate(parameters, residuals, jacobians));
+  for (int column = kPlaneDistance; column < kPlaneSize; ++column) {
+    EXPECT_EQ(d_plane[column], 0.0) << column;
+  }
+  EXPECT_NE(d_plane[0], 0.0);
 }
 
 TEST(WindowCosts, ResidualsAreTheProjectionTheDepthAndTheHeightError) {
@@ -91,9 +123,9 @@ TEST(WindowCosts, ResidualsAreTheProjectionTheDepthAndTheHeightError) {
   const Case c = RandomCase(rng, 2);
   const KeyframeRotation rotation(c.pose.data(), c.reference);
   const Eigen::Vector3d omega(c.pose[0], c.pose[1], c.pose[2]);
-  const Eigen::Vector3d p_cam =
-      Eigen::AngleAxisd(omega.norm(), omega.normalized()) * (c.reference * Eigen::Vector3d(c.point.data())) +
-      Eigen::Vector3d(c.pose[3], c.pose[4], c.pose[5]);
+  const Eigen::Vector3d p_cam = Eigen::AngleAxisd(omega.norm(), omega.normalized()) *
+                                    (c.reference * Eigen::Vector3d(c.point.data())) +
+                                Eigen::Vector3d(c.pose[3], c.pose[4], c.pose[5]);
   const double u = kCamera.fx * p_cam.x() / p_cam.z() + kCamera.cx;
   const double v = kCamera.fy * p_cam.y() / p_cam.z() + kCamera.cy;
   const double* parameters[2] = {c.pose.data(), c.point.data()};
@@ -106,9 +138,12 @@ TEST(WindowCosts, ResidualsAreTheProjectionTheDepthAndTheHeightError) {
   EXPECT_NEAR(residuals[0], 0.25, 1e-9);
   EXPECT_EQ(residuals[1], 0.0);
   // The ground plane y = 1.5 (n up, d = 1.5): the height of the point above it.
-  const double normal[3] = {0.0, -1.0, 0.0}, distance = 1.5;
-  const double* ground_parameters[4] = {c.pose.data(), normal, &distance, c.point.data()};
-  ASSERT_TRUE(GroundPlaneCost(&rotation).Evaluate(ground_parameters, residuals, nullptr));
+  const NormalReference up(Eigen::Vector3d(0.0, -1.0, 0.0));
+  const double plane[kPlaneSize] = {0.0, 0.0, 1.5, 0.0, 0.0, 0.0};
+  const double* ground_parameters[3] = {c.pose.data(), plane, c.point.data()};
+  const bool distance_free = true;
+  ASSERT_TRUE(GroundPlaneCost(&rotation, &up, &distance_free)
+                  .Evaluate(ground_parameters, residuals, nullptr));
   EXPECT_NEAR(residuals[0], 1.5 - p_cam.y(), 1e-9);
 }
 

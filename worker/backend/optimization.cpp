@@ -78,49 +78,78 @@ struct ScaleCost {
 };
 
 // Plane regularisers (original addGroundplaneRegularization; the normals of consecutive KFs are
-// compared in their own frames, as the original does).
+// compared in their own frames, as the original does). Planes are plane[6] blocks
+// (window_costs.hpp).
 struct NormalDifferenceCost {
+  NormalDifferenceCost(const NormalReference& reference0, const NormalReference& reference1)
+      : reference0_(reference0), reference1_(reference1) {}
+
   template <class T>
-  bool operator()(const T* n0, const T* n1, T* residual) const {
+  bool operator()(const T* plane0, const T* plane1, T* residual) const {
+    T n0[3], n1[3];
+    reference0_.Normal(plane0, n0);
+    reference1_.Normal(plane1, n1);
     for (int i = 0; i < 3; ++i) residual[i] = n0[i] - n1[i];
     return true;
   }
+
+  NormalReference reference0_, reference1_;
 };
 
-struct DistanceDifferenceCost {
-  template <class T>
-  bool operator()(const T* d0, const T* d1, T* residual) const {
-    residual[0] = d0[0] - d1[0];
+// d_0 - d_1; while *free is false the distances are held (zero Jacobian columns).
+class DistanceDifferenceCost final : public ceres::SizedCostFunction<1, kPlaneSize, kPlaneSize> {
+ public:
+  explicit DistanceDifferenceCost(const bool* free) : free_(free) {}
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    residuals[0] = parameters[0][kPlaneDistance] - parameters[1][kPlaneDistance];
+    for (int block = 0; jacobians && block < 2; ++block) {
+      if (!jacobians[block]) continue;
+      std::fill(jacobians[block], jacobians[block] + kPlaneSize, 0.0);
+      jacobians[block][kPlaneDistance] = *free_ ? (block == 0 ? 1.0 : -1.0) : 0.0;
+    }
     return true;
   }
+
+ private:
+  const bool* free_;
 };
 
 // The motion from KF a to KF b, seen from a, lies in a's ground plane.
 struct MotionInPlaneCost {
-  MotionInPlaneCost(const Eigen::Matrix3d& reference_a, const Eigen::Matrix3d& reference_b)
-      : reference_a_(reference_a), reference_b_(reference_b) {}
+  MotionInPlaneCost(const Eigen::Matrix3d& reference_a, const Eigen::Matrix3d& reference_b,
+                    const NormalReference& normal_a)
+      : reference_a_(reference_a), reference_b_(reference_b), normal_a_(normal_a) {}
 
   template <class T>
-  bool operator()(const T* pose_a, const T* pose_b, const T* normal_a, T* residual) const {
-    T c_b[3], p[3];
+  bool operator()(const T* pose_a, const T* pose_b, const T* plane_a, T* residual) const {
+    T c_b[3], p[3], n[3];
     CameraCenter(pose_b, reference_b_, c_b);
     WorldToCamera(pose_a, reference_a_, c_b, p);
+    normal_a_.Normal(plane_a, n);
     const T norm = sqrt(ceres::DotProduct(p, p) + T(1e-12));
-    residual[0] = ceres::DotProduct(normal_a, p) / norm;
+    residual[0] = ceres::DotProduct(n, p) / norm;
     return true;
   }
 
   Eigen::Matrix3d reference_a_, reference_b_;
+  NormalReference normal_a_;
 };
 
 struct NormalUpCost {
+  explicit NormalUpCost(const NormalReference& reference) : reference_(reference) {}
+
   template <class T>
-  bool operator()(const T* n, T* residual) const {
+  bool operator()(const T* plane, T* residual) const {
+    T n[3];
+    reference_.Normal(plane, n);
     residual[0] = n[0];
     residual[1] = n[1] + T(1.0);  // up is -y in the camera frame
     residual[2] = n[2];
     return true;
   }
+
+  NormalReference reference_;
 };
 
 ceres::LossFunction* Weighted(ceres::LossFunction* loss, double weight) {
@@ -214,7 +243,8 @@ class MotionLeastSquares {
     for (int iteration = 1; iteration <= max_iterations; ++iteration) {
       Matrix6d lhs = jtj;
       for (int i = 0; i < 6; ++i) {
-        const double scaled = std::clamp(jtj(i, i) * scale[i] * scale[i], kMinDiagonal, kMaxDiagonal);
+        const double scaled =
+            std::clamp(jtj(i, i) * scale[i] * scale[i], kMinDiagonal, kMaxDiagonal);
         lhs(i, i) += scaled / (scale[i] * scale[i]) / radius;
       }
       const Vector6d step = lhs.ldlt().solve(-jtf);
@@ -355,13 +385,13 @@ namespace {
 enum ResidualType { kReprojection = 0, kDepth = 1, kGround = 2 };
 
 // The window's parameters copied into one buffer with a fixed layout (landmarks by id, then per
-// active KF oldest first: pose[6] = (omega, t), normal[3], distance), and each KF's reference
-// rotation (window_costs.hpp). Ceres orders the blocks of an elimination group by address, so a
-// fixed layout makes the elimination order, and with it every bit of the result, independent of
-// where the heap put the landmarks.
+// active KF oldest first: pose[6] = (omega, t), plane[6] = (a, d, 0, 0, 0)), and each KF's
+// reference rotation and normal (window_costs.hpp). Ceres orders the blocks of an elimination
+// group by address, so a fixed layout makes the elimination order, and with it every bit of the
+// result, independent of where the heap put the landmarks.
 class WindowParameters {
  public:
-  static constexpr int kKeyframeSize = 10;
+  static constexpr int kKeyframeSize = 6 + kPlaneSize;
 
   WindowParameters(const WindowInput& input, const std::vector<Keyframe>& keyframes,
                    const LandmarkMap& landmarks)
@@ -378,8 +408,9 @@ class WindowParameters {
       references_.emplace_back(q[0], q[1], q[2], q[3]);
       values_.insert(values_.end(), {0.0, 0.0, 0.0});
       values_.insert(values_.end(), kf.t_cam_world.begin(), kf.t_cam_world.end());
-      values_.insert(values_.end(), kf.plane_normal.begin(), kf.plane_normal.end());
-      values_.push_back(kf.plane_distance);
+      const auto& n = kf.plane_normal;
+      normals_.emplace_back(Eigen::Vector3d(n[0], n[1], n[2]));
+      values_.insert(values_.end(), {0.0, 0.0, kf.plane_distance, 0.0, 0.0, 0.0});
     }
   }
 
@@ -389,8 +420,8 @@ class WindowParameters {
     return values_.data() + 3 * (it - input_.selected.begin());
   }
   double* pose(int slot) { return keyframe(slot); }
-  double* normal(int slot) { return keyframe(slot) + 6; }
-  double* distance(int slot) { return keyframe(slot) + 9; }
+  double* plane(int slot) { return keyframe(slot) + 6; }
+  const NormalReference& normal(int slot) const { return normals_[slot]; }
   // R_ref of the KF in `slot`: its rotation when the window was built.
   Eigen::Matrix3d reference(int slot) const { return references_[slot].toRotationMatrix(); }
 
@@ -411,8 +442,12 @@ class WindowParameters {
         kf.q_cam_world = {q.w(), q.x(), q.y(), q.z()};
       }
       std::copy(x + 3, x + 6, kf.t_cam_world.begin());
-      std::copy(x + 6, x + 9, kf.plane_normal.begin());
-      kf.plane_distance = x[9];
+      const double* plane = x + 6;
+      if (plane[0] != 0.0 || plane[1] != 0.0) {
+        const Eigen::Vector3d n = normals_[slot].Normal(plane, nullptr);
+        kf.plane_normal = {n[0], n[1], n[2]};
+      }
+      kf.plane_distance = plane[kPlaneDistance];
     }
   }
 
@@ -425,6 +460,7 @@ class WindowParameters {
   std::vector<int> slots_;
   std::vector<double> values_;
   std::vector<Eigen::Quaterniond> references_;
+  std::vector<NormalReference> normals_;
 };
 
 // One Ceres problem over the window, built without the excluded (trimmed) landmarks.
@@ -456,7 +492,6 @@ class WindowProblem {
     for (std::uint64_t id : input_.selected) AddLandmark(landmarks_.at(id));
     AddScaleTerm();
     if (!blocks_[kGround].empty()) AddPlaneRegularization();
-    SetManifolds();
     FixGaugeAndPlanes();
   }
 
@@ -491,7 +526,7 @@ class WindowProblem {
     auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
     for (double* p : landmark_blocks_) ordering->AddElementToGroup(p, 0);
     for (int slot = 0; slot < static_cast<int>(input_.active.size()); ++slot) {
-      for (double* p : {x_.pose(slot), x_.normal(slot), x_.distance(slot)}) {
+      for (double* p : {x_.pose(slot), x_.plane(slot)}) {
         if (problem_->HasParameterBlock(p)) ordering->AddElementToGroup(p, 1);
       }
     }
@@ -590,9 +625,10 @@ class WindowProblem {
     const double weight = options_.ground_weight * (1.0 - nearest_m / options_.ground_range_m);
     blocks_[kGround].push_back(
         {problem_->AddResidualBlock(
-             &ground_costs_.emplace_back(slot_rotations_[nearest]),
+             &ground_costs_.emplace_back(slot_rotations_[nearest], &x_.normal(nearest),
+                                         &distances_free_),
              Owned(Weighted(new ceres::HuberLoss(options_.ground_huber_m), weight)), x_.pose(nearest),
-             x_.normal(nearest), x_.distance(nearest), p),
+             x_.plane(nearest), p),
          landmark.id});
   }
 
@@ -622,46 +658,31 @@ class WindowProblem {
     const int n = static_cast<int>(input_.active.size());
     for (int a = 0; a < n; ++a) {
       problem_->AddResidualBlock(
-          Owned(new ceres::AutoDiffCostFunction<NormalUpCost, 3, 3>(new NormalUpCost)),
-          Owned(Weighted(nullptr, w)), x_.normal(a));
+          Owned(new ceres::AutoDiffCostFunction<NormalUpCost, 3, kPlaneSize>(
+              new NormalUpCost(x_.normal(a)))),
+          Owned(Weighted(nullptr, w)), x_.plane(a));
       if (a + 1 == n) break;
       const int b = a + 1;
       problem_->AddResidualBlock(
-          Owned(new ceres::AutoDiffCostFunction<NormalDifferenceCost, 3, 3, 3>(
-              new NormalDifferenceCost)),
-          Owned(Weighted(nullptr, 3 * w)), x_.normal(a), x_.normal(b));
+          Owned(new ceres::AutoDiffCostFunction<NormalDifferenceCost, 3, kPlaneSize, kPlaneSize>(
+              new NormalDifferenceCost(x_.normal(a), x_.normal(b)))),
+          Owned(Weighted(nullptr, 3 * w)), x_.plane(a), x_.plane(b));
+      problem_->AddResidualBlock(Owned(new DistanceDifferenceCost(&distances_free_)),
+                                 Owned(Weighted(nullptr, w)), x_.plane(a), x_.plane(b));
       problem_->AddResidualBlock(
-          Owned(new ceres::AutoDiffCostFunction<DistanceDifferenceCost, 1, 1, 1>(
-              new DistanceDifferenceCost)),
-          Owned(Weighted(nullptr, w)), x_.distance(a), x_.distance(b));
-      problem_->AddResidualBlock(
-          Owned(new ceres::AutoDiffCostFunction<MotionInPlaneCost, 1, 6, 6, 3>(
-              new MotionInPlaneCost(x_.reference(a), x_.reference(b)))),
-          Owned(Weighted(nullptr, 2 * w)), x_.pose(a), x_.pose(b), x_.normal(a));
+          Owned(new ceres::AutoDiffCostFunction<MotionInPlaneCost, 1, 6, 6, kPlaneSize>(
+              new MotionInPlaneCost(x_.reference(a), x_.reference(b), x_.normal(a)))),
+          Owned(Weighted(nullptr, 2 * w)), x_.pose(a), x_.pose(b), x_.plane(a));
     }
   }
 
-  // Unit plane normals (the poses are plain 6-vectors).
-  void SetManifolds() {
-    for (int slot = 0; slot < static_cast<int>(input_.active.size()); ++slot) {
-      if (problem_->HasParameterBlock(x_.normal(slot))) {
-        problem_->SetManifold(x_.normal(slot), new ceres::SphereManifold<3>);
-      }
-    }
-  }
-
-  // The oldest active KF is the gauge: pose, normal and distance constant (docs/design.md, "Bundle
-  // adjustment and trimming"). Fewer than 10 depth residuals: every plane distance constant.
+  // The oldest active KF is the gauge: pose and plane constant (docs/design.md, "Bundle adjustment
+  // and trimming"). Fewer than 10 depth residuals: every plane distance held.
   void FixGaugeAndPlanes() {
-    for (double* p : {x_.pose(0), x_.normal(0), x_.distance(0)}) {
+    for (double* p : {x_.pose(0), x_.plane(0)}) {
       if (problem_->HasParameterBlock(p)) problem_->SetParameterBlockConstant(p);
     }
-    if (count(kDepth) >= options_.min_depth_for_free_plane) return;
-    for (int slot = 0; slot < static_cast<int>(input_.active.size()); ++slot) {
-      if (problem_->HasParameterBlock(x_.distance(slot))) {
-        problem_->SetParameterBlockConstant(x_.distance(slot));
-      }
-    }
+    distances_free_ = count(kDepth) >= options_.min_depth_for_free_plane;
   }
 
   // (largest raw residual norm, landmark id) per landmark, ascending; ties by id.
@@ -700,6 +721,7 @@ class WindowProblem {
   std::vector<Block> blocks_[3];
   std::vector<double*> landmark_blocks_;
   bool scale_term_ = false;
+  bool distances_free_ = false;  // read by the ground and distance residuals
 };
 
 }  // namespace

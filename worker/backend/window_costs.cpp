@@ -61,26 +61,47 @@ bool DepthCost::Evaluate(double const* const* parameters, double* residuals,
 
 bool GroundPlaneCost::Evaluate(double const* const* parameters, double* residuals,
                                double** jacobians) const {
-  const Eigen::Map<const Eigen::Vector3d> n(parameters[1]);
-  const CameraPoint c(*rotation_, parameters[0], parameters[3]);
+  const double* plane = parameters[1];
+  Eigen::Matrix<double, 3, 2> d_n_d_a;
+  const bool want_plane = jacobians && jacobians[1];
+  const Eigen::Vector3d n = normal_->Normal(plane, want_plane ? &d_n_d_a : nullptr);
+  const CameraPoint c(*rotation_, parameters[0], parameters[2]);
   const Eigen::Vector3d& p = c.p_cam();
-  residuals[0] = n[0] * p[0] + n[1] * p[1] + n[2] * p[2] + parameters[2][0];
+  residuals[0] = n[0] * p[0] + n[1] * p[1] + n[2] * p[2] + plane[kPlaneDistance];
   residuals[1] = 0.0;
   if (!jacobians) return true;
-  c.RowJacobians(n, jacobians[0], jacobians[3]);
+  c.RowJacobians(n, jacobians[0], jacobians[2]);
   if (jacobians[0]) std::fill(jacobians[0] + 6, jacobians[0] + 12, 0.0);
-  if (jacobians[3]) std::fill(jacobians[3] + 3, jacobians[3] + 6, 0.0);
-  if (jacobians[1]) {
-    for (int i = 0; i < 3; ++i) {
-      jacobians[1][i] = p[i];
-      jacobians[1][3 + i] = 0.0;
-    }
-  }
-  if (jacobians[2]) {
-    jacobians[2][0] = 1.0;
-    jacobians[2][1] = 0.0;
+  if (jacobians[2]) std::fill(jacobians[2] + 3, jacobians[2] + 6, 0.0);
+  if (want_plane) {
+    double* J = jacobians[1];
+    std::fill(J, J + 2 * kPlaneSize, 0.0);
+    const Eigen::RowVector2d d_a = p.transpose() * d_n_d_a;
+    J[0] = d_a[0];
+    J[1] = d_a[1];
+    J[kPlaneDistance] = *distance_free_ ? 1.0 : 0.0;
   }
   return true;
+}
+
+NormalReference::NormalReference(const Eigen::Vector3d& normal) : n(normal) {
+  // The unit axis least aligned with n, crossed with n, and n crossed with that.
+  Eigen::Index axis = 0;
+  n.cwiseAbs().minCoeff(&axis);
+  const Eigen::Vector3d b0 = n.cross(Eigen::Vector3d::Unit(axis)).normalized();
+  basis.col(0) = b0;
+  basis.col(1) = n.normalized().cross(b0);
+}
+
+// d (v / |v|) / d v = (I - n n^T) / |v|, and d v / d a = B.
+Eigen::Vector3d NormalReference::Normal(const double* a, Eigen::Matrix<double, 3, 2>* d_a) const {
+  Eigen::Vector3d normal;
+  Normal(a, normal.data());
+  if (d_a) {
+    const Eigen::Vector3d v = n + basis * Eigen::Vector2d(a[0], a[1]);
+    *d_a = (Eigen::Matrix3d::Identity() - normal * normal.transpose()) / v.norm() * basis;
+  }
+  return normal;
 }
 
 }  // namespace galimo::backend

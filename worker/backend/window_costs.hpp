@@ -13,9 +13,11 @@
 // manifold's 7 x 6 one. Exp(omega) is computed once per KF and evaluation point (WindowRotations),
 // not in every residual.
 //
-// All residuals have two rows (the second row of depth and ground is 0) so that every residual on
-// a landmark has two rows and Ceres uses its fixed-size Schur eliminator <2, 3, dynamic>.
+// All residuals have two rows (the second row of depth and ground is 0), and a KF's plane block
+// has six values like its pose (kPlaneSize below): every residual on a landmark has two rows and
+// reaches blocks of six, so Ceres uses its fixed-size Schur eliminator <2, 3, 6>.
 
+#include <cmath>
 #include <deque>
 #include <optional>
 
@@ -58,8 +60,8 @@ class KeyframeRotation {
   PoseRotation current_;
 };
 
-// Every active KF's rotation, prepared before each evaluation (Problem::Options::evaluation_callback;
-// Ceres writes the point to the parameter blocks first).
+// Every active KF's rotation, prepared before each evaluation (Ceres's
+// Problem::Options::evaluation_callback; Ceres writes the point to the parameter blocks first).
 class WindowRotations final : public ceres::EvaluationCallback {
  public:
   KeyframeRotation& Add(const double* pose, const Eigen::Matrix3d& reference) {
@@ -72,6 +74,36 @@ class WindowRotations final : public ceres::EvaluationCallback {
  private:
   std::deque<KeyframeRotation> rotations_;  // a deque: the costs keep pointers
 };
+
+// A KF's ground-plane normal as two parameters a, so that the plane's block needs no manifold:
+// n(a) = v / |v| with v = n_ref + B a, n_ref the normal when the window was built and B an
+// orthonormal basis of the directions orthogonal to it.
+struct NormalReference {
+  explicit NormalReference(const Eigen::Vector3d& normal);
+
+  template <class T>
+  void Normal(const T* a, T* normal) const {
+    using std::sqrt;
+    T v[3];
+    for (int i = 0; i < 3; ++i) v[i] = n[i] + basis(i, 0) * a[0] + basis(i, 1) * a[1];
+    const T norm = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    for (int i = 0; i < 3; ++i) normal[i] = v[i] / norm;
+  }
+  // n(a), and d n / d a (3 x 2).
+  Eigen::Vector3d Normal(const double* a, Eigen::Matrix<double, 3, 2>* d_a) const;
+
+  Eigen::Vector3d n;
+  Eigen::Matrix<double, 3, 2> basis;
+};
+
+// A KF's plane block: plane[6] = (a_0, a_1, d, 0, 0, 0), the normal's two parameters, the
+// distance and three values no residual depends on. Six, as many as a pose has: every block a
+// landmark's residuals reach then has six values, and Ceres eliminates the landmarks with its
+// fixed-size Schur kernel <2, 3, 6> instead of the dynamic one (docs/design.md, "Bundle adjustment
+// and trimming"). A parameter whose Jacobian column is zero in every residual gets a zero step
+// (its row and column of the reduced system are zero but for the damping).
+constexpr int kPlaneSize = 6;
+constexpr int kPlaneDistance = 2;  // index of d in the plane block
 
 // A world point in a KF's camera, p_cam = R p_world + t with R = Exp(omega) R_ref, and the
 // Jacobians of a residual row a . p_cam.
@@ -122,15 +154,20 @@ class DepthCost final : public ceres::SizedCostFunction<2, 6, 3> {
 
 // Height of a ground landmark over the KF's local plane [m]: n . p_cam + d with p_cam = R
 // p_world + t (docs/design.md, "Bundle adjustment and trimming"); second row always 0.
-// Parameters: pose[6], plane normal n[3] and distance d[1] in the KF's camera frame, p_world[3].
-class GroundPlaneCost final : public ceres::SizedCostFunction<2, 6, 3, 1, 3> {
+// Parameters: pose[6], plane[6] (normal n(a) and distance d in the KF's camera frame), p_world[3].
+// While *distance_free is false, d is held: its Jacobian column is 0.
+class GroundPlaneCost final : public ceres::SizedCostFunction<2, 6, kPlaneSize, 3> {
  public:
-  explicit GroundPlaneCost(const KeyframeRotation* rotation) : rotation_(rotation) {}
+  GroundPlaneCost(const KeyframeRotation* rotation, const NormalReference* normal,
+                  const bool* distance_free)
+      : rotation_(rotation), normal_(normal), distance_free_(distance_free) {}
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 
  private:
   const KeyframeRotation* rotation_;
+  const NormalReference* normal_;
+  const bool* distance_free_;
 };
 
 }  // namespace galimo::backend
