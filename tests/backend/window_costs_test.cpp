@@ -164,7 +164,8 @@ TEST(WindowCosts, SharedRotationsGiveTheSameBitsAndAreNeverStale) {
   Rng rng(15);
   Case c = RandomCase(rng, 2);
   WindowRotations rotations;
-  const KeyframeRotation& shared = rotations.Add(c.pose.data(), c.reference);
+  rotations.Add(c.pose.data(), c.reference);
+  const KeyframeRotation& shared = rotations.at(0);
   const ReprojectionCost cost(600, 180, kCamera, &shared);
   auto evaluate = [&](const ceres::CostFunction& f) {
     const double* parameters[2] = {c.pose.data(), c.point.data()};

@@ -321,12 +321,12 @@ class MotionLeastSquares {
       for (int r = 0; r < rows; ++r) {
         for (int c = 0; c < 3; ++c) J(r, c) = d_aa[3 * r + c], J(r, 3 + c) = d_t[3 * r + c];
       }
-      const Eigen::Map<const Eigen::Vector2d> f_map(f);
       if (rows == 1) {
         const Vector6d j = sqrt_rho1 * (1.0 - alpha_sq_norm * f[0] * f[0]) * J.row(0).transpose();
         jtj->selfadjointView<Eigen::Lower>().rankUpdate(j);
         *jtf += j * (residual_scaling * f[0]);
       } else {
+        const Eigen::Map<const Eigen::Vector2d> f_map(f);
         const Eigen::Matrix<double, 2, 6> Jc =
             sqrt_rho1 * (J - alpha_sq_norm * f_map * (f_map.transpose() * J));
         jtj->selfadjointView<Eigen::Lower>().rankUpdate(Jc.transpose());
@@ -487,7 +487,7 @@ class WindowProblem {
     problem_options.evaluation_callback = &rotations_;  // Exp(omega) once per KF and point
     problem_ = std::make_unique<ceres::Problem>(problem_options);
     for (int slot = 0; slot < static_cast<int>(input_.active.size()); ++slot) {
-      slot_rotations_.push_back(&rotations_.Add(x_.pose(slot), x_.reference(slot)));
+      rotations_.Add(x_.pose(slot), x_.reference(slot));
     }
     for (std::uint64_t id : input_.selected) AddLandmark(landmarks_.at(id));
     AddScaleTerm();
@@ -601,13 +601,13 @@ class WindowProblem {
     blocks_[kReprojection].push_back(
         {problem_->AddResidualBlock(
              &reprojection_costs_.emplace_back(obs.u, obs.v, input_.intrinsics,
-                                               slot_rotations_[x_.slot(kf)]),
+                                               &rotations_.at(x_.slot(kf))),
              SharedLoss(kReprojection, weight), pose, p),
          id});
     if (obs.depth_kind == DepthKind::kNone || obs.depth_m <= 0.0f) return;
     blocks_[kDepth].push_back(
         {problem_->AddResidualBlock(
-             &depth_costs_.emplace_back(obs.depth_m, slot_rotations_[x_.slot(kf)]),
+             &depth_costs_.emplace_back(obs.depth_m, &rotations_.at(x_.slot(kf))),
              SharedLoss(kDepth, weight), pose, p),
          id});
   }
@@ -625,7 +625,7 @@ class WindowProblem {
     const double weight = options_.ground_weight * (1.0 - nearest_m / options_.ground_range_m);
     blocks_[kGround].push_back(
         {problem_->AddResidualBlock(
-             &ground_costs_.emplace_back(slot_rotations_[nearest], &x_.normal(nearest),
+             &ground_costs_.emplace_back(&rotations_.at(nearest), &x_.normal(nearest),
                                          &distances_free_),
              Owned(Weighted(new ceres::HuberLoss(options_.ground_huber_m), weight)), x_.pose(nearest),
              x_.plane(nearest), p),
@@ -648,7 +648,7 @@ class WindowProblem {
     const double distance_m = (k1.position_world() - k0.position_world()).norm();
     problem_->AddResidualBlock(
         Owned(new ceres::AutoDiffCostFunction<ScaleCost, 1, 6, 6>(
-            new ScaleCost(distance_m, x_.reference(0), x_.reference(1)))),
+            new ScaleCost(distance_m, rotations_.at(0).reference(), rotations_.at(1).reference()))),
         Owned(Weighted(nullptr, weight)), x_.pose(0), x_.pose(1));
     scale_term_ = true;
   }
@@ -671,7 +671,8 @@ class WindowProblem {
                                  Owned(Weighted(nullptr, w)), x_.plane(a), x_.plane(b));
       problem_->AddResidualBlock(
           Owned(new ceres::AutoDiffCostFunction<MotionInPlaneCost, 1, 6, 6, kPlaneSize>(
-              new MotionInPlaneCost(x_.reference(a), x_.reference(b), x_.normal(a)))),
+              new MotionInPlaneCost(rotations_.at(a).reference(), rotations_.at(b).reference(),
+                                    x_.normal(a)))),
           Owned(Weighted(nullptr, 2 * w)), x_.pose(a), x_.pose(b), x_.plane(a));
     }
   }
@@ -712,7 +713,6 @@ class WindowProblem {
   std::vector<std::unique_ptr<ceres::LossFunction>> losses_;
   std::vector<std::unique_ptr<ceres::CostFunction>> costs_;
   WindowRotations rotations_;
-  std::vector<const KeyframeRotation*> slot_rotations_;
   std::deque<ReprojectionCost> reprojection_costs_;  // deques: Ceres cost functions do not move
   std::deque<DepthCost> depth_costs_;
   std::deque<GroundPlaneCost> ground_costs_;

@@ -64,9 +64,11 @@ class KeyframeRotation {
 // Problem::Options::evaluation_callback; Ceres writes the point to the parameter blocks first).
 class WindowRotations final : public ceres::EvaluationCallback {
  public:
-  KeyframeRotation& Add(const double* pose, const Eigen::Matrix3d& reference) {
-    return rotations_.emplace_back(pose, reference);
+  // Adds the rotation of the next slot (active KFs oldest first).
+  void Add(const double* pose, const Eigen::Matrix3d& reference) {
+    rotations_.emplace_back(pose, reference);
   }
+  const KeyframeRotation& at(int slot) const { return rotations_[slot]; }
   void PrepareForEvaluation(bool /*evaluate_jacobians*/, bool /*new_evaluation_point*/) override {
     for (KeyframeRotation& rotation : rotations_) rotation.Prepare();
   }
