@@ -36,9 +36,8 @@
 # Throttle: `--array=1-64%16` runs at most 16 tasks at once (submit.sh --throttle 16); change it
 # later with `scontrol update JobId=JOB ArrayTaskThrottle=K`.
 #
-# --cpus-per-task=1: one evaluation is one thread. The LIMO backend solves with Ceres on a fixed
-# single thread (backend num_threads = 1, for bit-identical results), and the worker's ZeroMQ thread
-# sleeps in poll. Only a missing frontend cache is computed with more threads (OpenCV); build the
+# --cpus-per-task=1: one evaluation is one thread. The LIMO backend's solvers are single-threaded
+# (bit-identical results), and the worker's ZeroMQ thread sleeps in poll. Only a missing frontend cache is computed with more threads (OpenCV); build the
 # cache once beforehand (`galimo frontend ... --cache-dir $GALIMO_CACHE_DIR`) and 1 CPU per worker
 # is right: 2 would leave one idle. Memory: ask for what one sequence's cache needs (--mem).
 #

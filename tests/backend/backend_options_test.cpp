@@ -17,7 +17,7 @@ TEST(BackendOptionsFingerprint, ChangesWithEveryField) {
         ++fields;
         EXPECT_NE(BackendOptionsFingerprint(changed), base) << field;
       });
-  EXPECT_EQ(fields, 17 + 6 + 12 + 19 + 4);  // prior, keyframes, landmarks, ba, run
+  EXPECT_EQ(fields, 17 + 6 + 12 + 18 + 4);  // prior, keyframes, landmarks, ba, run
 }
 
 TEST(BackendOptions, ValidationNamesTheNestedField) {

@@ -15,7 +15,7 @@
 //  - Triangulation also needs 0.002 rad of parallax and the point in front of every ray.
 //  - Voxel representative = the oldest id; it is binned near / middle by its own distance to the
 //    KF path; the [-20, 100] m window applies to the height (-y) in the newest KF.
-//  - Stop rule: Ceres function tolerance 1e-4 and iteration caps, no wall-clock limit.
+//  - Stop rule: function tolerance 1e-4 and iteration caps, no wall-clock limit.
 //  - A frame with no track in common with the last KF is not "standstill" (it may become a KF).
 //  - Divergence: a non-finite pose, a motion above 80 m/s, or more than 30 constant-velocity
 //    priors in a row.

@@ -45,7 +45,7 @@ struct BackendResult {
   Trajectory refined_poses;      // one per frame (see PoseOutput::kRefined)
   std::vector<int> keyframes;    // frame index of every keyframe, ascending
   int bundle_adjustments = 0;    // full window solves
-  long ba_iterations = 0;        // Ceres iterations of the final solves, summed
+  long ba_iterations = 0;        // LM iterations of the final solves (Ceres's count), summed
   long selected_landmarks = 0;   // landmarks selected, summed over the solves
   long trimmed_landmarks = 0;    // landmarks trimmed, summed over the solves
   std::array<int, kNumPriorKinds> prior_kinds{};  // frames per PriorKind (frame 0 not counted)

@@ -146,13 +146,12 @@ struct BundleAdjustmentOptions {
   double plane_regularization_weight = 10.0;  // addGroundplaneRegularization weight (x3 normal, x1 distance, x2 motion, x1 up)
   int min_depth_for_free_plane = 10;      // fewer depth residuals: plane distances held constant
   int trimming_rounds = 1;                // "outlier_rejection_num_iterations", [0, 10]
-  int trimming_iterations = 2;            // Ceres iterations per trimming round (6 if the cost did not drop)
+  int trimming_iterations = 2;            // LM iterations per trimming round (6 if the cost did not drop)
   int trimming_retry_iterations = 6;
   int min_landmarks_for_trimming = 100;   // trim only if MORE landmarks are selected
   int min_groups_for_trimming = 30;       // trim a residual type only if it has at least this many landmarks
   int max_iterations = 100;               // iterations of the final solve (no time limit)
-  double function_tolerance = 1e-4;       // Ceres function tolerance of every solve (our stop rule in place of the 0.4 s wall-clock limit; Ceres default 1e-6)
-  int num_threads = 1;                    // fixed Ceres thread count (determinism)
+  double function_tolerance = 1e-4;       // function tolerance of every solve (our stop rule in place of the original's 0.4 s wall-clock limit; Ceres default 1e-6)
 
   static constexpr auto Fields() {
     using O = BundleAdjustmentOptions;
@@ -176,7 +175,6 @@ struct BundleAdjustmentOptions {
         Field{"min_groups_for_trimming", &O::min_groups_for_trimming, options::AtLeast(1)},
         Field{"max_iterations", &O::max_iterations, options::AtLeast(1)},
         Field{"function_tolerance", &O::function_tolerance, options::Above(0)},
-        Field{"num_threads", &O::num_threads, options::AtLeast(1)},
     };
   }
   bool IsValid(std::string* why) const { return options::Validate(*this, why); }

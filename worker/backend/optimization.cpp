@@ -1,6 +1,7 @@
-// The per-frame motion refinement (analytic residuals, prior_costs.hpp, and a Levenberg-Marquardt
-// of our own) and the trimmed window bundle adjustment in Ceres with its autodiff functors (the
-// reprojection, depth and ground residuals, almost every block, are analytic, window_costs.hpp).
+// The per-frame motion refinement (analytic residuals, prior_costs.hpp) and the trimmed window
+// bundle adjustment (schur_least_squares.hpp), both solved by our Levenberg-Marquardt
+// (trust_region.hpp), and the window's Ceres autodiff functors (the reprojection, depth and ground
+// residuals, almost every block, are analytic, window_costs.hpp).
 // The autodiff functors are kept in one translation unit: their instantiation is the slowest part
 // of the build.
 
@@ -20,6 +21,8 @@
 #include <ceres/rotation.h>
 
 #include "worker/backend/prior_costs.hpp"
+#include "worker/backend/schur_least_squares.hpp"
+#include "worker/backend/trust_region.hpp"
 #include "worker/backend/window_costs.hpp"
 
 namespace galimo::backend {
@@ -94,25 +97,6 @@ struct NormalDifferenceCost {
   }
 
   NormalReference reference0_, reference1_;
-};
-
-// d_0 - d_1; while *free is false the distances are held (zero Jacobian columns).
-class DistanceDifferenceCost final : public ceres::SizedCostFunction<1, kPlaneSize, kPlaneSize> {
- public:
-  explicit DistanceDifferenceCost(const bool* free) : free_(free) {}
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override {
-    residuals[0] = parameters[0][kPlaneDistance] - parameters[1][kPlaneDistance];
-    for (int block = 0; jacobians && block < 2; ++block) {
-      if (!jacobians[block]) continue;
-      std::fill(jacobians[block], jacobians[block] + kPlaneSize, 0.0);
-      jacobians[block][kPlaneDistance] = *free_ ? (block == 0 ? 1.0 : -1.0) : 0.0;
-    }
-    return true;
-  }
-
- private:
-  const bool* free_;
 };
 
 // The motion from KF a to KF b, seen from a, lies in a's ground plane.
@@ -203,96 +187,61 @@ void AddPriorResiduals(const std::vector<PriorCorrespondence>& correspondences,
   }
 }
 
-// Levenberg-Marquardt over the refinement's six parameters x = (aa, t), the trust-region
-// algorithm of Ceres's default solver options run on the 6 x 6 normal equations (docs/design.md,
-// "Motion prior"). Ceres spent more on its per-residual bookkeeping (scratch Jacobians copied into
-// a dense N x 6 matrix, validity checks, a QR of that matrix) than on the residuals themselves.
+// The refinement's least squares over x = (aa, t) for MinimizeTrustRegion (trust_region.hpp) on
+// its 6 x 6 normal equations (docs/design.md, "Motion prior"). Ceres spent more on its
+// per-residual bookkeeping (scratch Jacobians copied into a dense N x 6 matrix, validity checks, a
+// QR of that matrix) than on the residuals themselves.
 class MotionLeastSquares {
  public:
   using Vector6d = Eigen::Matrix<double, 6, 1>;
   using Matrix6d = Eigen::Matrix<double, 6, 6>;
 
-  // Ceres's defaults (Solver::Options) for what it would use here.
-  static constexpr double kInitialRadius = 1e4, kMaxRadius = 1e16, kMinRadius = 1e-32;
-  static constexpr double kMinDiagonal = 1e-6, kMaxDiagonal = 1e32;
-  static constexpr double kMinRelativeDecrease = 1e-3;
-  static constexpr double kFunctionTolerance = 1e-6, kGradientTolerance = 1e-10;
-  static constexpr double kParameterTolerance = 1e-8;
-  static constexpr int kMaxConsecutiveInvalidSteps = 5;
-
   MotionLeastSquares(const PriorResiduals& residuals, PriorRotations& rotations, double* aa,
                      double* t)
-      : residuals_(residuals), rotations_(rotations), aa_(aa), t_(t) {}
+      : residuals_(residuals), rotations_(rotations), aa_(aa), t_(t) {
+    x_ << aa[0], aa[1], aa[2], t[0], t[1], t[2];
+  }
 
-  // Minimises from the point in aa and t and leaves the result there. False when the solve
-  // failed (an evaluation failed, or too many numerically invalid steps): Ceres's unusable.
-  bool Solve(int max_iterations) {
-    Vector6d x;
-    x << aa_[0], aa_[1], aa_[2], t_[0], t_[1], t_[2];
-    double cost = 0.0;
-    Matrix6d jtj;
-    Vector6d jtf;
-    if (!Evaluate(x, &cost, &jtj, &jtf)) return false;
-    if (jtf.lpNorm<Eigen::Infinity>() <= kGradientTolerance) return Keep(x);
-    // Ceres's Jacobi scaling, fixed at the first point: the LM diagonal is clamped in the
-    // scaled columns.
-    Vector6d scale;
-    for (int i = 0; i < 6; ++i) scale[i] = 1.0 / (1.0 + std::sqrt(jtj(i, i)));
-    double radius = kInitialRadius, decrease_factor = 2.0;
-    int invalid_steps = 0;
-    for (int iteration = 1; iteration <= max_iterations; ++iteration) {
-      Matrix6d lhs = jtj;
-      for (int i = 0; i < 6; ++i) {
-        const double scaled =
-            std::clamp(jtj(i, i) * scale[i] * scale[i], kMinDiagonal, kMaxDiagonal);
-        lhs(i, i) += scaled / (scale[i] * scale[i]) / radius;
-      }
-      const Vector6d step = lhs.ldlt().solve(-jtf);
-      const double model_cost_change = -(jtf.dot(step) + 0.5 * step.dot(jtj * step));
-      bool accepted = false;
-      double quality = 0.0;
-      if (!step.allFinite() || !(model_cost_change > 0.0)) {
-        if (++invalid_steps >= kMaxConsecutiveInvalidSteps) return false;
-      } else {
-        invalid_steps = 0;
-        if (step.norm() <= kParameterTolerance * (x.norm() + kParameterTolerance)) return Keep(x);
-        const Vector6d candidate = x + step;
-        double candidate_cost = 0.0;
-        if (!Evaluate(candidate, &candidate_cost, nullptr, nullptr)) {
-          candidate_cost = std::numeric_limits<double>::max();
-        }
-        const double cost_change = cost - candidate_cost;
-        if (std::abs(cost_change) <= kFunctionTolerance * cost) return Keep(x);
-        quality = cost_change / model_cost_change;
-        accepted = quality > kMinRelativeDecrease;
-        if (accepted) {
-          x = candidate;
-          if (!Evaluate(x, &cost, &jtj, &jtf)) return false;
-        }
-      }
-      if (accepted) {
-        radius = std::min(kMaxRadius,
-                          radius / std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * quality - 1.0, 3)));
-        decrease_factor = 2.0;
-        if (jtf.lpNorm<Eigen::Infinity>() <= kGradientTolerance) break;
-      } else {
-        radius /= decrease_factor;
-        decrease_factor *= 2.0;
-        if (radius < kMinRadius) break;
-      }
+  bool Linearize() {
+    if (!Evaluate(x_, &cost_, &jtj_, &jtf_)) return false;
+    if (!scaled_) {  // Ceres's Jacobi scaling, fixed at the first point: the LM diagonal is
+                     // clamped in the scaled columns
+      for (int i = 0; i < 6; ++i) scale_[i] = 1.0 / (1.0 + std::sqrt(jtj_(i, i)));
+      scaled_ = true;
     }
-    return Keep(x);
+    return true;
+  }
+  double cost() const { return cost_; }
+  double GradientMaxNorm() const { return jtf_.lpNorm<Eigen::Infinity>(); }
+  double PointNorm() const { return x_.norm(); }
+  bool ComputeStep(double radius, double* model_cost_change, double* step_norm) {
+    using O = TrustRegionOptions;
+    Matrix6d lhs = jtj_;
+    for (int i = 0; i < 6; ++i) {
+      const double scaled =
+          std::clamp(jtj_(i, i) * scale_[i] * scale_[i], O::kMinDiagonal, O::kMaxDiagonal);
+      lhs(i, i) += scaled / (scale_[i] * scale_[i]) / radius;
+    }
+    step_ = lhs.ldlt().solve(-jtf_);
+    if (!step_.allFinite()) return false;
+    *model_cost_change = -(jtf_.dot(step_) + 0.5 * step_.dot(jtj_ * step_));
+    *step_norm = step_.norm();
+    return true;
+  }
+  bool TryStep(double* cost) {
+    previous_ = x_;
+    x_ += step_;
+    return Evaluate(x_, cost, nullptr, nullptr);
+  }
+  void Reject() { x_ = previous_; }
+  // The point into aa and t.
+  void Write() {
+    for (int i = 0; i < 3; ++i) aa_[i] = x_[i], t_[i] = x_[3 + i];
   }
 
  private:
-  bool Keep(const Vector6d& x) {
-    for (int i = 0; i < 3; ++i) aa_[i] = x[i], t_[i] = x[3 + i];
-    return true;
-  }
-
   // cost = 1/2 sum rho(|f_i|^2) at x, and J^T J and J^T f of the residuals and Jacobians as
-  // Ceres's Corrector rescales them for the loss (Triggs et al.; for Cauchy, rho'' < 0, a plain
-  // weight sqrt(rho')).
+  // LossCorrection (trust_region.hpp) rescales them for the loss.
   bool Evaluate(const Vector6d& x, double* cost, Matrix6d* jtj, Vector6d* jtf) {
     for (int i = 0; i < 3; ++i) aa_[i] = x[i], t_[i] = x[3 + i];
     rotations_.Prepare();
@@ -310,13 +259,9 @@ class MotionLeastSquares {
       loss.Evaluate(s, rho);
       *cost += 0.5 * rho[0];
       if (!jtj) return true;
-      const double sqrt_rho1 = std::sqrt(rho[1]);
-      double residual_scaling = sqrt_rho1, alpha_sq_norm = 0.0;
-      if (s > 0.0 && rho[2] > 0.0) {
-        const double alpha = 1.0 - std::sqrt(1.0 + 2.0 * s * rho[2] / rho[1]);
-        residual_scaling = sqrt_rho1 / (1.0 - alpha);
-        alpha_sq_norm = alpha / s;
-      }
+      const LossCorrection correction(s, rho);
+      const double sqrt_rho1 = correction.sqrt_rho1, alpha_sq_norm = correction.alpha_sq_norm;
+      const double residual_scaling = correction.residual_scaling;
       Eigen::Matrix<double, 2, 6> J;
       for (int r = 0; r < rows; ++r) {
         for (int c = 0; c < 3; ++c) J(r, c) = d_aa[3 * r + c], J(r, 3 + c) = d_t[3 * r + c];
@@ -348,6 +293,10 @@ class MotionLeastSquares {
   PriorRotations& rotations_;
   double* aa_;
   double* t_;
+  Vector6d x_, previous_, step_, jtf_, scale_;
+  Matrix6d jtj_;
+  double cost_ = 0.0;
+  bool scaled_ = false;
 };
 
 }  // namespace
@@ -368,9 +317,11 @@ Eigen::Isometry3d RefineMotion(const std::vector<PriorCorrespondence>& correspon
   PriorResiduals residuals(options);
   AddPriorResiduals(correspondences, pnp_inliers, intrinsics, options, rotations, residuals);
   if (residuals.reprojection.empty() && residuals.epipolar.empty()) return T_cur_prev_init;
-  if (!MotionLeastSquares(residuals, rotations, aa, t).Solve(options.max_iterations)) {
-    return T_cur_prev_init;
-  }
+  MotionLeastSquares least_squares(residuals, rotations, aa, t);
+  TrustRegionOptions solve;
+  solve.max_iterations = options.max_iterations;
+  if (!MinimizeTrustRegion(least_squares, solve).usable) return T_cur_prev_init;
+  least_squares.Write();
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   const Eigen::Vector3d aa_out(aa[0], aa[1], aa[2]);
   if (aa_out.norm() > 0.0) T.linear() = Eigen::AngleAxisd(aa_out.norm(), aa_out.normalized()).toRotationMatrix();
@@ -386,9 +337,8 @@ enum ResidualType { kReprojection = 0, kDepth = 1, kGround = 2 };
 
 // The window's parameters copied into one buffer with a fixed layout (landmarks by id, then per
 // active KF oldest first: pose[6] = (omega, t), plane[6] = (a, d, 0, 0, 0)), and each KF's
-// reference rotation and normal (window_costs.hpp). Ceres orders the blocks of an elimination
-// group by address, so a fixed layout makes the elimination order, and with it every bit of the
-// result, independent of where the heap put the landmarks.
+// reference rotation and normal (window_costs.hpp): one allocation, and values that the solver
+// gathers and scatters in a fixed order.
 class WindowParameters {
  public:
   static constexpr int kKeyframeSize = 6 + kPlaneSize;
@@ -463,31 +413,21 @@ class WindowParameters {
   std::vector<NormalReference> normals_;
 };
 
-// One Ceres problem over the window, built without the excluded (trimmed) landmarks.
+// The window's least squares (schur_least_squares.hpp): frame blocks 2 slot (pose) and 2 slot + 1
+// (plane) of each active KF, a point per landmark with residuals.
 class WindowProblem {
  public:
   WindowProblem(const WindowInput& input, const BundleAdjustmentOptions& options,
                 const std::vector<Keyframe>& keyframes, const LandmarkMap& landmarks,
                 WindowParameters& parameters)
       : input_(input), options_(options), keyframes_(keyframes), landmarks_(landmarks),
-        x_(parameters) {}
+        x_(parameters), least_squares_(&rotations_) {}
 
   void Build() {
-    ceres::Problem::Options problem_options;
-    // costs_ and losses_ own them: the window's thousands of reprojection and depth residuals
-    // then take one allocation per deque chunk, not one each.
-    problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    // No fast removal: its per-block sets of residuals cost more to build and free (about 3 % of
-    // an evaluation) than the linear searches of a trimming round's few hundred removals.
-    problem_options.enable_fast_removal = false;
-    // The checks (parameter sizes, duplicate or overlapping blocks) cannot fail: every block is a
-    // distinct slice of WindowParameters' buffer and every cost's sizes are fixed by its type.
-    problem_options.disable_all_safety_checks = true;
-    problem_options.evaluation_callback = &rotations_;  // Exp(omega) once per KF and point
-    problem_ = std::make_unique<ceres::Problem>(problem_options);
     for (int slot = 0; slot < static_cast<int>(input_.active.size()); ++slot) {
       rotations_.Add(x_.pose(slot), x_.reference(slot));
+      least_squares_.AddFrame(x_.pose(slot));
+      least_squares_.AddFrame(x_.plane(slot));
     }
     for (std::uint64_t id : input_.selected) AddLandmark(landmarks_.at(id));
     AddScaleTerm();
@@ -495,45 +435,25 @@ class WindowProblem {
     FixGaugeAndPlanes();
   }
 
-  // Original solveTrimmed step 3: all residual blocks of a trimmed landmark go (the scale term
-  // keeps the weight computed before trimming, as in the original). Its parameter block stays,
-  // without residuals: Ceres leaves such blocks out of the program it solves, and removing it would
-  // scan every residual block.
+  // Original solveTrimmed step 3: all residuals of a trimmed landmark go (the scale term keeps
+  // the weight computed before trimming, as in the original); a point without residuals is left
+  // out of the solves.
   void Remove(const std::set<std::uint64_t>& trimmed) {
-    // In our order: Ceres' swap-with-last removal makes the residual order (and so the
-    // floating-point sums) depend on the order of removal.
     auto gone = [&](const Block& b) { return trimmed.count(b.landmark) > 0; };
     for (auto& blocks : blocks_) {
       for (const Block& b : blocks) {
-        if (gone(b)) problem_->RemoveResidualBlock(b.id);
+        if (gone(b)) least_squares_.RemoveResidual(b.id);
       }
       blocks.erase(std::remove_if(blocks.begin(), blocks.end(), gone), blocks.end());
     }
   }
 
   // Solves with at most `iterations` (no time limit: determinism).
-  ceres::Solver::Summary Solve(int iterations) {
-    ceres::Solver::Options solver;
-    solver.linear_solver_type = ceres::DENSE_SCHUR;
-    solver.max_num_iterations = iterations;
-    solver.num_threads = options_.num_threads;
-    solver.function_tolerance = options_.function_tolerance;
-    // Without Jacobi scaling: its column scaling took 3.5 % of an evaluation's instructions and
-    // moved no t_err of the demo's by more than 2e-6 relative (docs/design.md, "Bundle adjustment
-    // and trimming").
-    solver.jacobi_scaling = false;
-    solver.logging_type = ceres::SILENT;
-    auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
-    for (double* p : landmark_blocks_) ordering->AddElementToGroup(p, 0);
-    for (int slot = 0; slot < static_cast<int>(input_.active.size()); ++slot) {
-      for (double* p : {x_.pose(slot), x_.plane(slot)}) {
-        if (problem_->HasParameterBlock(p)) ordering->AddElementToGroup(p, 1);
-      }
-    }
-    solver.linear_solver_ordering = ordering;
-    ceres::Solver::Summary summary;
-    if (problem_->NumResidualBlocks() > 0) ceres::Solve(solver, problem_.get(), &summary);
-    return summary;
+  TrustRegionSummary Solve(int iterations) {
+    TrustRegionOptions solve;
+    solve.max_iterations = iterations;
+    solve.function_tolerance = options_.function_tolerance;
+    return least_squares_.Solve(solve);
   }
 
   // Per residual type (reprojection, depth): landmarks whose largest raw residual norm is in the
@@ -554,7 +474,7 @@ class WindowProblem {
 
  private:
   struct Block {
-    ceres::ResidualBlockId id;
+    int id;  // the residual in least_squares_
     std::uint64_t landmark;
   };
 
@@ -587,34 +507,35 @@ class WindowProblem {
       depths += keyframes_[kf].Find(landmark.id)->depth_kind != DepthKind::kNone;
     }
     if (views == 0 || (views < 2 && depths == 0)) return;
-    double* p = x_.landmark(landmark.id);
-    landmark_blocks_.push_back(p);
+    const int point = least_squares_.AddPoint(x_.landmark(landmark.id));
     for (int kf : landmark.keyframes) {
-      if (x_.slot(kf) >= 0) AddObservation(landmark.id, kf, weight, p);
+      if (x_.slot(kf) >= 0) AddObservation(landmark.id, kf, weight, point);
     }
-    if (landmark.ground) AddGroundResidual(landmark, p);
+    if (landmark.ground) AddGroundResidual(landmark, point);
   }
 
-  void AddObservation(std::uint64_t id, int kf, double weight, double* p) {
+  static SchurLeastSquares::Block Pose(int slot) { return {false, 2 * slot}; }
+  static SchurLeastSquares::Block Plane(int slot) { return {false, 2 * slot + 1}; }
+  static SchurLeastSquares::Block Point(int point) { return {true, point}; }
+
+  void AddObservation(std::uint64_t id, int kf, double weight, int point) {
     const TrackObservation& obs = *keyframes_[kf].Find(id);
-    double* pose = x_.pose(x_.slot(kf));
+    const int slot = x_.slot(kf);
     blocks_[kReprojection].push_back(
-        {problem_->AddResidualBlock(
-             &reprojection_costs_.emplace_back(obs.u, obs.v, input_.intrinsics,
-                                               &rotations_.at(x_.slot(kf))),
-             SharedLoss(kReprojection, weight), pose, p),
+        {least_squares_.AddResidual(
+             &reprojection_costs_.emplace_back(obs.u, obs.v, input_.intrinsics, &rotations_.at(slot)),
+             SharedLoss(kReprojection, weight), {Pose(slot), Point(point)}),
          id});
     if (obs.depth_kind == DepthKind::kNone || obs.depth_m <= 0.0f) return;
     blocks_[kDepth].push_back(
-        {problem_->AddResidualBlock(
-             &depth_costs_.emplace_back(obs.depth_m, &rotations_.at(x_.slot(kf))),
-             SharedLoss(kDepth, weight), pose, p),
+        {least_squares_.AddResidual(&depth_costs_.emplace_back(obs.depth_m, &rotations_.at(slot)),
+                                    SharedLoss(kDepth, weight), {Pose(slot), Point(point)}),
          id});
   }
 
   // The active KF nearest to the landmark carries its plane residual (docs/design.md, "Bundle
   // adjustment and trimming").
-  void AddGroundResidual(const Landmark& landmark, double* p) {
+  void AddGroundResidual(const Landmark& landmark, int point) {
     int nearest = -1;
     double nearest_m = options_.ground_range_m;
     for (int slot = 0; slot < static_cast<int>(input_.active.size()); ++slot) {
@@ -624,11 +545,11 @@ class WindowProblem {
     if (nearest < 0) return;
     const double weight = options_.ground_weight * (1.0 - nearest_m / options_.ground_range_m);
     blocks_[kGround].push_back(
-        {problem_->AddResidualBlock(
+        {least_squares_.AddResidual(
              &ground_costs_.emplace_back(&rotations_.at(nearest), &x_.normal(nearest),
                                          &distances_free_),
-             Owned(Weighted(new ceres::HuberLoss(options_.ground_huber_m), weight)), x_.pose(nearest),
-             x_.plane(nearest), p),
+             Owned(Weighted(new ceres::HuberLoss(options_.ground_huber_m), weight)),
+             {Pose(nearest), Plane(nearest), Point(point)}),
          landmark.id});
   }
 
@@ -646,10 +567,10 @@ class WindowProblem {
     const Keyframe& k0 = keyframes_[input_.active[0]];
     const Keyframe& k1 = keyframes_[input_.active[1]];
     const double distance_m = (k1.position_world() - k0.position_world()).norm();
-    problem_->AddResidualBlock(
+    least_squares_.AddResidual(
         Owned(new ceres::AutoDiffCostFunction<ScaleCost, 1, 6, 6>(
             new ScaleCost(distance_m, rotations_.at(0).reference(), rotations_.at(1).reference()))),
-        Owned(Weighted(nullptr, weight)), x_.pose(0), x_.pose(1));
+        Owned(Weighted(nullptr, weight)), {Pose(0), Pose(1)});
     scale_term_ = true;
   }
 
@@ -657,45 +578,42 @@ class WindowProblem {
     const double w = options_.plane_regularization_weight;
     const int n = static_cast<int>(input_.active.size());
     for (int a = 0; a < n; ++a) {
-      problem_->AddResidualBlock(
+      least_squares_.AddResidual(
           Owned(new ceres::AutoDiffCostFunction<NormalUpCost, 3, kPlaneSize>(
               new NormalUpCost(x_.normal(a)))),
-          Owned(Weighted(nullptr, w)), x_.plane(a));
+          Owned(Weighted(nullptr, w)), {Plane(a)});
       if (a + 1 == n) break;
       const int b = a + 1;
-      problem_->AddResidualBlock(
+      least_squares_.AddResidual(
           Owned(new ceres::AutoDiffCostFunction<NormalDifferenceCost, 3, kPlaneSize, kPlaneSize>(
               new NormalDifferenceCost(x_.normal(a), x_.normal(b)))),
-          Owned(Weighted(nullptr, 3 * w)), x_.plane(a), x_.plane(b));
-      problem_->AddResidualBlock(Owned(new DistanceDifferenceCost(&distances_free_)),
-                                 Owned(Weighted(nullptr, w)), x_.plane(a), x_.plane(b));
-      problem_->AddResidualBlock(
+          Owned(Weighted(nullptr, 3 * w)), {Plane(a), Plane(b)});
+      least_squares_.AddResidual(Owned(new DistanceDifferenceCost(&distances_free_)),
+                                 Owned(Weighted(nullptr, w)), {Plane(a), Plane(b)});
+      least_squares_.AddResidual(
           Owned(new ceres::AutoDiffCostFunction<MotionInPlaneCost, 1, 6, 6, kPlaneSize>(
               new MotionInPlaneCost(rotations_.at(a).reference(), rotations_.at(b).reference(),
                                     x_.normal(a)))),
-          Owned(Weighted(nullptr, 2 * w)), x_.pose(a), x_.pose(b), x_.plane(a));
+          Owned(Weighted(nullptr, 2 * w)), {Pose(a), Pose(b), Plane(a)});
     }
   }
 
   // The oldest active KF is the gauge: pose and plane constant (docs/design.md, "Bundle adjustment
   // and trimming"). Fewer than 10 depth residuals: every plane distance held.
   void FixGaugeAndPlanes() {
-    for (double* p : {x_.pose(0), x_.plane(0)}) {
-      if (problem_->HasParameterBlock(p)) problem_->SetParameterBlockConstant(p);
-    }
+    least_squares_.SetFrameConstant(Pose(0).index);
+    least_squares_.SetFrameConstant(Plane(0).index);
     distances_free_ = count(kDepth) >= options_.min_depth_for_free_plane;
   }
 
   // (largest raw residual norm, landmark id) per landmark, ascending; ties by id.
   std::vector<std::pair<double, std::uint64_t>> LargestResiduals(int type) const {
     std::map<std::uint64_t, double> worst;
-    double residual[2];
     for (const Block& block : blocks_[type]) {
-      double cost = 0.0;
-      problem_->EvaluateResidualBlock(block.id, /*apply_loss_function=*/false, &cost, residual,
-                                      nullptr);
+      double norm = 0.0;
+      if (!least_squares_.RawNorm(block.id, &norm)) norm = 0.0;
       double& w = worst[block.landmark];
-      w = std::max(w, std::sqrt(2.0 * cost));
+      w = std::max(w, norm);
     }
     std::vector<std::pair<double, std::uint64_t>> sorted;
     sorted.reserve(worst.size());
@@ -709,7 +627,7 @@ class WindowProblem {
   const std::vector<Keyframe>& keyframes_;
   const LandmarkMap& landmarks_;
   WindowParameters& x_;
-  // Declared before problem_: they outlive it.
+  // Declared before least_squares_: they outlive it.
   std::vector<std::unique_ptr<ceres::LossFunction>> losses_;
   std::vector<std::unique_ptr<ceres::CostFunction>> costs_;
   WindowRotations rotations_;
@@ -717,9 +635,8 @@ class WindowProblem {
   std::deque<DepthCost> depth_costs_;
   std::deque<GroundPlaneCost> ground_costs_;
   ceres::LossFunction* shared_[2][2] = {{nullptr, nullptr}, {nullptr, nullptr}};
-  std::unique_ptr<ceres::Problem> problem_;
+  SchurLeastSquares least_squares_;
   std::vector<Block> blocks_[3];
-  std::vector<double*> landmark_blocks_;
   bool scale_term_ = false;
   bool distances_free_ = false;  // read by the ground and distance residuals
 };
@@ -737,21 +654,21 @@ WindowSummary SolveWindow(const WindowInput& input, const BundleAdjustmentOption
   const bool trim = static_cast<int>(input.selected.size()) > options.min_landmarks_for_trimming &&
                     input.quantile < 1.0;
   for (int round = 0; trim && round < options.trimming_rounds; ++round) {
-    const ceres::Solver::Summary first = problem.Solve(options.trimming_iterations);
+    const TrustRegionSummary first = problem.Solve(options.trimming_iterations);
     if (first.final_cost >= first.initial_cost) problem.Solve(options.trimming_retry_iterations);
     const std::set<std::uint64_t> trimmed = problem.TrimmedLandmarks(input.quantile);
     problem.Remove(trimmed);
     excluded.insert(trimmed.begin(), trimmed.end());
   }
-  const ceres::Solver::Summary final_summary = problem.Solve(options.max_iterations);
+  const TrustRegionSummary final_summary = problem.Solve(options.max_iterations);
   WindowSummary summary;
   summary.reprojection_residuals = problem.count(kReprojection);
   summary.depth_residuals = problem.count(kDepth);
   summary.ground_residuals = problem.count(kGround);
   summary.trimmed_landmarks = static_cast<int>(excluded.size());
   summary.scale_term = problem.scale_term();
-  summary.iterations = static_cast<int>(final_summary.iterations.size());
-  summary.usable = summary.reprojection_residuals > 0 && final_summary.IsSolutionUsable();
+  summary.iterations = final_summary.iterations;
+  summary.usable = summary.reprojection_residuals > 0 && final_summary.usable;
   if (summary.usable) parameters.WriteBack(keyframes, landmarks);
   return summary;
 }

@@ -1,7 +1,7 @@
 #pragma once
 // The two least-squares problems of the backend (pure, internal): the per-frame motion refinement
 // of the paper's estimator (our own Levenberg-Marquardt on six parameters) and the trimmed window
-// bundle adjustment (Ceres). The refinement's residuals are analytic (prior_costs.hpp), as are the
+// bundle adjustment (our own Levenberg-Marquardt with Schur steps, schur_least_squares.hpp). The refinement's residuals are analytic (prior_costs.hpp), as are the
 // reprojection, depth and ground residuals of the window (window_costs.hpp: they are almost every
 // residual block); the window's other functors are autodiff in optimization.cpp (compile time).
 
@@ -48,7 +48,7 @@ struct WindowSummary {
   int trimmed_landmarks = 0;
   bool scale_term = false;
   int iterations = 0;   // of the final solve
-  bool usable = false;  // the final problem had residuals and Ceres returned a usable solution
+  bool usable = false;  // the final problem had residuals and its solve was usable
 };
 
 // The window bundle adjustment (docs/design.md, "Bundle adjustment and trimming"): updates the

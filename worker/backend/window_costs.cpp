@@ -104,4 +104,15 @@ Eigen::Vector3d NormalReference::Normal(const double* a, Eigen::Matrix<double, 3
   return normal;
 }
 
+bool DistanceDifferenceCost::Evaluate(double const* const* parameters, double* residuals,
+                                      double** jacobians) const {
+  residuals[0] = parameters[0][kPlaneDistance] - parameters[1][kPlaneDistance];
+  for (int block = 0; jacobians && block < 2; ++block) {
+    if (!jacobians[block]) continue;
+    std::fill(jacobians[block], jacobians[block] + kPlaneSize, 0.0);
+    jacobians[block][kPlaneDistance] = *distance_free_ ? (block == 0 ? 1.0 : -1.0) : 0.0;
+  }
+  return true;
+}
+
 }  // namespace galimo::backend

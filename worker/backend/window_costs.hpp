@@ -2,20 +2,19 @@
 // The residuals that make up almost every block of the window bundle adjustment (reprojection,
 // depth, ground plane), with analytic Jacobians (pure, internal). Autodiff of the first two was
 // about 11 % of an evaluation's CPU time (10-dimensional jets for a 2 x 10 Jacobian), of the
-// ground plane 2 % (14-dimensional jets); the rest of the window's functors stay autodiff in
-// optimization.cpp. tests/backend/window_costs_test.cpp checks the Jacobians against central
-// differences.
+// ground plane 2 % (14-dimensional jets); with them the linear plane-distance regulariser. The
+// rest of the window's functors stay autodiff in optimization.cpp.
+// tests/backend/window_costs_test.cpp checks the Jacobians against central differences.
 //
 // A KF pose is one block pose[6] = (omega, t) of T_cam_world = (Exp(omega) R_ref, t): R_ref is the
 // KF's rotation when the window was built, omega a rotation vector that starts at 0 (docs/design.md,
-// "Bundle adjustment and trimming"). A plain 6-vector has no manifold, so Ceres takes the residuals'
-// 2 x 6 Jacobians as they are; a quaternion block made it multiply each 2 x 7 Jacobian by the
-// manifold's 7 x 6 one. Exp(omega) is computed once per KF and evaluation point (WindowRotations),
+// "Bundle adjustment and trimming"). A plain 6-vector has no manifold, so the solver takes the
+// residuals' 2 x 6 Jacobians as they are. Exp(omega) is computed once per KF and evaluation point (WindowRotations),
 // not in every residual.
 //
 // All residuals have two rows (the second row of depth and ground is 0), and a KF's plane block
-// has six values like its pose (kPlaneSize below): every residual on a landmark has two rows and
-// reaches blocks of six, so Ceres uses its fixed-size Schur eliminator <2, 3, 6>.
+// has six values like its pose (kPlaneSize below): every block a landmark's residuals reach has
+// six values (schur_least_squares.hpp's fixed frame blocks).
 
 #include <cmath>
 #include <deque>
@@ -39,7 +38,7 @@ struct PoseRotation {
 };
 
 // One KF's rotation in the window: the reference R_ref and Exp(omega) R_ref at the omega its pose
-// block held when Ceres last prepared an evaluation.
+// block held when the solver last prepared an evaluation.
 class KeyframeRotation {
  public:
   KeyframeRotation(const double* pose, const Eigen::Matrix3d& reference)
@@ -60,8 +59,8 @@ class KeyframeRotation {
   PoseRotation current_;
 };
 
-// Every active KF's rotation, prepared before each evaluation (Ceres's
-// Problem::Options::evaluation_callback; Ceres writes the point to the parameter blocks first).
+// Every active KF's rotation, prepared before each evaluation, once the point is in the parameter
+// blocks (a ceres::EvaluationCallback, so that a test can hand the residuals to Ceres too).
 class WindowRotations final : public ceres::EvaluationCallback {
  public:
   // Adds the rotation of the next slot (active KFs oldest first).
@@ -99,10 +98,8 @@ struct NormalReference {
 };
 
 // A KF's plane block: plane[6] = (a_0, a_1, d, 0, 0, 0), the normal's two parameters, the
-// distance and three values no residual depends on. Six, as many as a pose has: every block a
-// landmark's residuals reach then has six values, and Ceres eliminates the landmarks with its
-// fixed-size Schur kernel <2, 3, 6> instead of the dynamic one (docs/design.md, "Bundle adjustment
-// and trimming"). A parameter whose Jacobian column is zero in every residual gets a zero step
+// distance and three values no residual depends on. Six, as many as a pose has: every frame block
+// of the solver then has six values (docs/design.md, "Bundle adjustment and trimming"). A parameter whose Jacobian column is zero in every residual gets a zero step
 // (its row and column of the reduced system are zero but for the damping).
 constexpr int kPlaneSize = 6;
 constexpr int kPlaneDistance = 2;  // index of d in the plane block
@@ -169,6 +166,18 @@ class GroundPlaneCost final : public ceres::SizedCostFunction<2, 6, kPlaneSize, 
  private:
   const KeyframeRotation* rotation_;
   const NormalReference* normal_;
+  const bool* distance_free_;
+};
+
+// The plane regulariser d_0 - d_1 of two KFs' plane blocks (original addGroundplaneRegularization);
+// while *distance_free is false the distances are held (zero Jacobian columns).
+class DistanceDifferenceCost final : public ceres::SizedCostFunction<1, kPlaneSize, kPlaneSize> {
+ public:
+  explicit DistanceDifferenceCost(const bool* distance_free) : distance_free_(distance_free) {}
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
   const bool* distance_free_;
 };
 
