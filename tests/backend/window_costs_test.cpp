@@ -84,9 +84,8 @@ TEST(WindowCosts, GroundPlaneJacobiansMatchCentralDifferences) {
     std::array<double, kPlaneSize> plane{a_scale * rng.Uniform(-1, 1), a_scale * rng.Uniform(-1, 1),
                                          rng.Uniform(1.0, 2.0), 0.0, 0.0, 0.0};
     double* parameters[3] = {c.pose.data(), plane.data(), c.point.data()};
-    double residuals[2];
-    ASSERT_TRUE(cost.Evaluate(parameters, residuals, nullptr));
-    EXPECT_EQ(residuals[1], 0.0);
+    double residual = 0.0;
+    ASSERT_TRUE(cost.Evaluate(parameters, &residual, nullptr));
     testing::ExpectJacobiansMatchCentralDifferences(cost, {parameters, parameters + 3});
   }
 }
@@ -109,9 +108,9 @@ TEST(WindowCosts, PlaneBlockNormalIsUnitAndHeldValuesHaveZeroColumns) {
   const GroundPlaneCost cost(&rotation, &normal, &distance_free);
   std::array<double, kPlaneSize> plane{0.1, 0.05, 1.6, 0.0, 0.0, 0.0};
   const double* parameters[3] = {c.pose.data(), plane.data(), c.point.data()};
-  double residuals[2], d_pose[12], d_plane[2 * kPlaneSize], d_point[6];
+  double residual = 0.0, d_pose[6], d_plane[kPlaneSize], d_point[3];
   double* jacobians[3] = {d_pose, d_plane, d_point};
-  ASSERT_TRUE(cost.Evaluate(parameters, residuals, jacobians));
+  ASSERT_TRUE(cost.Evaluate(parameters, &residual, jacobians));
   for (int column = kPlaneDistance; column < kPlaneSize; ++column) {
     EXPECT_EQ(d_plane[column], 0.0) << column;
   }
@@ -136,7 +135,6 @@ TEST(WindowCosts, ResidualsAreTheProjectionTheDepthAndTheHeightError) {
   EXPECT_NEAR(residuals[1], 2.0, 1e-9);
   ASSERT_TRUE(DepthCost(p_cam.z() - 0.25, &rotation).Evaluate(parameters, residuals, nullptr));
   EXPECT_NEAR(residuals[0], 0.25, 1e-9);
-  EXPECT_EQ(residuals[1], 0.0);
   // The ground plane y = 1.5 (n up, d = 1.5): the height of the point above it.
   const NormalReference up(Eigen::Vector3d(0.0, -1.0, 0.0));
   const double plane[kPlaneSize] = {0.0, 0.0, 1.5, 0.0, 0.0, 0.0};

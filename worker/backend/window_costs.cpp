@@ -51,11 +51,7 @@ bool DepthCost::Evaluate(double const* const* parameters, double* residuals,
                          double** jacobians) const {
   const CameraPoint c(*rotation_, parameters[0], parameters[1]);
   residuals[0] = c.p_cam()[2] - depth_m_;
-  residuals[1] = 0.0;
-  if (!jacobians) return true;
-  c.RowJacobians(Eigen::Vector3d::UnitZ(), jacobians[0], jacobians[1]);
-  if (jacobians[0]) std::fill(jacobians[0] + 6, jacobians[0] + 12, 0.0);
-  if (jacobians[1]) std::fill(jacobians[1] + 3, jacobians[1] + 6, 0.0);
+  if (jacobians) c.RowJacobians(Eigen::Vector3d::UnitZ(), jacobians[0], jacobians[1]);
   return true;
 }
 
@@ -68,14 +64,11 @@ bool GroundPlaneCost::Evaluate(double const* const* parameters, double* residual
   const CameraPoint c(*rotation_, parameters[0], parameters[2]);
   const Eigen::Vector3d& p = c.p_cam();
   residuals[0] = n[0] * p[0] + n[1] * p[1] + n[2] * p[2] + plane[kPlaneDistance];
-  residuals[1] = 0.0;
   if (!jacobians) return true;
   c.RowJacobians(n, jacobians[0], jacobians[2]);
-  if (jacobians[0]) std::fill(jacobians[0] + 6, jacobians[0] + 12, 0.0);
-  if (jacobians[2]) std::fill(jacobians[2] + 3, jacobians[2] + 6, 0.0);
   if (want_plane) {
     double* J = jacobians[1];
-    std::fill(J, J + 2 * kPlaneSize, 0.0);
+    std::fill(J, J + kPlaneSize, 0.0);
     const Eigen::RowVector2d d_a = p.transpose() * d_n_d_a;
     J[0] = d_a[0];
     J[1] = d_a[1];

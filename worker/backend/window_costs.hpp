@@ -12,9 +12,8 @@
 // residuals' 2 x 6 Jacobians as they are. Exp(omega) is computed once per KF and evaluation point (WindowRotations),
 // not in every residual.
 //
-// All residuals have two rows (the second row of depth and ground is 0), and a KF's plane block
-// has six values like its pose (kPlaneSize below): every block a landmark's residuals reach has
-// six values (schur_least_squares.hpp's fixed frame blocks).
+// A KF's plane block has six values like its pose (kPlaneSize below): every block a landmark's
+// residuals reach has six values (schur_least_squares.hpp's fixed frame blocks).
 
 #include <cmath>
 #include <deque>
@@ -138,8 +137,8 @@ class ReprojectionCost final : public ceres::SizedCostFunction<2, 6, 3> {
   const KeyframeRotation* rotation_;
 };
 
-// Camera z of the landmark minus the measured depth [m] (second row always 0).
-class DepthCost final : public ceres::SizedCostFunction<2, 6, 3> {
+// Camera z of the landmark minus the measured depth [m].
+class DepthCost final : public ceres::SizedCostFunction<1, 6, 3> {
  public:
   DepthCost(double depth_m, const KeyframeRotation* rotation)
       : depth_m_(depth_m), rotation_(rotation) {}
@@ -152,10 +151,10 @@ class DepthCost final : public ceres::SizedCostFunction<2, 6, 3> {
 };
 
 // Height of a ground landmark over the KF's local plane [m]: n . p_cam + d with p_cam = R
-// p_world + t (docs/design.md, "Bundle adjustment and trimming"); second row always 0.
+// p_world + t (docs/design.md, "Bundle adjustment and trimming").
 // Parameters: pose[6], plane[6] (normal n(a) and distance d in the KF's camera frame), p_world[3].
 // While *distance_free is false, d is held: its Jacobian column is 0.
-class GroundPlaneCost final : public ceres::SizedCostFunction<2, 6, kPlaneSize, 3> {
+class GroundPlaneCost final : public ceres::SizedCostFunction<1, 6, kPlaneSize, 3> {
  public:
   GroundPlaneCost(const KeyframeRotation* rotation, const NormalReference* normal,
                   const bool* distance_free)
