@@ -276,11 +276,13 @@ bool SchurLeastSquares::ComputeStep(double radius, double* model_cost_change, do
       const int fa = pair_frames_[p.first_pair + a];
       const Matrix36d& wa = w_[p.first_pair + a];
       rhs.segment<kFrameSize>(kFrameSize * fa).noalias() += wa.transpose() * v_g;
-      const Matrix36d t = v_inverse_[i] * wa;
+      // (V_D^-1 W_a)^T stored column-major, so that the products below run down its columns in
+      // SIMD pairs (the transpose of a 3 x 6 product would be read with a stride).
+      const Eigen::Matrix<double, kFrameSize, kPointSize> t = (v_inverse_[i] * wa).transpose();
       for (int b = a; b < p.num_pairs; ++b) {
         const int fb = pair_frames_[p.first_pair + b];
         s.block<kFrameSize, kFrameSize>(kFrameSize * fa, kFrameSize * fb).noalias() -=
-            t.transpose() * w_[p.first_pair + b];
+            t * w_[p.first_pair + b];
       }
     }
   }
