@@ -26,11 +26,6 @@ int SchurLeastSquares::AddResidual(const ceres::CostFunction* cost,
   return static_cast<int>(residuals_.size()) - 1;
 }
 
-int SchurLeastSquares::num_residuals() const {
-  return static_cast<int>(std::count_if(residuals_.begin(), residuals_.end(),
-                                        [](const Residual& r) { return !r.removed; }));
-}
-
 void SchurLeastSquares::Structure() {
   for (Point& p : points_) p.num_residuals = 0;
   for (Frame& f : frames_) f.free = -1;
@@ -92,10 +87,10 @@ void SchurLeastSquares::Structure() {
 }
 
 bool SchurLeastSquares::EvaluateResidual(const Residual& r, double* cost, double* f,
-                                         Eigen::Matrix<double, kMaxRows, kFrameSize>* jacobians) {
+                                         JacobianBuffer* jacobians) {
   const int rows = r.cost->num_residuals();
   const double* parameters[kMaxBlocks];
-  double* jacobian_rows[kMaxBlocks];  // row-major rows x block size, as Ceres writes them
+  double* jacobian_rows[kMaxBlocks];
   for (int k = 0; k < r.num_blocks; ++k) {
     const Block& b = r.blocks[k];
     parameters[k] = b.point ? points_[b.index].values : frames_[b.index].values;
@@ -137,7 +132,7 @@ bool SchurLeastSquares::EvaluateResidual(const Residual& r, double* cost, double
 
 namespace {
 
-// Ceres's row-major Jacobian of one block as an R x C matrix.
+// A JacobianBuffer's first R x C values as the matrix.
 template <int R, int C>
 Eigen::Map<const Eigen::Matrix<double, R, C, Eigen::RowMajor>> Rows(const double* j) {
   return Eigen::Map<const Eigen::Matrix<double, R, C, Eigen::RowMajor>>(j);
@@ -154,7 +149,7 @@ bool SchurLeastSquares::Linearize() {
   w_.assign(pair_frames_.size(), Matrix36d::Zero());
   u_.setZero(kFrameSize * num_free_, kFrameSize * num_free_);
   g_frame_.setZero(kFrameSize * num_free_);
-  Eigen::Matrix<double, kMaxRows, kFrameSize> jacobians[kMaxBlocks];
+  JacobianBuffer jacobians[kMaxBlocks];
   double f[kMaxRows];
 
   // One residual's terms of J^T J and J^T f; `point` its point's slot in solved_points_ or -1.

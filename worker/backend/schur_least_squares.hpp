@@ -48,8 +48,8 @@ class SchurLeastSquares {
                   std::initializer_list<Block> blocks);
   // Leaves the residual out of later solves (Ceres's RemoveResidualBlock).
   void RemoveResidual(int residual) { residuals_[residual].removed = true; }
-  int num_residuals() const;  // not removed
-  // |f| of the residual at the current values, without its loss (false when it failed).
+  // |f| of the residual at the current values, without its loss (false when it failed). It does
+  // not call `prepare`: Solve leaves it prepared for the values it leaves.
   bool RawNorm(int residual, double* norm) const;
 
   // Minimises over the free blocks that have residuals; the values stay at the start when the
@@ -91,10 +91,11 @@ class SchurLeastSquares {
 
   // Lays out the solve: the active residuals by point, the free frames, the W blocks.
   void Structure();
-  // Evaluates a residual with its loss; with `jacobians` the corrected ones and residuals
-  // (Ceres's Corrector). False when its cost function failed.
-  bool EvaluateResidual(const Residual& r, double* cost, double* f,
-                        Eigen::Matrix<double, kMaxRows, kFrameSize>* jacobians);
+  // One block's Jacobian as a cost function writes it: row-major, rows x block size.
+  using JacobianBuffer = std::array<double, kMaxRows * kFrameSize>;
+  // Evaluates a residual with its loss; with `jacobians` (one buffer per block) the residuals
+  // and Jacobians corrected for the loss (LossCorrection). False when its cost function failed.
+  bool EvaluateResidual(const Residual& r, double* cost, double* f, JacobianBuffer* jacobians);
   bool Cost(double* cost);  // at the current values
   void Prepare(bool jacobians) const {
     if (prepare_) prepare_->PrepareForEvaluation(jacobians, true);
