@@ -86,20 +86,30 @@ void SchurLeastSquares::Structure() {
   }
 }
 
-bool SchurLeastSquares::EvaluateResidual(const Residual& r, double* cost, double* f,
-                                         JacobianBuffer* jacobians) {
-  const int rows = r.cost->num_residuals();
+bool SchurLeastSquares::EvaluateRaw(const Residual& r, double* f, double** jacobian_rows,
+                                    double* squared_norm) const {
   const double* parameters[kMaxBlocks];
-  double* jacobian_rows[kMaxBlocks];
   for (int k = 0; k < r.num_blocks; ++k) {
     const Block& b = r.blocks[k];
     parameters[k] = b.point ? points_[b.index].values : frames_[b.index].values;
-    const bool solved = b.point || frames_[b.index].free >= 0;
-    jacobian_rows[k] = jacobians && solved ? jacobians[k].data() : nullptr;
   }
-  if (!r.cost->Evaluate(parameters, f, jacobians ? jacobian_rows : nullptr)) return false;
+  if (!r.cost->Evaluate(parameters, f, jacobian_rows)) return false;
+  *squared_norm = 0.0;
+  for (int i = 0; i < r.cost->num_residuals(); ++i) *squared_norm += f[i] * f[i];
+  return true;
+}
+
+bool SchurLeastSquares::EvaluateResidual(const Residual& r, double* cost, double* f,
+                                         JacobianBuffer* jacobians) {
+  const int rows = r.cost->num_residuals();
+  double* jacobian_rows[kMaxBlocks];
+  for (int k = 0; jacobians && k < r.num_blocks; ++k) {
+    const Block& b = r.blocks[k];
+    const bool solved = b.point || frames_[b.index].free >= 0;
+    jacobian_rows[k] = solved ? jacobians[k].data() : nullptr;
+  }
   double s = 0.0;
-  for (int i = 0; i < rows; ++i) s += f[i] * f[i];
+  if (!EvaluateRaw(r, f, jacobians ? jacobian_rows : nullptr, &s)) return false;
   if (!r.loss) {
     *cost = 0.5 * s;
     return true;
@@ -209,16 +219,7 @@ bool SchurLeastSquares::Linearize() {
     }
     return true;
   };
-  for (int i = 0; i < P; ++i) {
-    const Point& p = points_[solved_points_[i]];
-    for (int k = 0; k < p.num_residuals; ++k) {
-      if (!add(point_residuals_[p.first_residual + k], i)) return false;
-    }
-  }
-  for (const int index : frame_residuals_) {
-    if (!add(index, -1)) return false;
-  }
-  if (!std::isfinite(cost_)) return false;
+  if (!ForEachResidual(add) || !std::isfinite(cost_)) return false;
   u_ = u_.selfadjointView<Eigen::Upper>();
   using O = TrustRegionOptions;
   d_.resize(kPointSize * P + kFrameSize * num_free_);
@@ -287,12 +288,13 @@ bool SchurLeastSquares::ComputeStep(double radius, double* model_cost_change, do
     if (llt.info() != Eigen::Success) return false;
     step_.tail(n) = llt.solve(rhs);
   }
+  w_step_.resize(pair_frames_.size());  // W_a dx_fa, for the back-substitution and the model
   for (int i = 0; i < P; ++i) {
     const Point& p = points_[solved_points_[i]];
     Vector3d b = g_point_[i];
-    for (int a = 0; a < p.num_pairs; ++a) {
-      b.noalias() += w_[p.first_pair + a] *
-                     step_.segment<kFrameSize>(frames_at + kFrameSize * pair_frames_[p.first_pair + a]);
+    for (int a = p.first_pair; a < p.first_pair + p.num_pairs; ++a) {
+      w_step_[a].noalias() = w_[a] * step_.segment<kFrameSize>(frames_at + kFrameSize * pair_frames_[a]);
+      b += w_step_[a];
     }
     step_.segment<kPointSize>(kPointSize * i).noalias() = -(v_inverse_[i] * b);
   }
@@ -306,11 +308,7 @@ bool SchurLeastSquares::ComputeStep(double radius, double* model_cost_change, do
     const Vector3d dx_p = step_.segment<kPointSize>(kPointSize * i);
     g_dx += g_point_[i].dot(dx_p);
     double cross = 0.0;
-    for (int a = 0; a < p.num_pairs; ++a) {
-      cross += dx_p.dot(w_[p.first_pair + a] *
-                        step_.segment<kFrameSize>(frames_at +
-                                                  kFrameSize * pair_frames_[p.first_pair + a]));
-    }
+    for (int a = p.first_pair; a < p.first_pair + p.num_pairs; ++a) cross += dx_p.dot(w_step_[a]);
     quadratic += dx_p.dot(v_[i] * dx_p) + 2.0 * cross;
   }
   *model_cost_change = -(g_dx + 0.5 * quadratic);
@@ -346,22 +344,13 @@ void SchurLeastSquares::Scatter(const Eigen::VectorXd& x) {
 bool SchurLeastSquares::Cost(double* cost) {
   *cost = 0.0;
   double f[kMaxRows];
-  auto add = [&](int index) {
+  auto add = [&](int index, int /*point*/) {
     double c = 0.0;
     if (!EvaluateResidual(residuals_[index], &c, f, nullptr)) return false;
     *cost += c;
     return true;
   };
-  for (const int p : solved_points_) {
-    const Point& point = points_[p];
-    for (int k = 0; k < point.num_residuals; ++k) {
-      if (!add(point_residuals_[point.first_residual + k])) return false;
-    }
-  }
-  for (const int index : frame_residuals_) {
-    if (!add(index)) return false;
-  }
-  return std::isfinite(*cost);
+  return ForEachResidual(add) && std::isfinite(*cost);
 }
 
 bool SchurLeastSquares::TryStep(double* cost) {
@@ -385,16 +374,8 @@ TrustRegionSummary SchurLeastSquares::Solve(const TrustRegionOptions& options) {
 }
 
 bool SchurLeastSquares::RawNorm(int residual, double* norm) const {
-  const Residual& r = residuals_[residual];
-  const double* parameters[kMaxBlocks];
-  for (int k = 0; k < r.num_blocks; ++k) {
-    const Block& b = r.blocks[k];
-    parameters[k] = b.point ? points_[b.index].values : frames_[b.index].values;
-  }
-  double f[kMaxRows];
-  if (!r.cost->Evaluate(parameters, f, nullptr)) return false;
-  double s = 0.0;
-  for (int i = 0; i < r.cost->num_residuals(); ++i) s += f[i] * f[i];
+  double f[kMaxRows], s = 0.0;
+  if (!EvaluateRaw(residuals_[residual], f, nullptr, &s)) return false;
   *norm = std::sqrt(s);
   return true;
 }

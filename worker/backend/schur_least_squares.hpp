@@ -91,6 +91,24 @@ class SchurLeastSquares {
 
   // Lays out the solve: the active residuals by point, the free frames, the W blocks.
   void Structure();
+  // The residual's rows f (and, with jacobian_rows, its Jacobians) at the current values and
+  // |f|^2, without its loss. False when its cost function failed.
+  bool EvaluateRaw(const Residual& r, double* f, double** jacobian_rows, double* squared_norm) const;
+  // Calls add(residual, slot of its point in solved_points_ or -1) for every residual of the
+  // solve, points first: the one order of every sum over the residuals. False at the first false.
+  template <class Add>
+  bool ForEachResidual(Add&& add) const {
+    for (int i = 0; i < static_cast<int>(solved_points_.size()); ++i) {
+      const Point& p = points_[solved_points_[i]];
+      for (int k = 0; k < p.num_residuals; ++k) {
+        if (!add(point_residuals_[p.first_residual + k], i)) return false;
+      }
+    }
+    for (const int index : frame_residuals_) {
+      if (!add(index, -1)) return false;
+    }
+    return true;
+  }
   // One block's Jacobian as a cost function writes it: row-major, rows x block size.
   using JacobianBuffer = std::array<double, kMaxRows * kFrameSize>;
   // Evaluates a residual with its loss; with `jacobians` (one buffer per block) the residuals
@@ -126,6 +144,7 @@ class SchurLeastSquares {
 
   // The step and what it needs.
   std::vector<Matrix3d> v_inverse_;
+  std::vector<Vector3d> w_step_;  // per pair of pair_frames_, W dx of the step
   Eigen::VectorXd step_;  // points then free frames
   Eigen::VectorXd x_;     // the values before TryStep
 };
