@@ -7,7 +7,7 @@ galimo_add_library(galimo_backend_testing
 
 galimo_add_test(backend_test
   SOURCES backend_test.cpp backend_options_test.cpp landmark_selection_test.cpp motion_prior_test.cpp
-          prior_costs_test.cpp schur_least_squares_test.cpp window_costs_test.cpp
+          pnp_ransac_test.cpp prior_costs_test.cpp schur_least_squares_test.cpp window_costs_test.cpp
           window_solve_test.cpp
   DEPS galimo_backend galimo_backend_testing galimo_common)
 

@@ -38,7 +38,7 @@ struct MotionPriorOptions {
   double essential_threshold_px = 2.0;   // RANSAC threshold of findEssentialMat [px] (original)
   double essential_confidence = 0.999;   // RANSAC confidence of findEssentialMat (original)
   double prior_speed_mps = 5.0;        // speed of the 5-point fallback before two keyframes exist [m/s] (launch 5)
-  std::uint64_t ransac_seed = 0x5eed;  // seed of OpenCV's RNG, reset before every RANSAC call
+  std::uint64_t ransac_seed = 0x5eed;  // seed of the PnP RANSAC's samples, the same on every call
 
   static constexpr auto Fields() {
     using O = MotionPriorOptions;

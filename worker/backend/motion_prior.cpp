@@ -7,6 +7,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
 
+#include "worker/backend/pnp_ransac.hpp"
+
 namespace galimo::backend {
 namespace {
 
@@ -36,31 +38,26 @@ std::optional<MotionPriorResult> PnpPrior(const std::vector<PriorCorrespondence>
                                           const CameraIntrinsics& k,
                                           const MotionPriorOptions& options,
                                           const MotionPriorContext& context) {
-  std::vector<cv::Point3d> points_prev;
-  std::vector<cv::Point2d> pixels_cur;
+  std::vector<Eigen::Vector3d> points_prev;
+  std::vector<Eigen::Vector2d> pixels_cur;
   std::vector<int> index;
   for (int i = 0; i < static_cast<int>(correspondences.size()); ++i) {
     const PriorCorrespondence& c = correspondences[i];
     if (c.depth_prev_m <= 0.0) continue;
-    const double d = c.depth_prev_m;
-    const Eigen::Vector3d p = k.BackProject(c.uv_prev.x(), c.uv_prev.y(), d);
-    points_prev.emplace_back(p.x(), p.y(), p.z());
-    pixels_cur.emplace_back(c.uv_cur.x(), c.uv_cur.y());
+    points_prev.push_back(k.BackProject(c.uv_prev.x(), c.uv_prev.y(), c.depth_prev_m));
+    pixels_cur.push_back(c.uv_cur);
     index.push_back(i);
   }
   if (static_cast<int>(points_prev.size()) < options.min_pnp_points) return std::nullopt;
-  cv::setRNGSeed(static_cast<int>(options.ransac_seed));
-  cv::Mat rvec, tvec;
-  std::vector<int> inliers;
-  const bool ok = cv::solvePnPRansac(points_prev, pixels_cur, CameraMatrix(k), cv::noArray(), rvec,
-                                     tvec, false, options.pnp_ransac_iterations,
-                                     static_cast<float>(options.pnp_ransac_threshold_px),
-                                     options.pnp_ransac_confidence, inliers, cv::SOLVEPNP_EPNP);
-  if (!ok || static_cast<int>(inliers.size()) < options.min_pnp_inliers) return std::nullopt;
-  cv::Mat R;
-  cv::Rodrigues(rvec, R);
-  const Eigen::Isometry3d T_init = ToIsometry(R, tvec);
-  if (!T_init.matrix().allFinite()) return std::nullopt;
+  PnpRansacOptions ransac;
+  ransac.threshold_px = options.pnp_ransac_threshold_px;
+  ransac.confidence = options.pnp_ransac_confidence;
+  ransac.max_iterations = options.pnp_ransac_iterations;
+  ransac.seed = options.ransac_seed;
+  const std::optional<PnpRansacResult> pnp = PnpRansac(points_prev, pixels_cur, k, ransac);
+  if (!pnp || static_cast<int>(pnp->inliers.size()) < options.min_pnp_inliers) return std::nullopt;
+  const Eigen::Isometry3d& T_init = pnp->T_camera_points;
+  const std::vector<int>& inliers = pnp->inliers;
   std::vector<int> inlier_correspondences;
   for (int i : inliers) inlier_correspondences.push_back(index[i]);
   MotionPriorResult result;
@@ -114,7 +111,6 @@ std::optional<MotionPriorResult> EssentialPrior(
   result.kind = PriorKind::kEssential;
   // Standstill (original step 2): no reliable epipolar geometry, so no motion.
   if (flow_sum / correspondences.size() < options.essential_min_flow_px) return result;
-  cv::setRNGSeed(static_cast<int>(options.ransac_seed));
   cv::Mat mask;
   const cv::Mat E = cv::findEssentialMat(prev, cur, CameraMatrix(k), cv::RANSAC,
                                          options.essential_confidence,

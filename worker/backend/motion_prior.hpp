@@ -33,8 +33,9 @@ struct MotionPriorResult {
   int pnp_inliers = 0;
 };
 
-// Motion of the camera from the previous to the current frame. Deterministic: OpenCV's RNG is
-// reset to options.ransac_seed before every RANSAC call (it is thread-local).
+// Motion of the camera from the previous to the current frame. Deterministic: the PnP RANSAC draws
+// from options.ransac_seed on every call, and OpenCV's 5-point RANSAC starts its own generator
+// from a fixed state on every call.
 MotionPriorResult EstimateMotionPrior(const std::vector<PriorCorrespondence>& correspondences,
                                       const CameraIntrinsics& intrinsics,
                                       const MotionPriorOptions& options,

@@ -18,7 +18,7 @@ namespace galimo {
 namespace {
 
 // Bump when a change of the backend code changes its poses.
-constexpr const char* kPipelineVersion = "limo-v4";
+constexpr const char* kPipelineVersion = "limo-v5";
 
 // A diverged run is the chromosome's (any worker reproduces it); bad tracks are this machine's
 // data; a stopped run hit the caller's time limit.
