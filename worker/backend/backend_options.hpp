@@ -21,8 +21,8 @@ struct MotionPriorOptions {
   int min_pnp_inliers = 6;             // RANSAC PnP inliers needed to accept it, [4, inf)
   double pnp_ransac_threshold_px = 2.0;  // RANSAC inlier threshold [px], (0, inf)
   // RANSAC iteration cap (no time limit), [1, inf). RANSAC stops adaptively at the confidence
-  // below, so the cap only binds at low inlier ratios: on the highway (1/3 inliers, 4-point EPnP
-  // samples need ~550 draws at 0.999) OpenCV's 100 often returned a wrong motion.
+  // below, so the cap only binds at low inlier ratios, as on the highway (1/3 inliers: 5-point
+  // samples would need ~1680 draws at 0.999); OpenCV's default of 100 often gave a wrong motion.
   int pnp_ransac_iterations = 1000;
   double pnp_ransac_confidence = 0.999;  // RANSAC confidence, (0, 1)
   double reprojection_loss_px = 1.6;   // Cauchy scale of reprojection errors [px] (paper eq. 1-2; the BA's value)

@@ -103,7 +103,9 @@ class Epnp {
     return true;
   }
 
-  // The four eigenvectors of M^T M with the smallest eigenvalues (v_.col(0) the smallest).
+  // The four eigenvectors of M^T M with the smallest eigenvalues (v_.col(0) the smallest), and
+  // the distance equations L, rho over them. For a flat set the last control point's columns of M
+  // are 0: three of the four span its free position, which the distances then fix.
   void NullSpace() {
     Matrix12d mtm = Matrix12d::Zero();
     for (int i = 0; i < s_.n; ++i) {
