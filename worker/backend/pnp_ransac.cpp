@@ -234,10 +234,8 @@ int MarkInliers(const std::vector<Eigen::Vector3d>& points, const std::vector<Ei
   const Eigen::Vector3d t = T.translation();
   int count = 0;
   for (std::size_t i = 0; i < points.size(); ++i) {
-    const Eigen::Vector3d p = R * points[i] + t;
-    const double du = k.fx * p.x() / p.z() + k.cx - pixels[i].x();
-    const double dv = k.fy * p.y() / p.z() + k.cy - pixels[i].y();
-    const bool inlier = du * du + dv * dv <= limit;  // false for NaN (a point at depth 0)
+    // False for NaN (a point at depth 0).
+    const bool inlier = (k.Project(R * points[i] + t) - pixels[i]).squaredNorm() <= limit;
     (*mask)[i] = inlier;
     count += inlier;
   }
@@ -254,17 +252,32 @@ void DrawSample(int n, Rng* rng, std::array<int, kSampleSize>* sample) {
   }
 }
 
-// EPnP on the correspondences marked in `mask`.
-std::optional<Eigen::Isometry3d> FitInliers(const std::vector<Eigen::Vector3d>& points,
-                                            const std::vector<Eigen::Vector2d>& pixels,
-                                            const CameraIntrinsics& k,
-                                            const std::vector<unsigned char>& mask) {
-  std::vector<int> index;
-  for (int i = 0; i < static_cast<int>(mask.size()); ++i) {
-    if (mask[i]) index.push_back(i);
+// The RANSAC loop: the inlier mask of the best sample's model, all 0 when no model has
+// kSampleSize inliers. Precondition: points.size() > kSampleSize.
+std::vector<unsigned char> BestConsensus(const std::vector<Eigen::Vector3d>& points,
+                                         const std::vector<Eigen::Vector2d>& pixels,
+                                         const CameraIntrinsics& k, const PnpRansacOptions& options) {
+  const int n = static_cast<int>(points.size());
+  Rng rng(options.seed);
+  std::array<int, kSampleSize> sample;
+  std::vector<unsigned char> mask(n), best_mask(n);
+  int best_count = 0;
+  int iterations = std::max(options.max_iterations, 1);
+  for (int iteration = 0; iteration < iterations; ++iteration) {
+    DrawSample(n, &rng, &sample);
+    const Selection selection{points.data(), pixels.data(), sample.data(), kSampleSize};
+    const std::optional<Eigen::Isometry3d> T = Epnp(selection, k).Solve();
+    if (!T) continue;
+    const int count = MarkInliers(points, pixels, k, *T, options.threshold_px, &mask);
+    // A model must explain more than its own sample.
+    if (count > std::max(best_count, kSampleSize - 1)) {
+      best_count = count;
+      std::swap(mask, best_mask);
+      iterations = RansacIterations(options.confidence, static_cast<double>(n - count) / n,
+                                    kSampleSize, iterations);
+    }
   }
-  const Selection inliers{points.data(), pixels.data(), index.data(), static_cast<int>(index.size())};
-  return Epnp(inliers, k).Solve();
+  return best_mask;
 }
 
 }  // namespace
@@ -293,36 +306,17 @@ std::optional<PnpRansacResult> PnpRansac(const std::vector<Eigen::Vector3d>& poi
   const int n = static_cast<int>(points.size());
   PnpRansacResult result;
   if (n <= kSampleSize) {
-    const std::optional<Eigen::Isometry3d> T = SolveEpnp(points, pixels, k);
-    if (!T) return std::nullopt;
-    result.T_camera_points = *T;
     for (int i = 0; i < n; ++i) result.inliers.push_back(i);
-    return result;
-  }
-  Rng rng(options.seed);
-  std::array<int, kSampleSize> sample;
-  std::vector<unsigned char> mask(n), best_mask(n);
-  int best_count = 0;
-  int iterations = std::max(options.max_iterations, 1);
-  for (int iteration = 0; iteration < iterations; ++iteration) {
-    DrawSample(n, &rng, &sample);
-    const Selection selection{points.data(), pixels.data(), sample.data(), kSampleSize};
-    const std::optional<Eigen::Isometry3d> T = Epnp(selection, k).Solve();
-    if (!T) continue;
-    const int count = MarkInliers(points, pixels, k, *T, options.threshold_px, &mask);
-    // A model must explain more than its own sample.
-    if (count > std::max(best_count, kSampleSize - 1)) {
-      best_count = count;
-      std::swap(mask, best_mask);
-      iterations = RansacIterations(options.confidence, static_cast<double>(n - count) / n,
-                                    kSampleSize, iterations);
+  } else {
+    const std::vector<unsigned char> mask = BestConsensus(points, pixels, k, options);
+    for (int i = 0; i < n; ++i) {
+      if (mask[i]) result.inliers.push_back(i);
     }
+    if (result.inliers.empty()) return std::nullopt;
   }
-  if (best_count == 0) return std::nullopt;
-  for (int i = 0; i < n; ++i) {
-    if (best_mask[i]) result.inliers.push_back(i);
-  }
-  const std::optional<Eigen::Isometry3d> T = FitInliers(points, pixels, k, best_mask);
+  const Selection inliers{points.data(), pixels.data(), result.inliers.data(),
+                          static_cast<int>(result.inliers.size())};
+  const std::optional<Eigen::Isometry3d> T = Epnp(inliers, k).Solve();
   if (!T) return std::nullopt;
   result.T_camera_points = *T;
   return result;
